@@ -1,0 +1,72 @@
+//! `nlslam`: the command-line tool. A thin layer over the library crates: it parses arguments,
+//! calls one library function per command, and reports errors once, here, on one line.
+//!
+//! Exit codes: 0 success, 2 bad input or failure (clap's usage errors are 2 as well).
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Zero-shot object-centric instruction following (NL-SLAM) in a deterministic 2D world.
+#[derive(Parser)]
+#[command(name = "nlslam", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The main job: run the standard benchmark (all methods on instructions/oc2d.jsonl) and print the table.
+    Benchmark(cmd::benchmark::Args),
+    /// Check, render or import worlds.
+    #[command(subcommand)]
+    World(cmd::world::WorldCommand),
+    /// Run the simulator on a fixed action sequence and print trajectory, odometry, detections.
+    Sim(cmd::sim::Args),
+    /// Optimise a 2D pose graph / landmark SLAM file (g2o, TORO, GTSAM, iSAM formats).
+    Solve(cmd::solve::Args),
+    /// Parse instructions into language-inferred graphs.
+    Parse(cmd::parse::Args),
+    /// Generate episodes (object-centric instructions from routes) over a folder of worlds.
+    Generate(cmd::generate::Args),
+    /// Run one episode with the NL-SLAM agent and print its outcome and metrics.
+    Run(cmd::run::Args),
+    /// Evaluate a method on a file of episodes, in parallel, resumable.
+    Eval(cmd::eval::Args),
+    /// Merge the outputs of sharded `eval` runs.
+    Merge(cmd::merge::Args),
+    /// Draw one episode of a run (world, paths, inferred graph) to SVG or PNG.
+    Render(cmd::render::Args),
+    /// Markdown tables and plots from one or more runs.
+    Report(cmd::report::Args),
+    /// Monte Carlo study over a grid of config values.
+    Sweep(cmd::sweep::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Benchmark(a) => cmd::benchmark::run(a),
+        Command::World(c) => cmd::world::run(c),
+        Command::Sim(a) => cmd::sim::run(a),
+        Command::Solve(a) => cmd::solve::run(a),
+        Command::Parse(a) => cmd::parse::run(a),
+        Command::Generate(a) => cmd::generate::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Merge(a) => cmd::merge::run(a),
+        Command::Render(a) => cmd::render::run(a),
+        Command::Report(a) => cmd::report::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of causes joined by ": ".
+            eprintln!("nlslam: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

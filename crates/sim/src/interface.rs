@@ -1,0 +1,68 @@
+//! What passes between the simulator and an agent each step.
+//!
+//! The episode loop (in `nlslam-eval`) is: the simulator produces an [`Observation`], the
+//! agent answers with an [`Action`], the simulator applies it, until the agent says
+//! [`Action::Stop`] or the step limit is reached.
+
+use serde::{Deserialize, Serialize};
+
+/// VLN-CE discrete actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    /// Move forward (default 0.25 m).
+    Forward,
+    /// Turn left in place (default 15°).
+    TurnLeft,
+    /// Turn right in place (default 15°).
+    TurnRight,
+    /// End the episode.
+    Stop,
+}
+
+/// The relative motion the robot reports since the previous step, in the frame of the
+/// previous (reported) pose: `T_prev_curr`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Odometry {
+    /// Forward displacement, metres.
+    pub dx_m: f64,
+    /// Leftward displacement, metres.
+    pub dy_m: f64,
+    /// Heading change, radians (counter-clockwise positive).
+    pub dtheta_rad: f64,
+}
+
+/// One landmark detection, in the robot frame at the time of the observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// Category label the detector reports (may be a look-alike of the truth).
+    pub label: String,
+    /// Attributes the detector reports (some may be dropped).
+    pub attributes: Vec<String>,
+    /// Measured range to the object's centre, metres.
+    pub range_m: f64,
+    /// Measured bearing, radians, counter-clockwise from the robot's forward axis.
+    pub bearing_rad: f64,
+    /// The true object id; `None` for false positives. **For oracle modes and diagnostics
+    /// only**: a non-oracle agent never reads it.
+    pub truth: Option<u32>,
+}
+
+/// Everything the agent receives at one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// Step index (0 before the first action).
+    pub step: usize,
+    /// Reported motion since the previous step (zero at step 0).
+    pub odometry: Odometry,
+    /// Landmark detections at the current pose.
+    pub detections: Vec<Detection>,
+    /// Whether the last action was blocked by an obstacle (bump sensor).
+    pub collided: bool,
+}
+
+/// An agent that follows an instruction: one decision per observation.
+pub trait Agent {
+    /// Decide the next action from the latest observation.
+    fn act(&mut self, observation: &Observation) -> Action;
+}

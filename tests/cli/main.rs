@@ -1,0 +1,10 @@
+//! End-to-end tests of the `nlslam` binary: each runs the real executable in a temp dir.
+
+mod common;
+mod eval;
+mod generate;
+mod parse;
+mod run;
+mod sim;
+mod solve;
+mod world;
