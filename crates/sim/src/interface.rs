@@ -59,6 +59,9 @@ pub struct Observation {
     pub detections: Vec<Detection>,
     /// Whether the last action was blocked by an obstacle (bump sensor).
     pub collided: bool,
+    /// The true pose `[x_m, y_m, theta_rad]` in the world frame after the last action. **For oracle
+    /// modes only** (oracle navigator, oracle baseline): a non-oracle agent never reads it.
+    pub true_pose: [f64; 3],
 }
 
 /// An agent that follows an instruction: one decision per observation.
