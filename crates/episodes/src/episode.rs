@@ -27,4 +27,14 @@ pub struct Episode {
     /// Properties used to slice results (e.g. `"multi_instance"`, `"lookalike"`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tags: Vec<String>,
+    /// Where the generator placed each gold waypoint, in the world frame `[x_m, y_m, theta_rad]`
+    /// (same order and length as `gold.waypoints`; empty for hand-written episodes). For
+    /// oracle modes, debugging and pictures; an agent must not read it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gold_waypoint_poses: Vec<[f64; 3]>,
+    /// The world object each gold landmark refers to (same order and length as
+    /// `gold.landmarks`; empty for hand-written episodes). For data-association studies; an agent
+    /// must not read it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gold_landmark_objects: Vec<u32>,
 }
