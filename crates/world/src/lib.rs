@@ -1,1 +1,11 @@
-//! placeholder
+//! 2D worlds for nlslam: the `nlslam-world/1` format, the object vocabulary, collision and ray
+//! casting, occupancy grids and geodesic distance fields, a seeded world generator, a ROS
+//! `map_server` importer and an SVG renderer.
+//!
+//! Frames and units: every coordinate is in the world frame, metres; angles are radians,
+//! counter-clockwise from the world x axis.
+#![warn(missing_docs)]
+
+pub mod vocabulary;
+
+pub use vocabulary::{AttributeKind, Category, Mount, Vocabulary, VocabularyError};
