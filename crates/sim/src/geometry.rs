@@ -1,0 +1,177 @@
+//! What the simulator needs to know about the world's geometry, as a trait, so that the robot
+//! and the detector run on the world crate's parry2d scene in production and on a tiny
+//! hand-built [`BoxScene`] in unit tests and benchmarks.
+
+/// Collision and line-of-sight queries in the world frame (metres).
+pub trait Geometry {
+    /// Whether a disc of radius `radius_m` centred at `centre` overlaps an obstacle (a wall or a
+    /// blocking object).
+    fn disc_collides(&self, centre: [f64; 2], radius_m: f64) -> bool;
+
+    /// Whether the segment from `from` to the centre `target` of object `object_id` crosses no
+    /// wall and no blocking object other than `object_id` itself.
+    fn line_of_sight(&self, from: [f64; 2], object_id: u32, target: [f64; 2]) -> bool;
+
+    /// Outward unit normal of the obstacle surface nearest to a disc at `centre` that touches
+    /// (or nearly touches) it, if one is found within `probe_m`.
+    ///
+    /// The default probes 32 directions at distances `probe_m·{1, 2, 4}`: the normal points
+    /// away from the mean of the directions in which a small move collides. Implementations
+    /// with exact contact queries may override it.
+    fn contact_normal(&self, centre: [f64; 2], radius_m: f64, probe_m: f64) -> Option<[f64; 2]> {
+        const DIRECTIONS: usize = 32;
+        const PROBE_SCALES: [f64; 3] = [1.0, 2.0, 4.0];
+        for scale in PROBE_SCALES {
+            let d = probe_m * scale;
+            let (mut sx, mut sy) = (0.0, 0.0);
+            let mut any = false;
+            for k in 0..DIRECTIONS {
+                let a = std::f64::consts::TAU * k as f64 / DIRECTIONS as f64;
+                let (s, c) = a.sin_cos();
+                if self.disc_collides([centre[0] + d * c, centre[1] + d * s], radius_m) {
+                    sx += c;
+                    sy += s;
+                    any = true;
+                }
+            }
+            let n = (sx * sx + sy * sy).sqrt();
+            if any && n > 1e-9 {
+                return Some([-sx / n, -sy / n]);
+            }
+        }
+        None
+    }
+}
+
+/// An axis-aligned box, `min` and `max` corners in the world frame, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// Lower-left corner.
+    pub min: [f64; 2],
+    /// Upper-right corner.
+    pub max: [f64; 2],
+}
+
+impl Aabb {
+    /// The box centred at `centre` with full extents `size` (`[width, depth]`).
+    pub fn centred(centre: [f64; 2], size: [f64; 2]) -> Self {
+        Aabb {
+            min: [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0],
+            max: [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0],
+        }
+    }
+
+    /// Whether a disc overlaps the box (touching counts).
+    pub fn overlaps_disc(&self, c: [f64; 2], r: f64) -> bool {
+        let qx = c[0].clamp(self.min[0], self.max[0]);
+        let qy = c[1].clamp(self.min[1], self.max[1]);
+        let (dx, dy) = (c[0] - qx, c[1] - qy);
+        dx * dx + dy * dy <= r * r
+    }
+
+    /// Whether the segment `a → b` meets the box (slab method).
+    pub fn meets_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for k in 0..2 {
+            let d = b[k] - a[k];
+            if d.abs() < 1e-15 {
+                if a[k] < self.min[k] || a[k] > self.max[k] {
+                    return false;
+                }
+            } else {
+                let (mut ta, mut tb) = ((self.min[k] - a[k]) / d, (self.max[k] - a[k]) / d);
+                if ta > tb {
+                    std::mem::swap(&mut ta, &mut tb);
+                }
+                t0 = t0.max(ta);
+                t1 = t1.min(tb);
+                if t0 > t1 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// A hand-built world of axis-aligned walls and box objects, for tests and benchmarks.
+#[derive(Debug, Clone, Default)]
+pub struct BoxScene {
+    /// Walls and other anonymous obstacles.
+    pub walls: Vec<Aabb>,
+    /// Objects: `(id, footprint, blocking)`.
+    pub objects: Vec<(u32, Aabb, bool)>,
+}
+
+impl BoxScene {
+    /// A closed rectangular room `[0, w] × [0, h]` with walls of thickness `t` outside it.
+    pub fn room(w: f64, h: f64, t: f64) -> Self {
+        BoxScene {
+            walls: vec![
+                Aabb {
+                    min: [-t, -t],
+                    max: [w + t, 0.0],
+                },
+                Aabb {
+                    min: [-t, h],
+                    max: [w + t, h + t],
+                },
+                Aabb {
+                    min: [-t, 0.0],
+                    max: [0.0, h],
+                },
+                Aabb {
+                    min: [w, 0.0],
+                    max: [w + t, h],
+                },
+            ],
+            objects: Vec::new(),
+        }
+    }
+}
+
+impl Geometry for BoxScene {
+    fn disc_collides(&self, centre: [f64; 2], radius_m: f64) -> bool {
+        self.walls.iter().any(|w| w.overlaps_disc(centre, radius_m))
+            || self
+                .objects
+                .iter()
+                .any(|(_, b, blocking)| *blocking && b.overlaps_disc(centre, radius_m))
+    }
+
+    fn line_of_sight(&self, from: [f64; 2], object_id: u32, target: [f64; 2]) -> bool {
+        !self.walls.iter().any(|w| w.meets_segment(from, target))
+            && !self.objects.iter().any(|(id, b, blocking)| {
+                *blocking && *id != object_id && b.meets_segment(from, target)
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_queries() {
+        let b = Aabb::centred([1.0, 1.0], [1.0, 0.5]);
+        assert!(b.overlaps_disc([1.0, 1.4], 0.2));
+        assert!(!b.overlaps_disc([1.0, 1.5], 0.2));
+        assert!(b.meets_segment([0.0, 1.0], [2.0, 1.0]));
+        assert!(!b.meets_segment([0.0, 2.0], [2.0, 2.0]));
+        assert!(b.meets_segment([1.0, 0.0], [1.0, 2.0]));
+        assert!(!b.meets_segment([0.0, 0.0], [0.4, 0.4]));
+    }
+
+    #[test]
+    fn probed_normal_of_a_wall() {
+        let s = BoxScene::room(4.0, 4.0, 0.1);
+        // Touching the right wall (x = 4) from the inside.
+        let n = s.contact_normal([4.0 - 0.181, 2.0], 0.18, 0.005).unwrap();
+        assert!((n[0] + 1.0).abs() < 1e-6 && n[1].abs() < 1e-6, "{n:?}");
+        // In the middle: no contact.
+        assert!(s.contact_normal([2.0, 2.0], 0.18, 0.005).is_none());
+        // In the lower-left corner the normal points diagonally inwards.
+        let n = s.contact_normal([0.181, 0.181], 0.18, 0.005).unwrap();
+        assert!(n[0] > 0.5 && n[1] > 0.5, "{n:?}");
+    }
+}

@@ -1,0 +1,156 @@
+//! The simulator: one robot in one world, stepping through VLN-CE actions.
+//!
+//! Three independent random streams, keyed by (run seed, episode id, purpose):
+//! [`Purpose::Actuation`] for the body, [`Purpose::Odometry`] for the reported motion and
+//! [`Purpose::Detector`] for the landmark detector. Each consumes a fixed number of draws per
+//! step that does not depend on the other two, so changing the detector configuration never
+//! changes the trajectory or the odometry.
+
+use crate::config::SimConfig;
+use crate::detector::{Detector, Landmark};
+use crate::error::SimError;
+use crate::geometry::Geometry;
+use crate::interface::{Action, Detection, Observation, Odometry};
+use crate::kinematics::Pose2;
+use crate::odometry::OdometryModel;
+use crate::robot::Robot;
+use nalgebra::Isometry2;
+use nlslam_seed::{Purpose, Rng, Stream};
+use nlslam_world::Vocabulary;
+
+/// A running simulation over a borrowed geometry `G`.
+pub struct Simulator<'g, G: Geometry + ?Sized> {
+    geometry: &'g G,
+    robot: Robot,
+    odometry: OdometryModel,
+    detector: Detector,
+    pose: Pose2,
+    trajectory: Vec<Pose2>,
+    steps: usize,
+    last_odometry: Odometry,
+    last_collided: bool,
+    actuation_rng: Rng,
+    odometry_rng: Rng,
+    detector_rng: Rng,
+}
+
+impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
+    /// A simulation of `landmarks` in `geometry`, starting at `start` (`T_world_robot`).
+    ///
+    /// Errors: an invalid configuration ([`SimError::Config`]), a non-finite start pose or one
+    /// that puts the robot disc inside an obstacle ([`SimError::StartPose`]).
+    pub fn from_parts(
+        geometry: &'g G,
+        landmarks: Vec<Landmark>,
+        vocabulary: &Vocabulary,
+        start: Isometry2<f64>,
+        config: &SimConfig,
+        run_seed: u64,
+        episode_id: &str,
+    ) -> Result<Self, SimError> {
+        config.validate()?;
+        let t = start.translation.vector;
+        let (re, im) = (start.rotation.re, start.rotation.im);
+        for (field, ok) in [
+            ("start.x", t.x.is_finite()),
+            ("start.y", t.y.is_finite()),
+            ("start.theta", re.is_finite() && im.is_finite()),
+        ] {
+            if !ok {
+                return Err(SimError::StartPose {
+                    field: field.into(),
+                    problem: "not a finite number".into(),
+                });
+            }
+        }
+        let pose = Pose2::from_isometry(&start);
+        if geometry.disc_collides(pose.position(), config.robot.radius_m) {
+            return Err(SimError::StartPose {
+                field: "start".into(),
+                problem: format!(
+                    "({:.3}, {:.3}) puts the robot disc (radius {} m) inside an obstacle",
+                    pose.x_m, pose.y_m, config.robot.radius_m
+                ),
+            });
+        }
+        Ok(Simulator {
+            geometry,
+            robot: Robot::new(&config.robot),
+            odometry: OdometryModel::new(&config.odometry),
+            detector: Detector::new(&config.detector, vocabulary, landmarks),
+            pose,
+            trajectory: vec![pose],
+            steps: 0,
+            last_odometry: Odometry::default(),
+            last_collided: false,
+            actuation_rng: Stream::new(run_seed, episode_id, Purpose::Actuation),
+            odometry_rng: Stream::new(run_seed, episode_id, Purpose::Odometry),
+            detector_rng: Stream::new(run_seed, episode_id, Purpose::Detector),
+        })
+    }
+
+    /// The observation at the current pose: the odometry and bump flag of the last step (zero
+    /// and false before the first) and a fresh draw of the detector. Call it once at step 0;
+    /// [`Simulator::step`] returns the later ones.
+    pub fn observe(&mut self) -> Observation {
+        let detections = self.detect();
+        Observation {
+            step: self.steps,
+            odometry: self.last_odometry,
+            detections,
+            collided: self.last_collided,
+            true_pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
+        }
+    }
+
+    /// Apply `action` (with actuation noise and collision handling), then observe. `stop`
+    /// counts as a step that leaves the robot where it is.
+    pub fn step(&mut self, action: Action) -> Observation {
+        let motion = self
+            .robot
+            .execute(self.geometry, self.pose, action, &mut self.actuation_rng);
+        let truth = self.pose.between(&motion.pose);
+        self.last_odometry = self.odometry.measure(&truth, &mut self.odometry_rng);
+        self.last_collided = motion.collided;
+        self.pose = motion.pose;
+        self.trajectory.push(motion.pose);
+        self.steps += 1;
+        self.observe()
+    }
+
+    /// One detector draw at the current pose (what [`Simulator::observe`] reports).
+    pub fn detect(&mut self) -> Vec<Detection> {
+        self.detector
+            .detect(self.geometry, &self.pose, &mut self.detector_rng)
+    }
+
+    /// The true pose `T_world_robot`.
+    pub fn true_pose(&self) -> Isometry2<f64> {
+        self.pose.to_isometry()
+    }
+
+    /// The true pose as `(x_m, y_m, theta_rad)`.
+    pub fn true_pose2(&self) -> Pose2 {
+        self.pose
+    }
+
+    /// Number of actions applied so far.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// True poses: the start, then the pose after each step (`steps() + 1` entries).
+    pub fn trajectory(&self) -> &[Pose2] {
+        &self.trajectory
+    }
+
+    /// The landmarks the detector knows.
+    pub fn landmarks(&self) -> &[Landmark] {
+        self.detector.landmarks()
+    }
+
+    /// The geometry the robot moves in.
+    pub fn geometry(&self) -> &G {
+        self.geometry
+    }
+}
