@@ -1,6 +1,29 @@
-//! Episodes and the instruction generator.
+//! Episodes and the instruction generator (our OC-VLN).
+//!
+//! - [`Episode`]: one object-centric instruction-following episode (a line of
+//!   `instructions/*.jsonl`); [`read_jsonl`] / [`write_jsonl`] (atomic) and validation
+//!   ([`check_episode`], [`validate_in_world`]).
+//! - [`generate_episode`] / [`generate_set`]: routes in a world ([`NavWorld`]) turned into English
+//!   instructions and gold language-inferred graphs, configured by [`GeneratorConfig`].
+//! - [`DatasetStats`]: the paper's Table I statistics.
+//!
+//! Frames and units: world frame, metres, radians (CCW from +x).
 #![warn(missing_docs)]
 
 pub mod episode;
+pub mod generator;
+pub mod io;
+pub mod manoeuvre;
+pub mod nav;
+pub mod reference;
+pub mod render;
+pub mod route;
+pub mod stats;
 
 pub use episode::Episode;
+pub use generator::{GenerateError, GeneratorConfig, generate_episode, generate_set};
+pub use io::{EpisodeError, check_episode, read_jsonl, validate_in_world, write_jsonl};
+pub use nav::{DistanceField, NavWorld, ObjectInfo};
+pub use reference::ReferenceConfig;
+pub use route::ActionSpace;
+pub use stats::DatasetStats;

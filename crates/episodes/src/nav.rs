@@ -1,0 +1,51 @@
+//! What the generator and the validator need from a world: its objects, navigability,
+//! line of sight and geodesic distance fields.
+//!
+//! [`NavWorld`] is implemented for the world crate's worlds by [`crate::WorldMap`]; tests may
+//! implement it for small synthetic worlds.
+
+use crate::route::Point;
+
+/// An object of a world, as the generator sees it (world frame, metres, radians).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectInfo {
+    /// Object id, unique within the world.
+    pub id: u32,
+    /// Vocabulary category (`"coffee table"`).
+    pub category: String,
+    /// Attribute words (`["blue", "wooden"]`).
+    pub attributes: Vec<String>,
+    /// Centre of the footprint, world frame, metres.
+    pub position: Point,
+    /// Orientation of the footprint's x axis, radians.
+    pub yaw_rad: f64,
+    /// Footprint `[width, depth]`, metres (width along the object's x axis).
+    pub size_m: [f64; 2],
+}
+
+/// A geodesic distance field from one source point over the navigable space.
+pub trait DistanceField {
+    /// Geodesic distance from `p` to the source, metres (`None` when unreachable or outside).
+    fn distance_m(&self, p: Point) -> Option<f64>;
+    /// A shortest path from `p` to the source (first point near `p`, last near the source).
+    fn path_to_source(&self, p: Point) -> Option<Vec<Point>>;
+}
+
+/// A world the generator can make routes in.
+pub trait NavWorld {
+    /// The world's name (its file name, for episodes).
+    fn name(&self) -> &str;
+    /// Axis-aligned bounds of the navigable area, `(min, max)`, metres.
+    fn bounds(&self) -> (Point, Point);
+    /// Resolution at which navigability is checked along segments, metres.
+    fn resolution_m(&self) -> f64;
+    /// The world's objects, in a stable order.
+    fn objects(&self) -> &[ObjectInfo];
+    /// Whether a robot centred at `p` is collision free (robot radius included).
+    fn is_navigable(&self, p: Point) -> bool;
+    /// Whether object `object_id` is in line of sight from `from` (not blocked by walls or other
+    /// blocking objects).
+    fn visible(&self, from: Point, object_id: u32) -> bool;
+    /// The geodesic distance field from `source` (`None` if `source` is not navigable).
+    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceField + '_>>;
+}
