@@ -1,0 +1,711 @@
+//! The navigator: from a pose (estimated, or true for the oracle) and a target point to one
+//! VLN-CE discrete action. Our analog of the paper's PointNav policy.
+//!
+//! It plans on a [`NavGrid`] (the world's occupancy grid inflated by the robot radius, possibly
+//! coarsened to [`NavigatorConfig::planning_resolution_m`]): a [`DistanceField`] (8-connected
+//! Dijkstra, geodesic metres to the target cell, no corner cutting) is computed once per target
+//! cell and cached (a few fields, least recently used evicted), so a step costs a walk of a few
+//! cells down the field, not a new search. The controller then turns toward the first path point
+//! at least [`NavigatorConfig::lookahead_m`] away when the heading error exceeds half a turn step,
+//! and goes forward otherwise. After a collision it turns toward the path for
+//! [`NavigatorConfig::collision_recovery_turns`] steps before going forward again.
+//!
+//! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
+
+use nlslam_sim::Action;
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::sync::Arc;
+
+/// Errors building a navigation grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NavError {
+    /// Width × height does not match the cell count, or the grid is empty.
+    #[error("navigation grid: {width}×{height} cells but {cells} values")]
+    Shape {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+        /// Values given.
+        cells: usize,
+    },
+    /// Resolution or origin is not finite and positive.
+    #[error("navigation grid: bad {field} ({value})")]
+    BadGeometry {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+/// A navigable-cell grid: row-major, row 0 at `origin_m.y`, cell `(i, j)` covers
+/// `[origin + (i, j)·res, origin + (i+1, j+1)·res)` in the world frame (metres).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavGrid {
+    origin_m: [f64; 2],
+    resolution_m: f64,
+    width: usize,
+    height: usize,
+    navigable: Vec<bool>,
+}
+
+/// A cell index `(column, row)`.
+pub type Cell = (usize, usize);
+
+impl NavGrid {
+    /// A grid from its geometry and row-major navigability (`navigable[row * width + col]`).
+    pub fn new(
+        origin_m: [f64; 2],
+        resolution_m: f64,
+        width: usize,
+        height: usize,
+        navigable: Vec<bool>,
+    ) -> Result<NavGrid, NavError> {
+        if width == 0 || height == 0 || navigable.len() != width * height {
+            return Err(NavError::Shape {
+                width,
+                height,
+                cells: navigable.len(),
+            });
+        }
+        if !(resolution_m.is_finite() && resolution_m > 0.0) {
+            return Err(NavError::BadGeometry {
+                field: "resolution_m",
+                value: resolution_m,
+            });
+        }
+        for (field, v) in [("origin_m.x", origin_m[0]), ("origin_m.y", origin_m[1])] {
+            if !v.is_finite() {
+                return Err(NavError::BadGeometry { field, value: v });
+            }
+        }
+        Ok(NavGrid {
+            origin_m,
+            resolution_m,
+            width,
+            height,
+            navigable,
+        })
+    }
+    /// Cell size (m).
+    pub fn resolution_m(&self) -> f64 {
+        self.resolution_m
+    }
+    /// Columns and rows.
+    pub fn dims(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    /// World-frame origin of cell (0, 0)'s corner (m).
+    pub fn origin_m(&self) -> [f64; 2] {
+        self.origin_m
+    }
+    fn idx(&self, c: Cell) -> usize {
+        c.1 * self.width + c.0
+    }
+    /// Whether a cell is navigable (false outside the grid).
+    pub fn is_navigable(&self, c: Cell) -> bool {
+        c.0 < self.width && c.1 < self.height && self.navigable[self.idx(c)]
+    }
+    /// The cell holding a world point, if inside the grid.
+    pub fn cell_of(&self, p: [f64; 2]) -> Option<Cell> {
+        let i = ((p[0] - self.origin_m[0]) / self.resolution_m).floor();
+        let j = ((p[1] - self.origin_m[1]) / self.resolution_m).floor();
+        if i.is_finite() && j.is_finite() && i >= 0.0 && j >= 0.0 {
+            let (i, j) = (i as usize, j as usize);
+            if i < self.width && j < self.height {
+                return Some((i, j));
+            }
+        }
+        None
+    }
+    /// The centre of a cell in the world frame (m).
+    pub fn center(&self, c: Cell) -> [f64; 2] {
+        [
+            self.origin_m[0] + (c.0 as f64 + 0.5) * self.resolution_m,
+            self.origin_m[1] + (c.1 as f64 + 0.5) * self.resolution_m,
+        ]
+    }
+    /// Whether a world point lies in a navigable cell.
+    pub fn is_navigable_point(&self, p: [f64; 2]) -> bool {
+        self.cell_of(p).is_some_and(|c| self.is_navigable(c))
+    }
+    /// The navigable cell whose centre is nearest to `p` (Euclidean), searched in growing square
+    /// rings up to `max_radius_m`; `None` when there is none. Points outside the grid are
+    /// clamped to its border first. Ties go to the lowest (row, column).
+    pub fn nearest_navigable(&self, p: [f64; 2], max_radius_m: f64) -> Option<Cell> {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return None;
+        }
+        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64 - 1.0) as usize;
+        let ci = clamp(
+            ((p[0] - self.origin_m[0]) / self.resolution_m).floor(),
+            self.width,
+        );
+        let cj = clamp(
+            ((p[1] - self.origin_m[1]) / self.resolution_m).floor(),
+            self.height,
+        );
+        let max_r = (max_radius_m / self.resolution_m).ceil().max(0.0) as usize + 1;
+        let max_r = max_r.min(self.width.max(self.height));
+        let mut best: Option<(f64, Cell)> = None;
+        for r in 0..=max_r {
+            // Once a hit is found, a ring r is only worth scanning while r·res can beat it.
+            if let Some((d, _)) = best {
+                if (r as f64 - 1.0) * self.resolution_m > d {
+                    break;
+                }
+            }
+            let (i0, i1) = (ci.saturating_sub(r), (ci + r).min(self.width - 1));
+            let (j0, j1) = (cj.saturating_sub(r), (cj + r).min(self.height - 1));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    let on_ring = i.abs_diff(ci) == r || j.abs_diff(cj) == r;
+                    if !on_ring || !self.is_navigable((i, j)) {
+                        continue;
+                    }
+                    let c = self.center((i, j));
+                    let d = ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt();
+                    if best.is_none_or(|(bd, bc)| d < bd || (d == bd && (j, i) < (bc.1, bc.0))) {
+                        best = Some((d, (i, j)));
+                    }
+                }
+            }
+        }
+        best.filter(|(d, _)| *d <= max_radius_m + self.resolution_m)
+            .map(|(_, c)| c)
+    }
+    /// A coarser grid with cells `factor` times larger: a coarse cell is navigable when every
+    /// fine cell it covers is (conservative: no path squeezes through a gap the fine grid lacks).
+    pub fn coarsen(&self, factor: usize) -> NavGrid {
+        if factor <= 1 {
+            return self.clone();
+        }
+        let w = self.width.div_ceil(factor);
+        let h = self.height.div_ceil(factor);
+        let mut nav = vec![true; w * h];
+        for j in 0..self.height {
+            for i in 0..self.width {
+                if !self.navigable[j * self.width + i] {
+                    nav[(j / factor) * w + i / factor] = false;
+                }
+            }
+        }
+        NavGrid {
+            origin_m: self.origin_m,
+            resolution_m: self.resolution_m * factor as f64,
+            width: w,
+            height: h,
+            navigable: nav,
+        }
+    }
+}
+
+/// Geodesic distance (m) from every cell to one target cell, over navigable cells.
+#[derive(Debug, Clone)]
+pub struct DistanceField {
+    target: Cell,
+    width: usize,
+    dist_m: Vec<f64>,
+}
+
+#[derive(PartialEq)]
+struct Entry(f64, usize);
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        // Min-heap on distance, ties by index for determinism.
+        o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
+    }
+}
+
+const NEIGHBOURS: [(isize, isize); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
+impl DistanceField {
+    /// Dijkstra from `target` over the navigable cells of `grid` (8-connected; a diagonal move
+    /// needs both side cells navigable). Unreachable cells hold `f64::INFINITY`.
+    pub fn compute(grid: &NavGrid, target: Cell) -> DistanceField {
+        let (w, h) = (grid.width, grid.height);
+        let mut dist = vec![f64::INFINITY; w * h];
+        if !grid.is_navigable(target) {
+            return DistanceField {
+                target,
+                width: w,
+                dist_m: dist,
+            };
+        }
+        let res = grid.resolution_m;
+        let diag = res * std::f64::consts::SQRT_2;
+        let mut heap = BinaryHeap::new();
+        let t = grid.idx(target);
+        dist[t] = 0.0;
+        heap.push(Entry(0.0, t));
+        while let Some(Entry(d, u)) = heap.pop() {
+            if d > dist[u] {
+                continue;
+            }
+            let (ui, uj) = ((u % w) as isize, (u / w) as isize);
+            for (di, dj) in NEIGHBOURS {
+                let (vi, vj) = (ui + di, uj + dj);
+                if vi < 0 || vj < 0 || vi >= w as isize || vj >= h as isize {
+                    continue;
+                }
+                let v = vj as usize * w + vi as usize;
+                if !grid.navigable[v] {
+                    continue;
+                }
+                let step = if di != 0 && dj != 0 {
+                    let a = uj as usize * w + vi as usize;
+                    let b = vj as usize * w + ui as usize;
+                    if !grid.navigable[a] || !grid.navigable[b] {
+                        continue;
+                    }
+                    diag
+                } else {
+                    res
+                };
+                let nd = d + step;
+                if nd < dist[v] {
+                    dist[v] = nd;
+                    heap.push(Entry(nd, v));
+                }
+            }
+        }
+        DistanceField {
+            target,
+            width: w,
+            dist_m: dist,
+        }
+    }
+    /// The target cell.
+    pub fn target(&self) -> Cell {
+        self.target
+    }
+    /// Geodesic distance (m) from a cell to the target (`INFINITY` if unreachable).
+    pub fn distance_m(&self, c: Cell) -> f64 {
+        self.dist_m
+            .get(c.1 * self.width + c.0)
+            .copied()
+            .unwrap_or(f64::INFINITY)
+    }
+    /// The neighbour of `c` with the smallest distance, if it is smaller than `c`'s own.
+    pub fn descend(&self, c: Cell) -> Option<Cell> {
+        let h = self.dist_m.len() / self.width;
+        let mut best = (self.distance_m(c), None);
+        for (di, dj) in NEIGHBOURS {
+            let (vi, vj) = (c.0 as isize + di, c.1 as isize + dj);
+            if vi < 0 || vj < 0 || vi >= self.width as isize || vj >= h as isize {
+                continue;
+            }
+            let v = (vi as usize, vj as usize);
+            let d = self.distance_m(v);
+            if d < best.0 {
+                best = (d, Some(v));
+            }
+        }
+        best.1
+    }
+    /// The shortest path from `c` to the target as cells (`c` first, the target last); empty
+    /// when unreachable.
+    pub fn path_from(&self, c: Cell) -> Vec<Cell> {
+        if !self.distance_m(c).is_finite() {
+            return Vec::new();
+        }
+        let mut path = vec![c];
+        let mut cur = c;
+        while let Some(n) = self.descend(cur) {
+            path.push(n);
+            cur = n;
+        }
+        path
+    }
+}
+
+/// Navigator parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavigatorConfig {
+    /// Look-ahead distance along the path (m): the controller steers toward the first path point
+    /// at least this far from the robot. Default 0.5 m (two forward steps).
+    pub lookahead_m: f64,
+    /// The simulator's turn step (degrees); the controller turns when the heading error exceeds
+    /// half of it. Must match `sim`'s turn angle. Default 15°.
+    pub turn_step_deg: f64,
+    /// Distance to the target (m, Euclidean from the pose used) under which the navigator
+    /// reports [`NavDecision::Arrived`]. Default 0.25 m (one forward step).
+    pub arrive_m: f64,
+    /// Cell size of the planning grid (m). The world's navigable grid is coarsened by the
+    /// nearest integer factor (conservatively). Default 0.1 m. The oracle navigator always plans
+    /// at the world grid's own resolution.
+    pub planning_resolution_m: f64,
+    /// How many distance fields (one per target cell) to keep. Default 4.
+    pub cached_fields: usize,
+    /// Turns toward the path after a collision before the next forward move. Default 2.
+    pub collision_recovery_turns: usize,
+    /// How far (m) to look for a navigable cell when the robot or the target lies in an obstacle
+    /// cell. Default 3 m.
+    pub snap_radius_m: f64,
+}
+
+impl Default for NavigatorConfig {
+    fn default() -> Self {
+        NavigatorConfig {
+            lookahead_m: 0.5,
+            turn_step_deg: 15.0,
+            arrive_m: 0.25,
+            planning_resolution_m: 0.1,
+            cached_fields: 4,
+            collision_recovery_turns: 2,
+            snap_radius_m: 3.0,
+        }
+    }
+}
+
+/// What the navigator decided.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NavDecision {
+    /// Take this action (never `Stop`: stopping is the agent's decision).
+    Act(Action),
+    /// Within [`NavigatorConfig::arrive_m`] of the target.
+    Arrived,
+    /// No navigable path from the pose to the target.
+    Unreachable,
+}
+
+/// The geodesic planner + discrete-action controller (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    grid: Arc<NavGrid>,
+    config: NavigatorConfig,
+    /// Most recently used last.
+    cache: Vec<Arc<DistanceField>>,
+    recovery_left: usize,
+    fields_computed: usize,
+}
+
+impl Navigator {
+    /// A planner navigator on `world_grid` coarsened to `config.planning_resolution_m`.
+    pub fn planner(world_grid: &NavGrid, config: NavigatorConfig) -> Navigator {
+        let factor = (config.planning_resolution_m / world_grid.resolution_m())
+            .round()
+            .max(1.0) as usize;
+        Navigator::on_grid(Arc::new(world_grid.coarsen(factor)), config)
+    }
+    /// The oracle navigator's planner: the world grid at full resolution (exact shortest paths);
+    /// feed it the true pose.
+    pub fn oracle(world_grid: &NavGrid, config: NavigatorConfig) -> Navigator {
+        Navigator::on_grid(Arc::new(world_grid.clone()), config)
+    }
+    /// A navigator on a grid used as is.
+    pub fn on_grid(grid: Arc<NavGrid>, config: NavigatorConfig) -> Navigator {
+        Navigator {
+            grid,
+            config,
+            cache: Vec::new(),
+            recovery_left: 0,
+            fields_computed: 0,
+        }
+    }
+    /// The planning grid.
+    pub fn grid(&self) -> &NavGrid {
+        &self.grid
+    }
+    /// How many distance fields were computed so far (cache misses).
+    pub fn fields_computed(&self) -> usize {
+        self.fields_computed
+    }
+    /// The cached (or new) distance field to the navigable cell nearest `target`; `None` when
+    /// no navigable cell lies within the snap radius.
+    pub fn field_to(&mut self, target: [f64; 2]) -> Option<Arc<DistanceField>> {
+        let cell = match self.grid.cell_of(target) {
+            Some(c) if self.grid.is_navigable(c) => c,
+            _ => self
+                .grid
+                .nearest_navigable(target, self.config.snap_radius_m)?,
+        };
+        if let Some(pos) = self.cache.iter().position(|f| f.target() == cell) {
+            let f = self.cache.remove(pos);
+            self.cache.push(f.clone());
+            return Some(f);
+        }
+        let f = Arc::new(DistanceField::compute(&self.grid, cell));
+        self.fields_computed += 1;
+        if self.cache.len() >= self.config.cached_fields.max(1) {
+            self.cache.remove(0);
+        }
+        self.cache.push(f.clone());
+        Some(f)
+    }
+    /// Geodesic distance (m) from a point to a target on the planning grid (both snapped to
+    /// navigable cells); `INFINITY` when unreachable.
+    pub fn geodesic_m(&mut self, from: [f64; 2], target: [f64; 2]) -> f64 {
+        let Some(field) = self.field_to(target) else {
+            return f64::INFINITY;
+        };
+        match self.start_cell(from) {
+            Some(c) => field.distance_m(c),
+            None => f64::INFINITY,
+        }
+    }
+    fn start_cell(&self, p: [f64; 2]) -> Option<Cell> {
+        match self.grid.cell_of(p) {
+            Some(c) if self.grid.is_navigable(c) => Some(c),
+            _ => self.grid.nearest_navigable(p, self.config.snap_radius_m),
+        }
+    }
+    /// The point the controller steers toward: the first cell centre along the shortest path at
+    /// least `lookahead_m` from `p` (the target cell's centre when the path is shorter).
+    pub fn lookahead_point(&mut self, p: [f64; 2], target: [f64; 2]) -> Option<[f64; 2]> {
+        let field = self.field_to(target)?;
+        let mut cur = self.start_cell(p)?;
+        if !field.distance_m(cur).is_finite() {
+            return None;
+        }
+        let l2 = self.config.lookahead_m.powi(2);
+        loop {
+            let c = self.grid.center(cur);
+            if (c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2) >= l2 {
+                return Some(c);
+            }
+            match field.descend(cur) {
+                Some(n) => cur = n,
+                // At the target cell: steer to the exact target if it is navigable.
+                None => {
+                    return Some(if self.grid.is_navigable_point(target) {
+                        target
+                    } else {
+                        c
+                    });
+                }
+            }
+        }
+    }
+    /// One decision from `pose` (`[x_m, y_m, theta_rad]`, world frame) toward `target`.
+    /// `collided` is the bump sensor of the last action.
+    pub fn step(&mut self, pose: [f64; 3], target: [f64; 2], collided: bool) -> NavDecision {
+        let p = [pose[0], pose[1]];
+        if (target[0] - p[0]).hypot(target[1] - p[1]) <= self.config.arrive_m {
+            self.recovery_left = 0;
+            return NavDecision::Arrived;
+        }
+        if collided {
+            self.recovery_left = self.config.collision_recovery_turns;
+        }
+        let Some(aim) = self.lookahead_point(p, target) else {
+            return NavDecision::Unreachable;
+        };
+        let bearing = (aim[1] - p[1]).atan2(aim[0] - p[0]);
+        let err = wrap(bearing - pose[2]);
+        let half_turn = self.config.turn_step_deg.to_radians() * 0.5;
+        let turn = if err > 0.0 {
+            Action::TurnLeft
+        } else {
+            Action::TurnRight
+        };
+        if self.recovery_left > 0 {
+            self.recovery_left -= 1;
+            // Turn toward the path; if already aligned, turn left (the blocked direction is
+            // ahead, so any turn changes the outcome of the next forward move).
+            return NavDecision::Act(if err.abs() > half_turn {
+                turn
+            } else {
+                Action::TurnLeft
+            });
+        }
+        if err.abs() > half_turn {
+            NavDecision::Act(turn)
+        } else {
+            NavDecision::Act(Action::Forward)
+        }
+    }
+}
+
+/// Wraps an angle (rad) to (−π, π].
+pub(crate) fn wrap(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let mut r = a.rem_euclid(2.0 * PI);
+    if r > PI {
+        r -= 2.0 * PI;
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 4 m × 3 m room at 0.1 m with a wall at x ∈ [2.0, 2.2) from y = 0 to 2.2 m (gap above).
+    fn room() -> NavGrid {
+        let (w, h) = (40, 30);
+        let mut nav = vec![true; w * h];
+        for j in 0..22 {
+            for i in 20..22 {
+                nav[j * w + i] = false;
+            }
+        }
+        NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
+    }
+
+    #[test]
+    fn bad_grids_are_typed_errors() {
+        assert!(matches!(
+            NavGrid::new([0.0, 0.0], 0.1, 3, 3, vec![true; 8]),
+            Err(NavError::Shape { .. })
+        ));
+        assert!(matches!(
+            NavGrid::new([0.0, 0.0], f64::NAN, 1, 1, vec![true]),
+            Err(NavError::BadGeometry { .. })
+        ));
+    }
+
+    #[test]
+    fn distance_goes_around_the_wall() {
+        let g = room();
+        let f = DistanceField::compute(&g, g.cell_of([3.0, 0.5]).unwrap());
+        let d = f.distance_m(g.cell_of([1.0, 0.5]).unwrap());
+        // Straight line is 2 m; around the wall top (y ≈ 2.25) it is ≈ 2·hypot(1.1,1.75) ≈ 4.1.
+        assert!(d > 3.9 && d < 4.8, "{d}");
+        let path = f.path_from(g.cell_of([1.0, 0.5]).unwrap());
+        assert!(path.iter().all(|c| g.is_navigable(*c)));
+        assert_eq!(*path.last().unwrap(), f.target());
+        assert!(path.iter().any(|c| g.center(*c)[1] > 2.2));
+    }
+
+    #[test]
+    fn nearest_navigable_snaps_out_of_the_wall() {
+        let g = room();
+        let c = g.nearest_navigable([2.06, 1.03], 1.0).unwrap();
+        let p = g.center(c);
+        assert!(
+            (p[0] - 1.95).abs() < 1e-9 && (p[1] - 1.05).abs() < 1e-9,
+            "{p:?}"
+        );
+        let all_blocked = NavGrid::new([0.0, 0.0], 0.1, 2, 2, vec![false; 4]).unwrap();
+        assert_eq!(all_blocked.nearest_navigable([0.1, 0.1], 1.0), None);
+    }
+
+    #[test]
+    fn coarsening_is_conservative() {
+        let g = room().coarsen(3);
+        assert_eq!(g.dims(), (14, 10));
+        assert!(!g.is_navigable_point([2.05, 1.0]));
+        assert!(g.is_navigable_point([1.0, 1.0]));
+    }
+
+    #[test]
+    fn controller_turns_then_goes_forward() {
+        let g = room();
+        let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
+        // Facing +x, target straight behind: turn.
+        let d = nav.step([1.0, 1.0, 0.0], [0.2, 1.0], false);
+        assert!(matches!(
+            d,
+            NavDecision::Act(Action::TurnLeft | Action::TurnRight)
+        ));
+        // Facing the target: forward.
+        assert_eq!(
+            nav.step([1.0, 1.0, std::f64::consts::PI], [0.2, 1.0], false),
+            NavDecision::Act(Action::Forward)
+        );
+        // Target 45° left: turn left.
+        assert_eq!(
+            nav.step([1.0, 1.0, 0.0], [1.8, 1.8], false),
+            NavDecision::Act(Action::TurnLeft)
+        );
+        assert_eq!(
+            nav.step([1.0, 1.0, 0.0], [1.1, 1.1], false),
+            NavDecision::Arrived
+        );
+        // One field per target cell, reused.
+        assert_eq!(nav.fields_computed(), 2);
+    }
+
+    /// Closed-loop with exact kinematics: the controller reaches a target behind the wall.
+    #[test]
+    fn closed_loop_reaches_target_behind_wall() {
+        let g = room();
+        for mut nav in [
+            Navigator::oracle(&g, NavigatorConfig::default()),
+            Navigator::planner(
+                &g,
+                NavigatorConfig {
+                    planning_resolution_m: 0.2,
+                    ..Default::default()
+                },
+            ),
+        ] {
+            let mut pose = [1.0, 0.5, 0.0];
+            let target = [3.0, 0.5];
+            let mut steps = 0;
+            loop {
+                match nav.step(pose, target, false) {
+                    NavDecision::Arrived => break,
+                    NavDecision::Unreachable => panic!("unreachable"),
+                    NavDecision::Act(a) => match a {
+                        Action::Forward => {
+                            let n = [
+                                pose[0] + 0.25 * pose[2].cos(),
+                                pose[1] + 0.25 * pose[2].sin(),
+                            ];
+                            assert!(g.is_navigable_point(n), "drove into the wall at {n:?}");
+                            pose = [n[0], n[1], pose[2]];
+                        }
+                        Action::TurnLeft => pose[2] = wrap(pose[2] + 15f64.to_radians()),
+                        Action::TurnRight => pose[2] = wrap(pose[2] - 15f64.to_radians()),
+                        Action::Stop => unreachable!(),
+                    },
+                }
+                steps += 1;
+                assert!(steps < 200, "too many steps");
+            }
+            assert!(nav.fields_computed() == 1);
+        }
+    }
+
+    #[test]
+    fn unreachable_target_is_reported() {
+        // Two rooms split by a full wall.
+        let (w, h) = (20, 10);
+        let mut navv = vec![true; w * h];
+        for j in 0..h {
+            navv[j * w + 10] = false;
+        }
+        let g = NavGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
+        let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
+        assert_eq!(
+            nav.step([0.5, 0.5, 0.0], [1.5, 0.5], false),
+            NavDecision::Unreachable
+        );
+        assert!(nav.geodesic_m([0.5, 0.5], [1.5, 0.5]).is_infinite());
+    }
+
+    #[test]
+    fn collision_triggers_recovery_turns() {
+        let g = room();
+        let cfg = NavigatorConfig::default();
+        let mut nav = Navigator::oracle(&g, cfg.clone());
+        let a = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], true);
+        assert!(matches!(a, NavDecision::Act(Action::TurnLeft)));
+        let b = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], false);
+        assert!(matches!(b, NavDecision::Act(Action::TurnLeft)));
+        let c = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], false);
+        assert_eq!(c, NavDecision::Act(Action::Forward));
+    }
+}
