@@ -1,0 +1,399 @@
+//! `objectnav`: a VLFM-like sequential object search (the paper's first baseline).
+//!
+//! The paper runs VLFM once per object extracted from the instruction. Here, per target object
+//! in instruction order ([`ordered_targets`]):
+//! 1. dead-reckon the pose; remember every detection in the estimated world frame; mark the view
+//!    cone seen and write the best similarity between the target phrase and the detections in
+//!    view into the value map ([`ExplorationMap`]);
+//! 2. if a remembered object matches the target (text similarity ≥ `similarity_threshold`), go
+//!    to it; within `reach_m` move on to the next target, or `stop` after the last one;
+//! 3. otherwise go to the frontier with the best score `value − distance_cost_per_m · d_geo`,
+//!    re-ranked every `replan_every_steps`, with a `switch_margin` bonus for the current one.
+//!
+//! It starts with a scan in place (VLFM's initial spin) and ignores actions and relations. The
+//! value map is target-specific and reset for each target; seen cells and remembered objects
+//! persist (a slightly stronger variant than restarting VLFM per object). When
+//! no frontier is left the target is skipped (or, for the last one, the agent stops).
+
+use crate::common::{
+    BaselineError, DeadReckoning, FreeSpace, NavStep, ObjectMemory, PointNavigator, TextSimilarity,
+    ViewConfig, detection_text,
+};
+use crate::explore::ExplorationMap;
+use nlslam_episodes::Episode;
+use nlslam_language::{InferredGraph, RelationKind};
+use nlslam_sim::{Action, Agent, Observation};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Parameters of the [`ObjectNavAgent`] (keys under `objectnav.` in the run config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObjectNavConfig {
+    /// Minimum text similarity between the target phrase and a detection for a match
+    /// (similarity units, cosine-like). Default 0.8.
+    pub similarity_threshold: f64,
+    /// Distance to the matched object's estimated position at which a target counts as reached,
+    /// metres. Default 1.0 (stricter than VLN-CE's 3 m success radius).
+    pub reach_m: f64,
+    /// Radius around an object's estimate searched for a free cell to navigate to, metres.
+    /// Default 1.5.
+    pub approach_radius_m: f64,
+    /// Penalty per metre of geodesic distance when ranking frontiers (value units per metre).
+    /// Default 0.05.
+    pub distance_cost_per_m: f64,
+    /// Score bonus of the current frontier when re-ranking (hysteresis, value units). Default 0.1.
+    pub switch_margin: f64,
+    /// Frontier groups smaller than this are ignored, cells. Default 3.
+    pub min_frontier_cells: usize,
+    /// Steps between frontier re-rankings. Default 10.
+    pub replan_every_steps: usize,
+    /// Detections of the same text within this distance are one object, metres. Default 1.0.
+    pub merge_radius_m: f64,
+    /// Initial scan in place before exploring, degrees (VLFM spins 360°). Default 360.
+    pub initial_scan_deg: f64,
+    /// Decisions tried within one step before falling back to a turn (guards against loops).
+    /// Default 16.
+    pub max_decisions_per_step: usize,
+    /// The view footprint used to mark cells seen.
+    pub view: ViewConfig,
+}
+
+impl Default for ObjectNavConfig {
+    fn default() -> Self {
+        ObjectNavConfig {
+            similarity_threshold: 0.8,
+            reach_m: 1.0,
+            approach_radius_m: 1.5,
+            distance_cost_per_m: 0.05,
+            switch_margin: 0.1,
+            min_frontier_cells: 3,
+            replan_every_steps: 10,
+            merge_radius_m: 1.0,
+            initial_scan_deg: 360.0,
+            max_decisions_per_step: 16,
+            view: ViewConfig::default(),
+        }
+    }
+}
+
+impl ObjectNavConfig {
+    /// Check every value is in range.
+    pub fn validate(&self) -> Result<(), BaselineError> {
+        let positive = [
+            ("reach_m", self.reach_m),
+            ("approach_radius_m", self.approach_radius_m),
+            ("merge_radius_m", self.merge_radius_m),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(k, format!("must be positive, got {v}")));
+            }
+        }
+        let non_negative = [
+            ("distance_cost_per_m", self.distance_cost_per_m),
+            ("switch_margin", self.switch_margin),
+            ("initial_scan_deg", self.initial_scan_deg),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(k, format!("must be ≥ 0, got {v}")));
+            }
+        }
+        if !self.similarity_threshold.is_finite() {
+            return Err(bad("similarity_threshold", "must be finite".into()));
+        }
+        if self.replan_every_steps == 0 || self.max_decisions_per_step == 0 {
+            return Err(bad(
+                "replan_every_steps",
+                "replan_every_steps and max_decisions_per_step must be ≥ 1".into(),
+            ));
+        }
+        self.view.validate("objectnav.view.")
+    }
+}
+
+fn bad(key: &str, reason: String) -> BaselineError {
+    BaselineError::BadConfig {
+        key: format!("objectnav.{key}"),
+        reason,
+    }
+}
+
+/// The target phrases in instruction order: landmarks sorted by the first waypoint they are
+/// related to (unrelated ones after), and on the final waypoint the `at` landmark last, so the
+/// search ends at the object the robot must stop at. Ties keep the landmark list order.
+pub fn ordered_targets(graph: &InferredGraph) -> Vec<String> {
+    let last_wp = graph.waypoints.len().saturating_sub(1);
+    let mut keyed: Vec<((usize, bool), usize, String)> = graph
+        .landmarks
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let first = graph
+                .relations
+                .iter()
+                .filter(|r| r.landmark == l.id || r.other.as_deref() == Some(l.id.as_str()))
+                .filter_map(|r| {
+                    let w = graph.waypoints.iter().position(|w| *w == r.waypoint)?;
+                    Some((w, w == last_wp && r.relation == RelationKind::At))
+                })
+                .min_by_key(|&(w, at)| (w, !at));
+            (first.unwrap_or((usize::MAX, false)), k, l.phrase.clone())
+        })
+        .collect();
+    keyed.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    keyed.into_iter().map(|(_, _, p)| p).collect()
+}
+
+/// Why the agent stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectNavStop {
+    /// It reached the last target object.
+    ReachedLastTarget,
+    /// It ran out of frontiers without finding the last target.
+    LastTargetNotFound,
+}
+
+/// The VLFM-like baseline agent for one episode.
+pub struct ObjectNavAgent {
+    config: ObjectNavConfig,
+    targets: Vec<String>,
+    current: usize,
+    skipped: usize,
+    dead_reckoning: DeadReckoning,
+    memory: ObjectMemory,
+    banned_objects: Vec<usize>,
+    map: ExplorationMap,
+    navigator: Box<dyn PointNavigator>,
+    similarity: Arc<dyn TextSimilarity>,
+    frontier_goal: Option<[f64; 2]>,
+    visited_frontiers: Vec<[f64; 2]>,
+    steps_since_rank: usize,
+    scanned_rad: f64,
+    scanning: bool,
+    stop: Option<ObjectNavStop>,
+}
+
+impl ObjectNavAgent {
+    /// An agent for `episode`, searching for the landmarks of `graph` (the parsed instruction),
+    /// over the known `space`, moving with `navigator` and matching text with `similarity`.
+    pub fn new(
+        config: ObjectNavConfig,
+        episode: &Episode,
+        graph: &InferredGraph,
+        space: Arc<FreeSpace>,
+        navigator: Box<dyn PointNavigator>,
+        similarity: Arc<dyn TextSimilarity>,
+    ) -> Result<Self, BaselineError> {
+        config.validate()?;
+        let targets = ordered_targets(graph);
+        if targets.is_empty() {
+            return Err(BaselineError::NoLandmarks {
+                episode: episode.id.clone(),
+            });
+        }
+        let s = episode.start;
+        if !s.iter().all(|v| v.is_finite()) || space.cell_of([s[0], s[1]]).is_none() {
+            return Err(BaselineError::BadStart {
+                episode: episode.id.clone(),
+                pose: s,
+            });
+        }
+        Ok(ObjectNavAgent {
+            memory: ObjectMemory::new(config.merge_radius_m),
+            scanning: config.initial_scan_deg > 0.0,
+            config,
+            targets,
+            current: 0,
+            skipped: 0,
+            dead_reckoning: DeadReckoning::new(s),
+            banned_objects: Vec::new(),
+            map: ExplorationMap::new(space),
+            navigator,
+            similarity,
+            frontier_goal: None,
+            visited_frontiers: Vec::new(),
+            steps_since_rank: 0,
+            scanned_rad: 0.0,
+            stop: None,
+        })
+    }
+
+    /// Target phrases, in search order.
+    pub fn targets(&self) -> &[String] {
+        &self.targets
+    }
+    /// Index of the target being searched for.
+    pub fn current_target(&self) -> usize {
+        self.current
+    }
+    /// Targets given up on (no frontier left before they were found).
+    pub fn skipped_targets(&self) -> usize {
+        self.skipped
+    }
+    /// The dead-reckoned pose `[x_m, y_m, theta_rad]`.
+    pub fn estimated_pose(&self) -> [f64; 3] {
+        self.dead_reckoning.pose()
+    }
+    /// Why the agent stopped, once it has.
+    pub fn stop_reason(&self) -> Option<ObjectNavStop> {
+        self.stop
+    }
+    /// The exploration map built so far.
+    pub fn map(&self) -> &ExplorationMap {
+        &self.map
+    }
+    /// The objects detected so far.
+    pub fn memory(&self) -> &ObjectMemory {
+        &self.memory
+    }
+
+    fn matched_target(&self, pose: [f64; 3]) -> Option<usize> {
+        let phrase = &self.targets[self.current];
+        let mut best: Option<(usize, f64, f64)> = None;
+        for (k, o) in self.memory.objects().iter().enumerate() {
+            if self.banned_objects.contains(&k) {
+                continue;
+            }
+            let s = self.similarity.similarity(phrase, &o.text);
+            if !(s >= self.config.similarity_threshold) {
+                continue;
+            }
+            let d = dist(o.position_m, [pose[0], pose[1]]);
+            if best.is_none_or(|(_, bs, bd)| s > bs || (s == bs && d < bd)) {
+                best = Some((k, s, d));
+            }
+        }
+        best.map(|(k, _, _)| k)
+    }
+
+    /// Advance to the next target; `Some(Stop)` after the last one.
+    fn advance(&mut self, reason: ObjectNavStop) -> Option<Action> {
+        self.frontier_goal = None;
+        self.visited_frontiers.clear();
+        if self.current + 1 >= self.targets.len() {
+            self.stop = Some(reason);
+            return Some(Action::Stop);
+        }
+        self.current += 1;
+        self.map.reset_values();
+        None
+    }
+
+    fn rank_frontiers(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+        let near = |a: [f64; 2], b: [f64; 2]| dist(a, b) <= 2.0 * self.map.space().resolution_m();
+        let frontiers: Vec<_> = self
+            .map
+            .frontiers(self.config.min_frontier_cells)
+            .into_iter()
+            .filter(|f| !self.visited_frontiers.iter().any(|&v| near(v, f.goal_m)))
+            .collect();
+        let cells: Vec<_> = frontiers.iter().map(|f| f.cell).collect();
+        let d = self.map.geodesic_distances([pose[0], pose[1]], &cells);
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for (f, d) in frontiers.iter().zip(d) {
+            let Some(d) = d else { continue };
+            let mut score = f.value - self.config.distance_cost_per_m * d;
+            if self.frontier_goal.is_some_and(|g| near(g, f.goal_m)) {
+                score += self.config.switch_margin;
+            }
+            if best.is_none_or(|(bs, _)| score > bs) {
+                best = Some((score, f.goal_m));
+            }
+        }
+        best.map(|(_, g)| g)
+    }
+
+    fn decide(&mut self, pose: [f64; 3]) -> Action {
+        for _ in 0..self.config.max_decisions_per_step {
+            let here = [pose[0], pose[1]];
+            if let Some(k) = self.matched_target(pose) {
+                self.scanning = false;
+                let obj = self.memory.objects()[k].position_m;
+                if dist(obj, here) <= self.config.reach_m {
+                    match self.advance(ObjectNavStop::ReachedLastTarget) {
+                        Some(a) => return a,
+                        None => continue,
+                    }
+                }
+                let goal = self
+                    .map
+                    .space()
+                    .nearest_free(obj, self.config.approach_radius_m)
+                    .unwrap_or(obj);
+                match self.navigator.next_action(pose, goal) {
+                    NavStep::Act(a) if a != Action::Stop => return a,
+                    NavStep::Act(_) | NavStep::Arrived => {
+                        match self.advance(ObjectNavStop::ReachedLastTarget) {
+                            Some(a) => return a,
+                            None => continue,
+                        }
+                    }
+                    NavStep::Unreachable => {
+                        self.banned_objects.push(k);
+                        continue;
+                    }
+                }
+            }
+            if self.scanning {
+                if self.scanned_rad < self.config.initial_scan_deg.to_radians() {
+                    return Action::TurnLeft;
+                }
+                self.scanning = false;
+            }
+            if self.frontier_goal.is_none()
+                || self.steps_since_rank >= self.config.replan_every_steps
+            {
+                self.steps_since_rank = 0;
+                self.frontier_goal = self.rank_frontiers(pose);
+            }
+            let Some(goal) = self.frontier_goal else {
+                self.skipped += 1;
+                match self.advance(ObjectNavStop::LastTargetNotFound) {
+                    Some(a) => return a,
+                    None => continue,
+                }
+            };
+            match self.navigator.next_action(pose, goal) {
+                NavStep::Act(a) if a != Action::Stop => return a,
+                _ => {
+                    // Reached (or cannot reach) this frontier: never pick it again for this target.
+                    self.visited_frontiers.push(goal);
+                    self.frontier_goal = None;
+                }
+            }
+        }
+        // Nothing decided within the budget: look around.
+        Action::TurnLeft
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+impl Agent for ObjectNavAgent {
+    fn act(&mut self, observation: &Observation) -> Action {
+        if self.stop.is_some() {
+            return Action::Stop;
+        }
+        let pose = self.dead_reckoning.update(&observation.odometry);
+        if self.scanning && observation.odometry.dtheta_rad.is_finite() {
+            self.scanned_rad += observation.odometry.dtheta_rad.abs();
+        }
+        self.steps_since_rank += 1;
+        let phrase = &self.targets[self.current];
+        let mut score: f64 = 0.0;
+        for d in &observation.detections {
+            self.memory.add(pose, d);
+            let s = self.similarity.similarity(phrase, &detection_text(d));
+            if s.is_finite() {
+                score = score.max(s.clamp(0.0, 1.0));
+            }
+        }
+        self.map.observe(pose, &self.config.view, score);
+        self.decide(pose)
+    }
+}
