@@ -1,0 +1,213 @@
+//! The simulator loop: determinism, independent streams, start-pose errors, collisions.
+
+use nalgebra::{Isometry2, Vector2};
+use nlslam_sim::{
+    Aabb, Action, BoxScene, DetectorMode, Geometry, Landmark, Observation, SimConfig, SimError,
+    Simulator,
+};
+use nlslam_world::Vocabulary;
+
+fn scene() -> BoxScene {
+    let mut s = BoxScene::room(8.0, 6.0, 0.1);
+    s.walls.push(Aabb {
+        min: [4.0, 0.0],
+        max: [4.1, 4.0],
+    });
+    s.objects
+        .push((3, Aabb::centred([6.0, 2.0], [0.8, 0.8]), true));
+    s
+}
+
+fn landmarks() -> Vec<Landmark> {
+    [
+        (1, "television", [2.0, 4.5]),
+        (2, "chair", [3.0, 1.0]),
+        (3, "cabinet", [6.0, 2.0]),
+        (4, "rug", [6.5, 5.0]),
+    ]
+    .into_iter()
+    .map(|(id, c, p)| Landmark {
+        id,
+        category: c.into(),
+        attributes: vec!["red".into()],
+        position: p,
+    })
+    .collect()
+}
+
+fn start() -> Isometry2<f64> {
+    Isometry2::new(Vector2::new(1.0, 1.0), 0.3)
+}
+
+fn plan() -> Vec<Action> {
+    let mut a = Vec::new();
+    for i in 0..200 {
+        a.push(match i % 9 {
+            0..=4 => Action::Forward,
+            5 | 6 => Action::TurnLeft,
+            7 => Action::TurnRight,
+            _ => Action::Forward,
+        });
+    }
+    a.push(Action::Stop);
+    a
+}
+
+fn run(cfg: &SimConfig, seed: u64, ep: &str) -> (Vec<Observation>, Vec<[f64; 3]>) {
+    let scene = scene();
+    let mut sim = Simulator::from_parts(
+        &scene,
+        landmarks(),
+        Vocabulary::builtin(),
+        start(),
+        cfg,
+        seed,
+        ep,
+    )
+    .unwrap();
+    let mut obs = vec![sim.observe()];
+    for a in plan() {
+        obs.push(sim.step(a));
+        assert!(!scene.disc_collides(sim.true_pose2().position(), cfg.robot.radius_m));
+    }
+    assert_eq!(sim.steps(), plan().len());
+    assert_eq!(sim.trajectory().len(), sim.steps() + 1);
+    let traj = sim
+        .trajectory()
+        .iter()
+        .map(|p| [p.x_m, p.y_m, p.theta_rad])
+        .collect();
+    (obs, traj)
+}
+
+#[test]
+fn same_seed_same_everything() {
+    let cfg = SimConfig::default();
+    let (o1, t1) = run(&cfg, 11, "ep-1");
+    let (o2, t2) = run(&cfg, 11, "ep-1");
+    assert_eq!(o1, o2);
+    assert_eq!(t1, t2);
+    // Bit-identical, not just equal within rounding.
+    assert_eq!(
+        serde_json::to_string(&o1).unwrap(),
+        serde_json::to_string(&o2).unwrap()
+    );
+    let (o3, t3) = run(&cfg, 12, "ep-1");
+    assert_ne!(t1, t3);
+    assert_ne!(o1, o3);
+    let (_, t4) = run(&cfg, 11, "ep-2");
+    assert_ne!(t1, t4);
+    // Something was seen and something collided along the way.
+    assert!(o1.iter().any(|o| !o.detections.is_empty()));
+    assert!(o1.iter().any(|o| o.collided));
+}
+
+#[test]
+fn detector_config_never_changes_the_trajectory_or_odometry() {
+    let base = SimConfig::default();
+    let mut other = base.clone();
+    other.detector.mode = DetectorMode::Oracle;
+    other.detector.fov_deg = 170.0;
+    other.detector.false_positives_per_step = 2.0;
+    let (o1, t1) = run(&base, 5, "ep");
+    let (o2, t2) = run(&other, 5, "ep");
+    assert_eq!(t1, t2);
+    for (a, b) in o1.iter().zip(&o2) {
+        assert_eq!(a.odometry, b.odometry);
+        assert_eq!(a.collided, b.collided);
+    }
+    // Odometry noise does not move the robot either.
+    let mut noisy_odo = base.clone();
+    noisy_odo.odometry.alpha3 = 0.05;
+    let (o3, t3) = run(&noisy_odo, 5, "ep");
+    assert_eq!(t1, t3);
+    assert_ne!(o1[5].odometry, o3[5].odometry);
+}
+
+#[test]
+fn observations_carry_step_index_and_true_pose() {
+    let cfg = SimConfig::default();
+    let (obs, traj) = run(&cfg, 1, "ep");
+    for (k, o) in obs.iter().enumerate() {
+        assert_eq!(o.step, k);
+        assert_eq!(o.true_pose, traj[k]);
+    }
+    assert_eq!(obs[0].odometry, Default::default());
+    assert!(!obs[0].collided);
+    // The final stop leaves the robot in place.
+    let n = traj.len();
+    assert_eq!(traj[n - 1], traj[n - 2]);
+}
+
+/// With noiseless actuation and odometry, integrating the odometry gives back the trajectory
+/// (also through collisions and slides).
+#[test]
+fn noiseless_odometry_integrates_to_the_trajectory() {
+    let mut cfg = SimConfig::default();
+    cfg.robot.forward_sigma_m = 0.0;
+    cfg.robot.forward_heading_sigma_deg = 0.0;
+    cfg.robot.turn_sigma_deg = 0.0;
+    cfg.odometry.alpha1 = 0.0;
+    cfg.odometry.alpha2 = 0.0;
+    cfg.odometry.alpha3 = 0.0;
+    cfg.odometry.alpha4 = 0.0;
+    let (obs, traj) = run(&cfg, 1, "ep");
+    let mut p = nlslam_sim::Pose2::new(traj[0][0], traj[0][1], traj[0][2]);
+    for (k, o) in obs.iter().enumerate().skip(1) {
+        p = p.compose(&nlslam_sim::Pose2::new(
+            o.odometry.dx_m,
+            o.odometry.dy_m,
+            o.odometry.dtheta_rad,
+        ));
+        assert!((p.x_m - traj[k][0]).abs() < 1e-9, "step {k}");
+        assert!((p.y_m - traj[k][1]).abs() < 1e-9, "step {k}");
+        assert!((p.theta_rad - traj[k][2]).abs() < 1e-9, "step {k}");
+    }
+}
+
+#[test]
+fn bad_start_poses_are_typed_errors() {
+    let scene = scene();
+    let cfg = SimConfig::default();
+    let make = |iso: Isometry2<f64>| {
+        Simulator::from_parts(
+            &scene,
+            landmarks(),
+            Vocabulary::builtin(),
+            iso,
+            &cfg,
+            1,
+            "e",
+        )
+        .err()
+    };
+    // Inside the wall at x = 4.
+    let e = make(Isometry2::new(Vector2::new(4.05, 2.0), 0.0)).unwrap();
+    assert!(
+        matches!(&e, SimError::StartPose { field, .. } if field == "start"),
+        "{e}"
+    );
+    // Overlapping the blocking cabinet.
+    assert!(make(Isometry2::new(Vector2::new(5.5, 2.0), 0.0)).is_some());
+    let e = make(Isometry2::new(Vector2::new(f64::NAN, 2.0), 0.0)).unwrap();
+    assert!(e.to_string().contains("start.x"), "{e}");
+    let e = make(Isometry2::new(Vector2::new(1.0, f64::INFINITY), 0.0)).unwrap();
+    assert!(e.to_string().contains("start.y"), "{e}");
+    let e = make(Isometry2::new(Vector2::new(1.0, 1.0), f64::NAN)).unwrap();
+    assert!(e.to_string().contains("start.theta"), "{e}");
+    // Invalid config is named too.
+    let mut bad = SimConfig::default();
+    bad.detector.fov_deg = -1.0;
+    let e = Simulator::from_parts(
+        &scene,
+        landmarks(),
+        Vocabulary::builtin(),
+        start(),
+        &bad,
+        1,
+        "e",
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("sim.detector.fov_deg"), "{e}");
+}
