@@ -23,6 +23,7 @@
 pub mod common;
 pub mod explore;
 pub mod objectnav;
+pub mod oracle;
 pub mod planner;
 
 pub use common::{
@@ -31,4 +32,5 @@ pub use common::{
 };
 pub use explore::{ExplorationMap, Frontier};
 pub use objectnav::{ObjectNavAgent, ObjectNavConfig};
+pub use oracle::{OracleAgent, OracleConfig};
 pub use planner::{PlannerAgent, PlannerConfig};

@@ -1,0 +1,204 @@
+//! The `oracle` baseline: the upper bound of the benchmark. It follows the episode's
+//! ground-truth reference path with the **true** pose (`Observation::true_pose`, privileged) and
+//! stops at the goal, so it must score SR = 1 on every valid episode; it is the runner's
+//! end-to-end test method.
+//!
+//! Control (pure pursuit on the reference polyline): the robot tracks its progress along the
+//! reference path (index of the farthest reference point it has come within
+//! [`OracleConfig::reached_m`] of, never going back), aims at the first later reference point at
+//! least [`OracleConfig::lookahead_m`] away, turns toward it when the heading error exceeds
+//! half of [`OracleConfig::turn_deg`], and goes forward otherwise. It stops as soon as it is
+//! within [`OracleConfig::stop_radius_m`] of the goal, having passed every reference point.
+//!
+//! Frames: world frame, metres, radians counter-clockwise from +x.
+
+use nlslam_sim::{Action, Agent, Observation};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Parameters of the oracle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OracleConfig {
+    /// Distance ahead along the reference path of the point the robot aims at, metres.
+    /// Default 0.5 (two forward steps).
+    pub lookahead_m: f64,
+    /// A reference point counts as reached within this distance, metres. Default 0.3.
+    pub reached_m: f64,
+    /// Stop within this distance of the goal, metres. Default 0.3 (well inside the 1.0 m strict
+    /// success distance; more than half a 0.25 m forward step, so it cannot orbit the goal).
+    pub stop_radius_m: f64,
+    /// The robot's turn step, degrees (the simulator's `sim.robot.turn_deg`). Default 15.
+    pub turn_deg: f64,
+}
+
+impl Default for OracleConfig {
+    fn default() -> Self {
+        OracleConfig {
+            lookahead_m: 0.5,
+            reached_m: 0.3,
+            stop_radius_m: 0.3,
+            turn_deg: 15.0,
+        }
+    }
+}
+
+/// Follows a reference path with the true pose; see the module docs.
+#[derive(Debug, Clone)]
+pub struct OracleAgent {
+    config: OracleConfig,
+    path: Vec<[f64; 2]>,
+    goal: [f64; 2],
+    /// Index of the farthest reference point reached so far.
+    progress: usize,
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn wrap(a: f64) -> f64 {
+    let r = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if r <= -PI { r + 2.0 * PI } else { r }
+}
+
+impl OracleAgent {
+    /// An oracle for a reference path (world frame, metres) ending near `goal`. The goal is
+    /// appended as the last point to track, so an empty path means "go straight to the goal".
+    pub fn new(reference_path: &[[f64; 2]], goal: [f64; 2], config: OracleConfig) -> Self {
+        let mut path = reference_path.to_vec();
+        if path.last() != Some(&goal) {
+            path.push(goal);
+        }
+        OracleAgent {
+            config,
+            path,
+            goal,
+            progress: 0,
+        }
+    }
+
+    /// Index of the farthest reference point reached so far.
+    pub fn progress(&self) -> usize {
+        self.progress
+    }
+
+    /// The decision at true pose `[x_m, y_m, theta_rad]`.
+    pub fn decide(&mut self, pose: [f64; 3]) -> Action {
+        let p = [pose[0], pose[1]];
+        // Advance progress over every later point already within reach (the path may loop, so
+        // only look a bounded window ahead: points within a lookahead of arc length).
+        let last = self.path.len() - 1;
+        let mut i = self.progress;
+        let mut j = self.progress;
+        let mut arc = 0.0;
+        while j < last && arc <= self.config.lookahead_m + self.config.reached_m {
+            arc += dist(self.path[j], self.path[j + 1]);
+            j += 1;
+            if dist(p, self.path[j]) <= self.config.reached_m {
+                i = j;
+            }
+        }
+        self.progress = i;
+        if self.progress == last && dist(p, self.goal) <= self.config.stop_radius_m {
+            return Action::Stop;
+        }
+        // Aim point: the first later point at least a lookahead away.
+        let mut k = (self.progress + 1).min(last);
+        while k < last && dist(p, self.path[k]) < self.config.lookahead_m {
+            k += 1;
+        }
+        let target = self.path[k];
+        let err = wrap((target[1] - p[1]).atan2(target[0] - p[0]) - pose[2]);
+        let half_turn = (self.config.turn_deg / 2.0).to_radians();
+        if err > half_turn {
+            Action::TurnLeft
+        } else if err < -half_turn {
+            Action::TurnRight
+        } else {
+            Action::Forward
+        }
+    }
+}
+
+impl Agent for OracleAgent {
+    fn act(&mut self, observation: &Observation) -> Action {
+        self.decide(observation.true_pose)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Kinematic roll-out with exact VLN-CE actions (0.25 m, 15°).
+    fn rollout(
+        agent: &mut OracleAgent,
+        mut pose: [f64; 3],
+        max_steps: usize,
+    ) -> (Vec<[f64; 3]>, bool) {
+        let mut poses = vec![pose];
+        for _ in 0..max_steps {
+            match agent.decide(pose) {
+                Action::Stop => return (poses, true),
+                Action::Forward => {
+                    pose[0] += 0.25 * pose[2].cos();
+                    pose[1] += 0.25 * pose[2].sin();
+                }
+                Action::TurnLeft => pose[2] += 15f64.to_radians(),
+                Action::TurnRight => pose[2] -= 15f64.to_radians(),
+            }
+            poses.push(pose);
+        }
+        (poses, false)
+    }
+
+    #[test]
+    fn follows_an_l_shaped_path_and_stops_at_the_goal() {
+        let mut path: Vec<[f64; 2]> = (0..=20).map(|i| [i as f64 * 0.25, 0.0]).collect();
+        path.extend((1..=16).map(|i| [5.0, i as f64 * 0.25]));
+        let goal = [5.0, 4.0];
+        // Start facing away from the path: it must turn around first.
+        let mut a = OracleAgent::new(&path, goal, OracleConfig::default());
+        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, PI], 300);
+        assert!(stopped);
+        let end = poses.last().unwrap();
+        assert!(dist([end[0], end[1]], goal) <= 0.3, "{end:?}");
+        // It stayed close to the path: every pose within 0.5 m of some reference point.
+        for q in &poses {
+            let d = path
+                .iter()
+                .map(|r| dist(*r, [q[0], q[1]]))
+                .fold(f64::INFINITY, f64::min);
+            assert!(d < 0.5, "strayed {d} m at {q:?}");
+        }
+        // Roughly the path length in forward steps (9 m / 0.25 = 36) plus turns.
+        assert!(poses.len() < 36 + 30, "{} steps", poses.len());
+    }
+
+    #[test]
+    fn does_not_stop_early_on_a_loop_passing_the_goal() {
+        // Path passes through the goal position early, loops around and comes back.
+        let goal = [2.0, 0.0];
+        let mut path: Vec<[f64; 2]> = (0..=16).map(|i| [i as f64 * 0.25, 0.0]).collect(); // to (4,0)
+        path.extend((1..=8).map(|i| [4.0, i as f64 * 0.25])); // up to (4,2)
+        path.extend((1..=8).map(|i| [4.0 - i as f64 * 0.25, 2.0])); // left to (2,2)
+        path.extend((1..=8).map(|i| [2.0, 2.0 - i as f64 * 0.25])); // down to the goal
+        let mut a = OracleAgent::new(&path, goal, OracleConfig::default());
+        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, 0.0], 400);
+        assert!(stopped);
+        let max_x = poses.iter().map(|p| p[0]).fold(f64::MIN, f64::max);
+        assert!(
+            max_x > 3.5,
+            "it must follow the loop, not stop at the first pass"
+        );
+        assert_eq!(a.progress(), path.len() - 1);
+    }
+
+    #[test]
+    fn empty_path_goes_straight_to_the_goal() {
+        let mut a = OracleAgent::new(&[], [1.0, 1.0], OracleConfig::default());
+        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, 0.0], 100);
+        assert!(stopped && poses.len() < 20);
+    }
+}
