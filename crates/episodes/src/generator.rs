@@ -88,6 +88,9 @@ pub struct GeneratorConfig {
     pub turn_at_prob: f64,
     /// Probability that a stop clause uses `near` ("stop next to the X") (default 0.2).
     pub stop_near_prob: f64,
+    /// Slack of the route-length check of [`crate::validate_in_world`] applied to every
+    /// generated episode, metres (default 0.3, for grid discretisation).
+    pub validation_slack_m: f64,
     /// Naming of landmarks: ambiguity and look-alike shares.
     pub reference: ReferenceConfig,
     /// Segmentation of routes into manoeuvres.
@@ -121,6 +124,7 @@ impl Default for GeneratorConfig {
             min_run_m: 0.75,
             turn_at_prob: 0.4,
             stop_near_prob: 0.2,
+            validation_slack_m: 0.3,
             reference: ReferenceConfig::default(),
             segment: SegmentConfig::default(),
             actions: ActionSpace::default(),
@@ -369,6 +373,62 @@ impl<'a> Planner<'a> {
     }
 }
 
+/// Intermediate waypoints beside landmarks on the run `[s0, s1]`: up to one per `split_min_m`
+/// of run, each with probability `intermediate_prob`, at least 1 m apart. Returns the arc
+/// length of the last waypoint placed (or `s0`).
+fn intermediates(
+    pl: &mut Planner<'_>,
+    steps: &mut Vec<Step>,
+    s0: f64,
+    s1: f64,
+    rng: &mut Rng,
+) -> f64 {
+    let cfg = pl.cfg;
+    let route = pl.route;
+    let mut s_prev = s0;
+    let slots = ((s1 - s0) / cfg.split_min_m).floor() as usize;
+    for _ in 0..slots {
+        if pl.budget == 0
+            || s1 - s_prev < cfg.split_min_m
+            || rng.random::<f64>() >= cfg.intermediate_prob
+        {
+            continue;
+        }
+        let mut cands = pl.beside(s_prev, s1);
+        // Earliest first among the nearest few, so later slots still have room.
+        cands.truncate(3);
+        cands.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let objs: Vec<&ObjectInfo> = cands.iter().map(|c| c.0).collect();
+        let past = rng.random::<f64>() < 0.5;
+        let Some(r) = pl.name_first(&objs, rng) else {
+            continue;
+        };
+        let s = cands
+            .iter()
+            .find(|c| c.0.id == r.object_id)
+            .map_or(s_prev, |c| c.1);
+        let left = pl
+            .objects
+            .iter()
+            .find(|o| o.id == r.object_id)
+            .is_some_and(|o| bearing(point_at(route, s), heading_at(route, s), o.position) > 0.0);
+        let (f, s_wp) = if past {
+            (Forward::Past(r), (s + 0.5).min(s1 - 0.25))
+        } else {
+            (Forward::Side(r, left), s)
+        };
+        steps.push(Step {
+            clause: Clause::Forward(f),
+            pose: pl.pose(s_wp, s_wp),
+        });
+        s_prev = s_wp.max(s_prev);
+        if s1 - s_prev < 1.0 {
+            break;
+        }
+    }
+    s_prev
+}
+
 fn turn_action(angle: f64, around: bool) -> ActionKind {
     if around {
         ActionKind::TurnAround
@@ -416,35 +476,7 @@ fn plan(
     }
     let mut s_prev = 0.0;
     for e in &events {
-        // An intermediate waypoint beside a landmark on long runs.
-        if e.s_m - s_prev >= cfg.split_min_m
-            && pl.budget > 0
-            && rng.random::<f64>() < cfg.intermediate_prob
-        {
-            let cands = pl.beside(s_prev, e.s_m);
-            let objs: Vec<&ObjectInfo> = cands.iter().map(|c| c.0).collect();
-            let past = rng.random::<f64>() < 0.5;
-            if let Some(r) = pl.name_first(&objs, rng) {
-                let s = cands
-                    .iter()
-                    .find(|c| c.0.id == r.object_id)
-                    .map_or(s_prev, |c| c.1);
-                let o = objects.iter().find(|o| o.id == r.object_id);
-                let left = o.is_some_and(|o| {
-                    bearing(point_at(route, s), heading_at(route, s), o.position) > 0.0
-                });
-                let (f, s_wp) = if past {
-                    (Forward::Past(r), (s + 0.5).min(e.s_m - 0.25))
-                } else {
-                    (Forward::Side(r, left), s)
-                };
-                steps.push(Step {
-                    clause: Clause::Forward(f),
-                    pose: pl.pose(s_wp, s_wp),
-                });
-                s_prev = s_wp;
-            }
-        }
+        s_prev = intermediates(&mut pl, &mut steps, s_prev, e.s_m, rng);
         match e.kind {
             EventKind::Door { object_id } => {
                 if let Some(o) = objects.iter().find(|o| o.id == object_id) {
@@ -510,6 +542,7 @@ fn plan(
         }
         s_prev = e.s_m;
     }
+    s_prev = intermediates(&mut pl, &mut steps, s_prev, total, rng);
     let moving = total - s_prev >= cfg.min_run_m || steps.is_empty();
     let relation = if rng.random::<f64>() < cfg.stop_near_prob {
         RelationKind::Near
@@ -650,7 +683,7 @@ pub fn generate_episode(
             }
         }
         let reference_path = resample(route, cfg.spacing_m);
-        return Ok(Episode {
+        let episode = round_for_file(Episode {
             id: id.to_string(),
             world: world.name().to_string(),
             start: start_pose,
@@ -663,6 +696,10 @@ pub fn generate_episode(
             gold_waypoint_poses: out.waypoint_poses,
             gold_landmark_objects: out.landmark_objects,
         });
+        // Rounding may, rarely, move a point off the navigable grid: try again then.
+        if crate::io::validate_in_world(&episode, world, cfg.validation_slack_m).is_ok() {
+            return Ok(episode);
+        }
     }
     Err(GenerateError::NoRoute {
         world: world.name().to_string(),
@@ -671,6 +708,32 @@ pub fn generate_episode(
         max_m: cfg.max_path_m,
         attempts: cfg.max_attempts,
     })
+}
+
+/// Positions in episode files are rounded to this many decimals of a metre (0.1 mm).
+pub const POSITION_DECIMALS: i32 = 4;
+/// Angles in episode files are rounded to this many decimals of a radian.
+pub const ANGLE_DECIMALS: i32 = 5;
+
+/// Round positions to [`POSITION_DECIMALS`] and angles to [`ANGLE_DECIMALS`] decimals, so that
+/// files are compact and values survive a text round trip unchanged.
+pub fn round_for_file(mut e: Episode) -> Episode {
+    // Divide by an exact power of ten (correctly rounded) so values print in short form.
+    let (sp, sa) = (10f64.powi(POSITION_DECIMALS), 10f64.powi(ANGLE_DECIMALS));
+    let rp = |x: f64| (x * sp).round() / sp;
+    let ra = |x: f64| (x * sa).round() / sa;
+    let pose = |p: &mut [f64; 3]| {
+        p[0] = rp(p[0]);
+        p[1] = rp(p[1]);
+        p[2] = ra(p[2]);
+    };
+    pose(&mut e.start);
+    e.goal = e.goal.map(rp);
+    for p in &mut e.reference_path {
+        *p = p.map(rp);
+    }
+    e.gold_waypoint_poses.iter_mut().for_each(pose);
+    e
 }
 
 /// Generate `n` episodes over `worlds` (round robin in the given order), ids

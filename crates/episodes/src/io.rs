@@ -136,8 +136,8 @@ fn finite(v: &[f64]) -> bool {
 }
 
 /// Largest allowed gap between consecutive reference path points, metres (0.25 m spacing plus
-/// rounding slack).
-pub const MAX_REFERENCE_STEP_M: f64 = 0.25 + 1e-6;
+/// slack for the 0.1 mm rounding of coordinates in files).
+pub const MAX_REFERENCE_STEP_M: f64 = 0.25 + 1e-3;
 
 /// World-free consistency of an episode: finite numbers, a reference path from `start` to
 /// `goal` with gaps of at most [`MAX_REFERENCE_STEP_M`], a valid gold graph whose waypoint poses

@@ -19,6 +19,7 @@ pub mod reference;
 pub mod render;
 pub mod route;
 pub mod stats;
+pub mod synthetic;
 
 pub use episode::Episode;
 pub use generator::{GenerateError, GeneratorConfig, generate_episode, generate_set};
