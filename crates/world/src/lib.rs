@@ -9,3 +9,14 @@
 pub mod vocabulary;
 
 pub use vocabulary::{AttributeKind, Category, Mount, Vocabulary, VocabularyError};
+pub mod model;
+pub mod scene;
+
+pub use model::{
+    Doorway, Generator, GeneratorKind, Polygon, Room, WORLD_FORMAT, World, WorldError, WorldObject,
+};
+pub use scene::{Hit, RayHit, Scene};
+pub mod grid;
+pub use grid::{
+    GeodesicField, GridConfig, GridError, GridGeometry, NavigableGrid, OccupancyGrid, path_length_m,
+};
