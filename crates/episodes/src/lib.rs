@@ -20,6 +20,7 @@ pub mod render;
 pub mod route;
 pub mod stats;
 pub mod synthetic;
+pub mod world_map;
 
 pub use episode::Episode;
 pub use generator::{GenerateError, GeneratorConfig, generate_episode, generate_set};
@@ -28,3 +29,4 @@ pub use nav::{DistanceField, NavWorld, ObjectInfo};
 pub use reference::ReferenceConfig;
 pub use route::ActionSpace;
 pub use stats::DatasetStats;
+pub use world_map::{MapError, WorldMap};
