@@ -1,0 +1,113 @@
+//! [`RunConfig`]: one serde struct for everything a run uses, overridable with
+//! `--set key=value` (dotted paths, or the short aliases of [`ALIASES`]) and config files, and
+//! fingerprinted into `run.json` so that a resumed run cannot mix configurations.
+
+use crate::metrics::MetricsConfig;
+use crate::summary::SummaryConfig;
+use nlslam_baselines::OracleConfig;
+use nlslam_config::{ConfigError, Override};
+use nlslam_sim::SimConfig;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The episode loop and the metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    /// Step limit of an episode (actions, the final `Stop` included). Default 500 (VLN-CE).
+    pub max_steps: usize,
+    /// Metric thresholds (success distance 3.0 m, strict 1.0 m, nDTW 3.0 m).
+    pub metrics: MetricsConfig,
+    /// Bootstrap intervals (1000 replicates, 95%).
+    pub summary: SummaryConfig,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            max_steps: 500,
+            metrics: MetricsConfig::default(),
+            summary: SummaryConfig::default(),
+        }
+    }
+}
+
+/// Configuration of the baseline methods.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaselinesConfig {
+    /// The `oracle` method.
+    pub oracle: OracleConfig,
+}
+
+/// Everything a run uses. Every leaf is a `--set` key (`sim.detector.fov_deg=120`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// The simulator: robot, odometry, detector.
+    pub sim: SimConfig,
+    /// Episode loop and metrics.
+    pub eval: EvalConfig,
+    /// Baseline methods.
+    pub baselines: BaselinesConfig,
+}
+
+/// Short names for frequently swept keys: `(alias, dotted path)`.
+pub const ALIASES: &[(&str, &str)] = &[
+    ("detector", "sim.detector.mode"),
+    ("fov", "sim.detector.fov_deg"),
+    ("max_range", "sim.detector.max_range_m"),
+    ("misclassification", "sim.detector.misclassification_prob"),
+    ("false_positives", "sim.detector.false_positives_per_step"),
+    ("range_noise", "sim.detector.range_sigma_m"),
+    ("bearing_noise", "sim.detector.bearing_sigma_deg"),
+    ("p_near", "sim.detector.p_near"),
+    ("p_far", "sim.detector.p_far"),
+    ("success_distance", "eval.metrics.success_distance_m"),
+    ("max_steps", "eval.max_steps"),
+    ("bootstrap", "eval.summary.bootstrap_replicates"),
+];
+
+impl RunConfig {
+    /// Defaults, then the config file (if any), then the overrides in order.
+    pub fn load(file: Option<&Path>, overrides: &[Override]) -> Result<RunConfig, ConfigError> {
+        let base = match file {
+            Some(p) => nlslam_config::load_file(p, &RunConfig::default())?,
+            None => RunConfig::default(),
+        };
+        nlslam_config::apply(&base, overrides, ALIASES)
+    }
+
+    /// The config's stable fingerprint (16 hex digits), recorded in `run.json`.
+    pub fn fingerprint(&self) -> String {
+        nlslam_config::fingerprint(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn aliases_resolve_to_existing_keys() {
+        let keys: Vec<String> = nlslam_config::leaves(&RunConfig::default())
+            .into_iter()
+            .map(|(k, _)| k)
+            .collect();
+        for (alias, path) in ALIASES {
+            assert!(keys.iter().any(|k| k == path), "alias {alias} → {path}");
+        }
+        let c = RunConfig::load(
+            None,
+            &[
+                Override::parse("detector=oracle").unwrap(),
+                Override::parse("success_distance=1.5").unwrap(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.eval.metrics.success_distance_m, 1.5);
+        assert_eq!(c.sim.detector.mode, nlslam_sim::DetectorMode::Oracle);
+        assert_ne!(c.fingerprint(), RunConfig::default().fingerprint());
+        assert!(RunConfig::load(None, &[Override::parse("eval.max_step=3").unwrap()]).is_err());
+    }
+}

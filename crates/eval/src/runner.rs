@@ -1,0 +1,439 @@
+//! The runner: episodes in parallel on a rayon pool, one seeded simulator and agent each,
+//! results appended as they finish, resumable, shardable, mergeable.
+//!
+//! Per episode (in [`run_episode`]): build the [`Simulator`] on the world's shared geometry with
+//! the episode's seeded streams, ask the [`Method`] for an agent, then observe → act → step
+//! until `Stop` or [`EvalConfig::max_steps`](crate::config::EvalConfig::max_steps), timing each
+//! `act` call; then the metrics. Worlds are loaded once per world before the episodes start
+//! and shared read-only (`Arc`); the hot loop takes no lock (one short lock per *finished*
+//! episode, to append its line).
+//!
+//! Determinism: an episode's record depends only on (episode, world, config, method, run
+//! seed), never on the thread that ran it or the order episodes finished in; the final
+//! `episodes.jsonl` is sorted by episode index, so it is byte-identical for any `--threads`
+//! and for a merged sharded run.
+
+use crate::config::RunConfig;
+use crate::env::{EnvWorld, WorldSource};
+use crate::error::EvalError;
+use crate::method::{EpisodeContext, Method};
+use crate::metrics::{Point, Trajectory, episode_metrics};
+use crate::record::{EpisodeRecord, TimingRecord};
+use crate::rundir::{self, Appender, Line, RunIdentity, Shard};
+use crate::summary::{LatencySummary, MetricsSummary, latency_summary, summarise};
+use nalgebra::{Isometry2, Vector2};
+use nlslam_episodes::Episode;
+use nlslam_sim::{Action, Simulator};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// One finished episode: its deterministic record and its timings.
+#[derive(Debug, Clone)]
+pub struct EpisodeOutput {
+    /// The `episodes.jsonl` line.
+    pub record: EpisodeRecord,
+    /// The `timings.jsonl` line.
+    pub timing: TimingRecord,
+}
+
+/// Run episode number `index` of its file with `method`.
+pub fn run_episode(
+    index: usize,
+    episode: &Episode,
+    world: &dyn EnvWorld,
+    method: &dyn Method,
+    config: &RunConfig,
+    run_seed: u64,
+) -> Result<EpisodeOutput, EvalError> {
+    let t0 = Instant::now();
+    let ep_err = |message: String| EvalError::Episode {
+        episode: episode.id.clone(),
+        message,
+    };
+    let [x, y, theta] = episode.start;
+    let start = Isometry2::new(Vector2::new(x, y), theta);
+    let mut sim = Simulator::from_parts(
+        world.geometry(),
+        world.landmarks().to_vec(),
+        world.vocabulary(),
+        start,
+        &config.sim,
+        run_seed,
+        &episode.id,
+    )
+    .map_err(|e| ep_err(e.to_string()))?;
+    let ctx = EpisodeContext {
+        episode,
+        world,
+        config,
+        run_seed,
+    };
+    let mut agent = method.agent(&ctx)?;
+    let max_steps = config.eval.max_steps;
+    let mut step_us = Vec::with_capacity(max_steps.min(1024));
+    let mut obs = sim.observe();
+    let mut called_stop = false;
+    let mut steps = 0;
+    while steps < max_steps {
+        let t = Instant::now();
+        let action = agent.act(&obs);
+        step_us.push(t.elapsed().as_micros() as u64);
+        steps += 1;
+        if action == Action::Stop {
+            called_stop = true;
+            break;
+        }
+        obs = sim.step(action);
+    }
+    drop(agent);
+    let path: Vec<Point> = sim.trajectory().iter().map(|p| p.position()).collect();
+    let geodesic = world
+        .geodesic_to(episode.goal)
+        .map_err(|e| ep_err(e.to_string()))?;
+    let metrics = episode_metrics(
+        Trajectory {
+            path: &path,
+            called_stop,
+            steps,
+        },
+        &episode.reference_path,
+        &*geodesic,
+        &config.eval.metrics,
+    )
+    .map_err(|e| ep_err(e.to_string()))?;
+    let record = EpisodeRecord::new(
+        index,
+        &episode.id,
+        &metrics,
+        called_stop,
+        path,
+        episode.reference_path.clone(),
+        episode.goal,
+    );
+    let timing = TimingRecord {
+        index,
+        id: episode.id.clone(),
+        episode_us: t0.elapsed().as_micros() as u64,
+        step_us,
+    };
+    Ok(EpisodeOutput { record, timing })
+}
+
+/// What `nlslam eval` was asked to do.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// The episode file (`instructions/*.jsonl`).
+    pub episodes_file: PathBuf,
+    /// Method name (`--method`).
+    pub method: String,
+    /// Run seed (`--seed`).
+    pub seed: u64,
+    /// Worker threads (`--threads`), at least 1.
+    pub threads: usize,
+    /// Output directory (`--out`).
+    pub out: PathBuf,
+    /// Optional slice (`--shard K/N`).
+    pub shard: Option<Shard>,
+    /// Only the first `limit` episodes of the file (before sharding).
+    pub limit: Option<usize>,
+}
+
+/// `metrics.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsFile {
+    /// Method name.
+    pub method: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Episodes aggregated.
+    pub episodes: usize,
+    /// Means (`SR`, `SPL`, `OSR`, `nDTW`, `SDTW`, `NE`, `TL`, `steps`, `SR@1m`, `SPL@1m`).
+    #[serde(flatten)]
+    pub means: BTreeMap<String, f64>,
+    /// `OSR − SR`.
+    pub sr_osr_gap: f64,
+    /// Bootstrap intervals of each mean (level in `config.eval.summary.confidence`).
+    pub ci95: BTreeMap<String, [f64; 2]>,
+    /// Agent step latency, microseconds (not deterministic).
+    pub step_latency_us: LatencySummary,
+    /// Episodes finished per second of wall time by the last invocation (not deterministic;
+    /// for a merged run, the sum over shards).
+    pub episodes_per_s: f64,
+    /// Worker threads of the last invocation (for a merged run, the sum over shards).
+    pub threads: usize,
+    /// The full configuration.
+    pub config: RunConfig,
+}
+
+/// The outcome of an invocation.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Episodes run by this invocation.
+    pub ran: usize,
+    /// Episodes skipped because the directory already had them.
+    pub skipped: usize,
+    /// The aggregates written to `metrics.json`.
+    pub metrics: MetricsFile,
+}
+
+/// The identity of a request, for `run.json`.
+fn identity(req: &RunRequest, config: &RunConfig, bytes: &[u8], total: usize) -> RunIdentity {
+    RunIdentity {
+        format: rundir::RUN_FORMAT.to_string(),
+        method: req.method.clone(),
+        seed: req.seed,
+        episodes_file: req.episodes_file.display().to_string(),
+        episodes_hash: rundir::fnv1a_hex(bytes),
+        episodes_total: total,
+        shard: req.shard,
+        config_fingerprint: config.fingerprint(),
+        config: config.clone(),
+    }
+}
+
+/// Run (or resume) an evaluation into `req.out`. `progress(done, total)` is called after each
+/// finished episode (from worker threads).
+pub fn evaluate(
+    req: &RunRequest,
+    config: &RunConfig,
+    method: &dyn Method,
+    worlds: &dyn WorldSource,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<RunReport, EvalError> {
+    let bytes =
+        std::fs::read(&req.episodes_file).map_err(|e| EvalError::io(&req.episodes_file, e))?;
+    let episodes = nlslam_episodes::read_jsonl(&req.episodes_file)?;
+    let id = identity(req, config, &bytes, episodes.len());
+    std::fs::create_dir_all(&req.out).map_err(|e| EvalError::io(&req.out, e))?;
+    if let Some(existing) = rundir::read_identity(&req.out)? {
+        if let Some((field, a, b)) = existing.mismatch(&id) {
+            return Err(EvalError::RunMismatch {
+                dir: req.out.clone(),
+                field,
+                existing: a,
+                requested: b,
+            });
+        }
+    } else {
+        rundir::write_identity(&req.out, &id)?;
+    }
+    // Resume: keep every finished record, cut torn last lines.
+    let ep_path = req.out.join(rundir::EPISODES_FILE);
+    let tm_path = req.out.join(rundir::TIMINGS_FILE);
+    let (done, ep_len) = rundir::read_lines::<EpisodeRecord>(&ep_path)?;
+    let (_, tm_len) = rundir::read_lines::<TimingRecord>(&tm_path)?;
+    rundir::truncate_to(&ep_path, ep_len)?;
+    rundir::truncate_to(&tm_path, tm_len)?;
+    let finished: BTreeSet<String> = done.iter().map(|l| l.value.id.clone()).collect();
+
+    let limit = req.limit.unwrap_or(usize::MAX);
+    let selected: Vec<usize> = (0..episodes.len().min(limit))
+        .filter(|i| req.shard.is_none_or(|s| s.contains(*i)))
+        .collect();
+    let todo: Vec<usize> = selected
+        .iter()
+        .copied()
+        .filter(|i| !finished.contains(&episodes[*i].id))
+        .collect();
+    let skipped = selected.len() - todo.len();
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(req.threads.max(1))
+        .build()
+        .map_err(|e| EvalError::ThreadPool(e.to_string()))?;
+    let t0 = Instant::now();
+    let total = todo.len();
+    pool.install(|| -> Result<(), EvalError> {
+        // Worlds once each, in parallel, in a stable map.
+        let names: BTreeSet<&str> = todo.iter().map(|i| episodes[*i].world.as_str()).collect();
+        let loaded: Vec<(String, Arc<dyn EnvWorld>)> = names
+            .into_par_iter()
+            .map(|n| worlds.load(n).map(|w| (n.to_string(), w)))
+            .collect::<Result<_, _>>()?;
+        let world_of: BTreeMap<String, Arc<dyn EnvWorld>> = loaded.into_iter().collect();
+        let appender = Mutex::new(Appender::open(&req.out)?);
+        let counter = std::sync::atomic::AtomicUsize::new(0);
+        todo.par_iter().try_for_each(|&i| {
+            let ep = &episodes[i];
+            let world = &world_of[ep.world.as_str()];
+            let out = run_episode(i, ep, world.as_ref(), method, config, req.seed)?;
+            appender
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .append(&out.record, &out.timing)?;
+            let n = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(n, total);
+            Ok(())
+        })
+    })?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let previous_rate = read_metrics(&req.out).ok().map(|m| m.episodes_per_s);
+    let episodes_per_s = if total > 0 && wall_s > 0.0 {
+        total as f64 / wall_s
+    } else {
+        previous_rate.unwrap_or(0.0)
+    };
+    let metrics = finalize(&req.out, &id, episodes_per_s, req.threads.max(1))?;
+    Ok(RunReport {
+        ran: total,
+        skipped,
+        metrics,
+    })
+}
+
+/// Read `metrics.json` of a run directory.
+pub fn read_metrics(dir: &Path) -> Result<MetricsFile, EvalError> {
+    let path = dir.join(rundir::METRICS_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| EvalError::io(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| EvalError::Malformed {
+        path,
+        line: 0,
+        message: e.to_string(),
+    })
+}
+
+/// Sort the records and timings of `dir` by episode index (atomic rewrite), then compute and
+/// write `metrics.json` from the records as written.
+pub fn finalize(
+    dir: &Path,
+    id: &RunIdentity,
+    episodes_per_s: f64,
+    threads: usize,
+) -> Result<MetricsFile, EvalError> {
+    let ep_path = dir.join(rundir::EPISODES_FILE);
+    let tm_path = dir.join(rundir::TIMINGS_FILE);
+    let records = rundir::sort_unique(rundir::read_records(dir)?, |r| r.index, &ep_path)?;
+    rundir::write_lines(&ep_path, &records)?;
+    let timings = rundir::sort_unique(rundir::read_timings(dir)?, |t| t.index, &tm_path)?;
+    rundir::write_lines(&tm_path, &timings)?;
+    let metrics = metrics_file(id, &records, &timings, episodes_per_s, threads)?;
+    let mut text = serde_json::to_string_pretty(&metrics).expect("plain data serialises");
+    text.push('\n');
+    rundir::write_atomic(&dir.join(rundir::METRICS_FILE), text.as_bytes())?;
+    Ok(metrics)
+}
+
+fn metrics_file(
+    id: &RunIdentity,
+    records: &[Line<EpisodeRecord>],
+    timings: &[Line<TimingRecord>],
+    episodes_per_s: f64,
+    threads: usize,
+) -> Result<MetricsFile, EvalError> {
+    // Aggregate from the text as written (parsed back), so that a resumed, a merged and a
+    // straight run all aggregate exactly the same numbers.
+    let recs: Vec<EpisodeRecord> = records.iter().map(|l| l.value.clone()).collect();
+    let s: MetricsSummary = summarise(&recs, id.seed, &id.config.eval.summary);
+    let mut steps: Vec<u64> = timings
+        .iter()
+        .flat_map(|t| t.value.step_us.iter().copied())
+        .collect();
+    Ok(MetricsFile {
+        method: id.method.clone(),
+        seed: id.seed,
+        episodes: s.episodes,
+        means: s.means,
+        sr_osr_gap: s.sr_osr_gap,
+        ci95: s.intervals,
+        step_latency_us: latency_summary(&mut steps),
+        episodes_per_s,
+        threads,
+        config: id.config.clone(),
+    })
+}
+
+/// Join the directories of a sharded run into `out`: the same `episodes.jsonl`,
+/// `timings.jsonl`, `run.json` (with `shard: null`) and `metrics.json` as an unsharded run
+/// (timing fields aside). Every shard `0..N` must be present exactly once, all with the same
+/// identity.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
+    if dirs.is_empty() {
+        return Err(EvalError::Merge("no shard directories given".into()));
+    }
+    let mut ids = Vec::new();
+    for d in dirs {
+        let id = rundir::read_identity(d)?.ok_or_else(|| {
+            EvalError::Merge(format!(
+                "{}: no {} (not a run directory)",
+                d.display(),
+                rundir::RUN_FILE
+            ))
+        })?;
+        ids.push(id);
+    }
+    let count = ids[0].shard.map_or(1, |s| s.count);
+    let mut seen = BTreeMap::new();
+    for (d, id) in dirs.iter().zip(&ids) {
+        let mut a = id.clone();
+        let mut b = ids[0].clone();
+        a.shard = None;
+        b.shard = None;
+        if let Some((field, x, y)) = a.mismatch(&b) {
+            return Err(EvalError::Merge(format!(
+                "{} differs from {} in {field} ({x} vs {y})",
+                d.display(),
+                dirs[0].display()
+            )));
+        }
+        let shard = id.shard.ok_or_else(|| {
+            EvalError::Merge(format!(
+                "{} is not a shard (run.json has shard null)",
+                d.display()
+            ))
+        })?;
+        if shard.count != count {
+            return Err(EvalError::Merge(format!(
+                "{} is shard {shard}, others are of {count}",
+                d.display()
+            )));
+        }
+        if let Some(prev) = seen.insert(shard.index, d.clone()) {
+            return Err(EvalError::Merge(format!(
+                "shard {shard} given twice ({} and {})",
+                prev.display(),
+                d.display()
+            )));
+        }
+    }
+    if let Some(missing) = (0..count).find(|k| !seen.contains_key(k)) {
+        return Err(EvalError::Merge(format!(
+            "shard {missing}/{count} is missing"
+        )));
+    }
+    let mut records = Vec::new();
+    let mut timings = Vec::new();
+    let mut rate = 0.0;
+    let mut threads = 0;
+    for d in dirs {
+        records.extend(rundir::read_records(d)?);
+        timings.extend(rundir::read_timings(d)?);
+        if let Ok(m) = read_metrics(d) {
+            rate += m.episodes_per_s;
+            threads += m.threads;
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, e))?;
+    let mut id = ids[0].clone();
+    id.shard = None;
+    if let Some(existing) = rundir::read_identity(out)? {
+        if let Some((field, a, b)) = existing.mismatch(&id) {
+            return Err(EvalError::RunMismatch {
+                dir: out.to_path_buf(),
+                field,
+                existing: a,
+                requested: b,
+            });
+        }
+    }
+    let ep_path = out.join(rundir::EPISODES_FILE);
+    let records = rundir::sort_unique(records, |r| r.index, &ep_path)?;
+    let timings = rundir::sort_unique(timings, |t| t.index, &out.join(rundir::TIMINGS_FILE))?;
+    rundir::write_identity(out, &id)?;
+    rundir::write_lines(&ep_path, &records)?;
+    rundir::write_lines(&out.join(rundir::TIMINGS_FILE), &timings)?;
+    finalize(out, &id, rate, threads.max(1))
+}
