@@ -1,7 +1,8 @@
-//! Pieces both baselines share: dead reckoning, the object memory, the view footprint, and the
-//! adapters to what other crates provide (navigator, text similarity, known free space).
+//! Pieces both baselines share: dead reckoning, the object memory, the view footprint, the
+//! text-similarity adapter, and helpers on the agent crate's [`NavGrid`].
 
-use nlslam_sim::{Action, Detection, Odometry};
+use nlslam_agent::NavGrid;
+use nlslam_sim::{Detection, DetectorConfig, Observation, Odometry};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -13,12 +14,6 @@ pub enum BaselineError {
     NoLandmarks {
         /// Episode id.
         episode: String,
-    },
-    /// The free-space grid is malformed.
-    #[error("free-space grid: {reason}")]
-    BadGrid {
-        /// What is wrong.
-        reason: String,
     },
     /// A config value is out of range.
     #[error("config key `{key}`: {reason}")]
@@ -96,6 +91,30 @@ impl DeadReckoning {
     }
 }
 
+/// Where a baseline takes its pose from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Localization {
+    /// Dead reckoning of the reported odometry from the start pose (the default: no SLAM).
+    #[default]
+    DeadReckoning,
+    /// The simulator's true pose (an oracle, like Habitat's GPS+compass that VLFM is given in
+    /// ObjectNav): separates the baseline's decisions from its drift in ablations.
+    TruePose,
+}
+
+impl Localization {
+    /// The pose to act on this step: updates `dead_reckoning` with the observation's odometry
+    /// either way, and returns the estimate or the true pose.
+    pub fn pose(self, dead_reckoning: &mut DeadReckoning, observation: &Observation) -> [f64; 3] {
+        let estimate = dead_reckoning.update(&observation.odometry);
+        match self {
+            Localization::DeadReckoning => estimate,
+            Localization::TruePose => observation.true_pose,
+        }
+    }
+}
+
 /// World position `[x_m, y_m]` of a range/bearing detection seen from `pose`.
 pub fn detection_position(pose: [f64; 3], detection: &Detection) -> Option<[f64; 2]> {
     let (r, b) = (detection.range_m, detection.bearing_rad);
@@ -146,46 +165,34 @@ impl TextSimilarity for WordOverlap {
     }
 }
 
-/// What the navigator says about reaching a goal from the current estimated pose.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NavStep {
-    /// Take this action (never [`Action::Stop`]).
-    Act(Action),
-    /// The goal is reached (within the navigator's own tolerance).
-    Arrived,
-    /// No path to the goal on the free space.
-    Unreachable,
-}
-
-/// A point-goal navigator (the analog of the paper's PointNav policy): from an estimated pose
-/// towards a goal position, one discrete action at a time. The runner adapts the agent crate's
-/// geodesic navigator to this trait.
-pub trait PointNavigator: Send {
-    /// Next step from `pose` = `[x_m, y_m, theta_rad]` (estimated, world frame) towards `goal_m`.
-    fn next_action(&mut self, pose: [f64; 3], goal_m: [f64; 2]) -> NavStep;
-}
-
-/// The robot's view footprint, as the baselines assume it for mapping what they have seen
-/// (set it from the simulator's detector config).
+/// The robot's view footprint, as the baselines assume it for mapping what they have seen. It is
+/// taken from the simulator's detector config ([`ViewConfig::from_detector`]), so there is one
+/// source of truth for the field of view.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ViewConfig {
-    /// Maximum range at which the robot sees (and detects) objects, metres. Default 5.0.
+    /// Maximum range at which the robot sees (and detects) objects, metres. Default: the
+    /// detector's default `max_range_m` (5 m).
     pub range_m: f64,
-    /// Horizontal field of view, degrees. Default 79 (Habitat's HFOV in VLN-CE).
+    /// Horizontal field of view, degrees. Default: the detector's default `fov_deg` (90°).
     pub fov_deg: f64,
 }
 
 impl Default for ViewConfig {
     fn default() -> Self {
-        ViewConfig {
-            range_m: 5.0,
-            fov_deg: 79.0,
-        }
+        ViewConfig::from_detector(&DetectorConfig::default())
     }
 }
 
 impl ViewConfig {
+    /// The view of the simulator's detector.
+    pub fn from_detector(detector: &DetectorConfig) -> Self {
+        ViewConfig {
+            range_m: detector.max_range_m,
+            fov_deg: detector.fov_deg,
+        }
+    }
+
     /// Check the values are usable.
     pub fn validate(&self, prefix: &str) -> Result<(), BaselineError> {
         if !(self.range_m.is_finite() && self.range_m > 0.0) {
@@ -204,115 +211,13 @@ impl ViewConfig {
     }
 }
 
-/// The known free space (traversability) on a regular grid: cell `(i, j)` (column `i` along x,
-/// row `j` along y) covers `[origin + i·res, origin + (i+1)·res) × [...]` in the world frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FreeSpace {
-    origin_m: [f64; 2],
-    resolution_m: f64,
-    width: usize,
-    height: usize,
-    free: Vec<bool>,
-}
-
-impl FreeSpace {
-    /// A grid from its lower-left corner `origin_m`, cell size `resolution_m` and row-major
-    /// `free` flags (`free[j * width + i]`).
-    pub fn new(
-        origin_m: [f64; 2],
-        resolution_m: f64,
-        width: usize,
-        height: usize,
-        free: Vec<bool>,
-    ) -> Result<Self, BaselineError> {
-        let bad = |reason: String| Err(BaselineError::BadGrid { reason });
-        if !(resolution_m.is_finite() && resolution_m > 0.0) {
-            return bad(format!("resolution {resolution_m} m is not positive"));
-        }
-        if !(origin_m[0].is_finite() && origin_m[1].is_finite()) {
-            return bad(format!("origin {origin_m:?} is not finite"));
-        }
-        if width == 0 || height == 0 || width.checked_mul(height) != Some(free.len()) {
-            return bad(format!("{width}×{height} cells but {} flags", free.len()));
-        }
-        Ok(FreeSpace {
-            origin_m,
-            resolution_m,
-            width,
-            height,
-            free,
-        })
+/// The navigable cell centre nearest to `p` within `max_radius_m`, if any.
+pub fn nearest_navigable_point(grid: &NavGrid, p: [f64; 2], max_radius_m: f64) -> Option<[f64; 2]> {
+    if grid.is_navigable_point(p) {
+        return Some(p);
     }
-
-    /// Cell size, metres.
-    pub fn resolution_m(&self) -> f64 {
-        self.resolution_m
-    }
-    /// Number of columns (x).
-    pub fn width(&self) -> usize {
-        self.width
-    }
-    /// Number of rows (y).
-    pub fn height(&self) -> usize {
-        self.height
-    }
-    /// Flat index of a cell.
-    pub fn index(&self, cell: (usize, usize)) -> usize {
-        cell.1 * self.width + cell.0
-    }
-    /// The cell containing `p` (world frame, metres), if inside the grid.
-    pub fn cell_of(&self, p: [f64; 2]) -> Option<(usize, usize)> {
-        let fx = (p[0] - self.origin_m[0]) / self.resolution_m;
-        let fy = (p[1] - self.origin_m[1]) / self.resolution_m;
-        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
-            return None;
-        }
-        let (i, j) = (fx as usize, fy as usize);
-        (i < self.width && j < self.height).then_some((i, j))
-    }
-    /// Centre of a cell, world frame, metres.
-    pub fn center(&self, cell: (usize, usize)) -> [f64; 2] {
-        [
-            self.origin_m[0] + (cell.0 as f64 + 0.5) * self.resolution_m,
-            self.origin_m[1] + (cell.1 as f64 + 0.5) * self.resolution_m,
-        ]
-    }
-    /// Whether a cell is free.
-    pub fn is_free(&self, cell: (usize, usize)) -> bool {
-        self.free[self.index(cell)]
-    }
-    /// Whether the point `p` lies on a free cell.
-    pub fn is_free_at(&self, p: [f64; 2]) -> bool {
-        self.cell_of(p).is_some_and(|c| self.is_free(c))
-    }
-    /// The free cell centre nearest to `p` within `max_radius_m` (ties: lowest row, then column).
-    pub fn nearest_free(&self, p: [f64; 2], max_radius_m: f64) -> Option<[f64; 2]> {
-        let r = (max_radius_m / self.resolution_m).ceil().max(0.0) as i64;
-        let fx = ((p[0] - self.origin_m[0]) / self.resolution_m).floor();
-        let fy = ((p[1] - self.origin_m[1]) / self.resolution_m).floor();
-        if !(fx.is_finite() && fy.is_finite()) {
-            return None;
-        }
-        let (ci, cj) = (fx as i64, fy as i64);
-        let mut best: Option<(f64, [f64; 2])> = None;
-        for j in (cj - r)..=(cj + r) {
-            for i in (ci - r)..=(ci + r) {
-                if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
-                    continue;
-                }
-                let cell = (i as usize, j as usize);
-                if !self.is_free(cell) {
-                    continue;
-                }
-                let c = self.center(cell);
-                let d = (c[0] - p[0]).hypot(c[1] - p[1]);
-                if d <= max_radius_m && best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, c));
-                }
-            }
-        }
-        best.map(|(_, c)| c)
-    }
+    grid.nearest_navigable(p, max_radius_m)
+        .map(|c| grid.center(c))
 }
 
 /// One object the robot has detected, in the estimated world frame.
@@ -465,19 +370,5 @@ mod tests {
             m.best_match("sofa", &WordOverlap, 0.1, [0.0, 0.0])
                 .is_none()
         );
-    }
-
-    #[test]
-    fn free_space_queries() {
-        let mut free = vec![true; 12];
-        free[1 * 4 + 1] = false;
-        let g = FreeSpace::new([-1.0, 0.0], 0.5, 4, 3, free).unwrap();
-        assert_eq!(g.cell_of([-0.6, 0.7]), Some((0, 1)));
-        assert_eq!(g.cell_of([-1.1, 0.0]), None);
-        assert!(!g.is_free_at([-0.3, 0.6]));
-        let n = g.nearest_free([-0.25, 0.75], 1.0).unwrap();
-        assert!(g.is_free_at(n));
-        assert!(FreeSpace::new([0.0, 0.0], 0.0, 1, 1, vec![true]).is_err());
-        assert!(FreeSpace::new([0.0, 0.0], 1.0, 2, 1, vec![true]).is_err());
     }
 }

@@ -8,9 +8,8 @@
 //! optical axis and 0 at the edge of the view (φ = angle off axis). Cells fuse old and new values
 //! as VLFM does: `v ← (c_old v_old + c v)/(c_old + c)`, `c_old ← (c_old² + c²)/(c_old + c)`.
 
-use crate::common::{FreeSpace, ViewConfig};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use crate::common::ViewConfig;
+use nlslam_agent::{Cell, DistanceField, NavGrid};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -27,30 +26,31 @@ pub struct Frontier {
     pub value: f64,
 }
 
-/// Seen cells and the value map over a [`FreeSpace`].
+/// Seen cells and the value map over a [`NavGrid`].
 #[derive(Debug, Clone)]
 pub struct ExplorationMap {
-    space: Arc<FreeSpace>,
+    space: Arc<NavGrid>,
     seen: Vec<bool>,
     value: Vec<f64>,
     confidence: Vec<f64>,
 }
 
-const NEIGHBOURS_8: [(i64, i64, f64); 8] = [
-    (1, 0, 1.0),
-    (-1, 0, 1.0),
-    (0, 1, 1.0),
-    (0, -1, 1.0),
-    (1, 1, std::f64::consts::SQRT_2),
-    (1, -1, std::f64::consts::SQRT_2),
-    (-1, 1, std::f64::consts::SQRT_2),
-    (-1, -1, std::f64::consts::SQRT_2),
+const NEIGHBOURS_8: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
 ];
 
 impl ExplorationMap {
     /// Nothing seen yet.
-    pub fn new(space: Arc<FreeSpace>) -> Self {
-        let n = space.width() * space.height();
+    pub fn new(space: Arc<NavGrid>) -> Self {
+        let (w, h) = space.dims();
+        let n = w * h;
         ExplorationMap {
             space,
             seen: vec![false; n],
@@ -60,13 +60,13 @@ impl ExplorationMap {
     }
 
     /// The free space this map is built over.
-    pub fn space(&self) -> &FreeSpace {
+    pub fn space(&self) -> &NavGrid {
         &self.space
     }
 
     /// Whether a cell has been seen.
     pub fn is_seen(&self, cell: (usize, usize)) -> bool {
-        self.seen[self.space.index(cell)]
+        self.seen[self.index(cell)]
     }
 
     /// Number of seen cells.
@@ -76,7 +76,7 @@ impl ExplorationMap {
 
     /// The value-map score of a cell (0 where nothing was written).
     pub fn value(&self, cell: (usize, usize)) -> f64 {
-        self.value[self.space.index(cell)]
+        self.value[self.index(cell)]
     }
 
     /// Forget the value map (a new target is searched for); seen cells are kept.
@@ -98,7 +98,7 @@ impl ExplorationMap {
         let mut newly = 0;
         let mut last = usize::MAX;
         if let Some(c) = self.space.cell_of([pose[0], pose[1]]) {
-            let k = self.space.index(c);
+            let k = self.index(c);
             newly += usize::from(!self.seen[k]);
             self.seen[k] = true;
         }
@@ -115,12 +115,12 @@ impl ExplorationMap {
                 let Some(cell) = self.space.cell_of([pose[0] + d * c, pose[1] + d * s]) else {
                     break;
                 };
-                let idx = self.space.index(cell);
+                let idx = self.index(cell);
                 if !self.seen[idx] {
                     self.seen[idx] = true;
                     newly += 1;
                 }
-                if !self.space.is_free(cell) {
+                if !self.space.is_navigable(cell) {
                     break;
                 }
                 if idx == last {
@@ -137,36 +137,38 @@ impl ExplorationMap {
         newly
     }
 
+    fn index(&self, cell: Cell) -> usize {
+        cell.1 * self.space.dims().0 + cell.0
+    }
+
     fn neighbour(&self, cell: (usize, usize), di: i64, dj: i64) -> Option<(usize, usize)> {
         let i = cell.0 as i64 + di;
         let j = cell.1 as i64 + dj;
-        (i >= 0
-            && j >= 0
-            && (i as usize) < self.space.width()
-            && (j as usize) < self.space.height())
-        .then_some((i as usize, j as usize))
+        let (w, h) = self.space.dims();
+        (i >= 0 && j >= 0 && (i as usize) < w && (j as usize) < h)
+            .then_some((i as usize, j as usize))
     }
 
     fn is_frontier_cell(&self, cell: (usize, usize)) -> bool {
-        if !self.is_seen(cell) || !self.space.is_free(cell) {
+        if !self.is_seen(cell) || !self.space.is_navigable(cell) {
             return false;
         }
-        NEIGHBOURS_8[..4].iter().any(|&(di, dj, _)| {
+        NEIGHBOURS_8[..4].iter().any(|&(di, dj)| {
             self.neighbour(cell, di, dj)
-                .is_some_and(|n| self.space.is_free(n) && !self.is_seen(n))
+                .is_some_and(|n| self.space.is_navigable(n) && !self.is_seen(n))
         })
     }
 
     /// Frontier groups (8-connected) of at least `min_cells` cells, in row-major order of their
     /// first cell (deterministic).
     pub fn frontiers(&self, min_cells: usize) -> Vec<Frontier> {
-        let (w, h) = (self.space.width(), self.space.height());
+        let (w, h) = self.space.dims();
         let mut visited = vec![false; w * h];
         let mut out = Vec::new();
         for j in 0..h {
             for i in 0..w {
                 let start = (i, j);
-                let si = self.space.index(start);
+                let si = self.index(start);
                 if visited[si] || !self.is_frontier_cell(start) {
                     continue;
                 }
@@ -176,9 +178,9 @@ impl ExplorationMap {
                 while head < group.len() {
                     let c = group[head];
                     head += 1;
-                    for &(di, dj, _) in &NEIGHBOURS_8 {
+                    for &(di, dj) in &NEIGHBOURS_8 {
                         if let Some(n) = self.neighbour(c, di, dj) {
-                            let ni = self.space.index(n);
+                            let ni = self.index(n);
                             if !visited[ni] && self.is_frontier_cell(n) {
                                 visited[ni] = true;
                                 group.push(n);
@@ -213,81 +215,28 @@ impl ExplorationMap {
         out
     }
 
-    /// Geodesic distances (metres, 8-connected moves over free cells) from the cell of `from_m`
-    /// to each of `targets`; `None` where unreachable. Dijkstra stops once every target is
-    /// settled.
+    /// Geodesic distances (metres, 8-connected moves over navigable cells, the agent crate's
+    /// [`DistanceField`]) from the cell of `from_m` (snapped to the nearest navigable cell within
+    /// `snap_radius_m` when it is not navigable, as an estimated pose near a wall may be) to each
+    /// of `targets`; `None` where unreachable.
     pub fn geodesic_distances(
         &self,
         from_m: [f64; 2],
-        targets: &[(usize, usize)],
+        snap_radius_m: f64,
+        targets: &[Cell],
     ) -> Vec<Option<f64>> {
-        let res = self.space.resolution_m();
-        let mut out = vec![None; targets.len()];
-        let Some(start) = self.space.cell_of(from_m) else {
-            return out;
+        let start = match self.space.cell_of(from_m) {
+            Some(c) if self.space.is_navigable(c) => Some(c),
+            _ => self.space.nearest_navigable(from_m, snap_radius_m),
         };
-        let (w, h) = (self.space.width(), self.space.height());
-        let mut want = vec![usize::MAX; w * h];
-        let mut remaining = 0;
-        for (t, &c) in targets.iter().enumerate() {
-            let k = self.space.index(c);
-            if want[k] == usize::MAX {
-                remaining += 1;
-            }
-            want[k] = t;
-        }
-        let mut dist = vec![f64::INFINITY; w * h];
-        let mut done = vec![false; w * h];
-        let mut heap = BinaryHeap::new();
-        let si = self.space.index(start);
-        dist[si] = 0.0;
-        // Non-negative f64 bit patterns order like the numbers, so `Reverse(bits)` is a min-heap.
-        heap.push(Reverse((0f64.to_bits(), si)));
-        while let Some(Reverse((bits, k))) = heap.pop() {
-            if done[k] {
-                continue;
-            }
-            done[k] = true;
-            let d = f64::from_bits(bits);
-            if want[k] != usize::MAX {
-                remaining -= 1;
-                if remaining == 0 {
-                    break;
-                }
-            }
-            let cell = (k % w, k / w);
-            for &(di, dj, cost) in &NEIGHBOURS_8 {
-                let Some(n) = self.neighbour(cell, di, dj) else {
-                    continue;
-                };
-                if !self.space.is_free(n) {
-                    continue;
-                }
-                // No corner cutting: both side cells of a diagonal move must be free.
-                if di != 0 && dj != 0 {
-                    let a = self.neighbour(cell, di, 0);
-                    let b = self.neighbour(cell, 0, dj);
-                    if !(a.is_some_and(|a| self.space.is_free(a))
-                        && b.is_some_and(|b| self.space.is_free(b)))
-                    {
-                        continue;
-                    }
-                }
-                let ni = self.space.index(n);
-                let nd = d + cost * res;
-                if nd < dist[ni] {
-                    dist[ni] = nd;
-                    heap.push(Reverse((nd.to_bits(), ni)));
-                }
-            }
-        }
-        for (t, &c) in targets.iter().enumerate() {
-            let k = self.space.index(c);
-            if done[k] {
-                out[t] = Some(dist[k]);
-            }
-        }
-        out
+        let Some(start) = start else {
+            return vec![None; targets.len()];
+        };
+        let field = DistanceField::compute(&self.space, start);
+        targets
+            .iter()
+            .map(|&c| Some(field.distance_m(c)).filter(|d| d.is_finite()))
+            .collect()
     }
 }
 
@@ -296,7 +245,7 @@ mod tests {
     use super::*;
 
     /// A 10 m × 4 m corridor at 0.1 m, walls on the border, a wall across x = 5 m with a door.
-    fn corridor() -> Arc<FreeSpace> {
+    fn corridor() -> Arc<NavGrid> {
         let (w, h) = (100, 40);
         let mut free = vec![true; w * h];
         for j in 0..h {
@@ -308,7 +257,7 @@ mod tests {
                 }
             }
         }
-        Arc::new(FreeSpace::new([0.0, 0.0], 0.1, w, h, free).unwrap())
+        Arc::new(NavGrid::new([0.0, 0.0], 0.1, w, h, free).unwrap())
     }
 
     #[test]
@@ -328,7 +277,7 @@ mod tests {
         let f = m.frontiers(3);
         assert!(!f.is_empty());
         for fr in &f {
-            assert!(m.space().is_free(fr.cell) && m.is_seen(fr.cell));
+            assert!(m.space().is_navigable(fr.cell) && m.is_seen(fr.cell));
         }
         // A second observation with a different score fuses towards it.
         m.observe([2.0, 2.0, 0.0], &view, 1.0);
@@ -339,7 +288,7 @@ mod tests {
     #[test]
     fn geodesic_goes_around_the_wall() {
         let m = ExplorationMap::new(corridor());
-        let d = m.geodesic_distances([2.05, 0.55], &[(80, 5), (50, 5)]);
+        let d = m.geodesic_distances([2.05, 0.55], 1.0, &[(80, 5), (50, 5)]);
         // Straight line is 6 m; through the door at y≈2 it is longer.
         let d0 = d[0].unwrap();
         assert!(d0 > 7.0 && d0 < 9.5, "{d0}");

@@ -5,15 +5,18 @@
 //!   instruction are searched for one after the other by frontier exploration of the map seen so
 //!   far, frontiers ranked by a value map of text similarity (VLFM's BLIP-2 value map analog) and
 //!   by geodesic distance; actions and spatial relations are ignored.
+//! - [`oracle`]: follows the ground-truth reference path with the true pose (the upper bound,
+//!   SR = 1; it alone reads `Observation::true_pose`).
 //! - [`planner`]: an InstructNav-like step-by-step planner. The parsed actions and landmarks are
 //!   executed in order with dead reckoning and a greedy landmark search (scan in place, approach);
 //!   no factor graph, no uncertainty.
 //!
 //! Both implement [`nlslam_sim::Agent`]. They share the pieces in [`common`]: dead reckoning of
 //! the reported odometry ([`common::DeadReckoning`]), a memory of detected objects in the
-//! estimated world frame ([`common::ObjectMemory`]), and the adapters to the parts other crates
-//! provide (a point navigator [`common::PointNavigator`], a text similarity
-//! [`common::TextSimilarity`], the known free space [`common::FreeSpace`]).
+//! estimated world frame ([`common::ObjectMemory`]) and a text-similarity adapter
+//! ([`common::TextSimilarity`]). They navigate with the agent crate's geodesic
+//! [`nlslam_agent::Navigator`] from the dead-reckoned pose, on the known navigable grid
+//! ([`nlslam_agent::NavGrid`], the world's occupancy inflated by the robot radius).
 //!
 //! Frames and units: every position is in the world frame in metres, headings in radians
 //! counter-clockwise from the world x axis. "Estimated" poses are dead-reckoned from the start
@@ -27,8 +30,8 @@ pub mod oracle;
 pub mod planner;
 
 pub use common::{
-    BaselineError, DeadReckoning, FreeSpace, NavStep, ObjectMemory, PointNavigator, TextSimilarity,
-    ViewConfig,
+    BaselineError, DeadReckoning, Localization, ObjectMemory, TextSimilarity, ViewConfig,
+    WordOverlap,
 };
 pub use explore::{ExplorationMap, Frontier};
 pub use objectnav::{ObjectNavAgent, ObjectNavConfig};

@@ -16,10 +16,11 @@
 //! no frontier is left the target is skipped (or, for the last one, the agent stops).
 
 use crate::common::{
-    BaselineError, DeadReckoning, FreeSpace, NavStep, ObjectMemory, PointNavigator, TextSimilarity,
-    ViewConfig, detection_text,
+    BaselineError, DeadReckoning, Localization, ObjectMemory, TextSimilarity, ViewConfig,
+    detection_text, nearest_navigable_point,
 };
 use crate::explore::ExplorationMap;
+use nlslam_agent::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
 use nlslam_language::{InferredGraph, RelationKind};
 use nlslam_sim::{Action, Agent, Observation};
@@ -36,8 +37,8 @@ pub struct ObjectNavConfig {
     /// Distance to the matched object's estimated position at which a target counts as reached,
     /// metres. Default 1.0 (stricter than VLN-CE's 3 m success radius).
     pub reach_m: f64,
-    /// Radius around an object's estimate searched for a free cell to navigate to, metres.
-    /// Default 1.5.
+    /// Radius around an object's estimate (or the estimated pose) searched for a navigable cell
+    /// to plan to (from), metres. Default 1.5.
     pub approach_radius_m: f64,
     /// Penalty per metre of geodesic distance when ranking frontiers (value units per metre).
     /// Default 0.05.
@@ -52,11 +53,11 @@ pub struct ObjectNavConfig {
     pub merge_radius_m: f64,
     /// Initial scan in place before exploring, degrees (VLFM spins 360°). Default 360.
     pub initial_scan_deg: f64,
+    /// Pose source: `dead_reckoning` (default) or `true_pose` (oracle localization).
+    pub localization: Localization,
     /// Decisions tried within one step before falling back to a turn (guards against loops).
     /// Default 16.
     pub max_decisions_per_step: usize,
-    /// The view footprint used to mark cells seen.
-    pub view: ViewConfig,
 }
 
 impl Default for ObjectNavConfig {
@@ -72,7 +73,7 @@ impl Default for ObjectNavConfig {
             merge_radius_m: 1.0,
             initial_scan_deg: 360.0,
             max_decisions_per_step: 16,
-            view: ViewConfig::default(),
+            localization: Localization::DeadReckoning,
         }
     }
 }
@@ -109,7 +110,7 @@ impl ObjectNavConfig {
                 "replan_every_steps and max_decisions_per_step must be ≥ 1".into(),
             ));
         }
-        self.view.validate("objectnav.view.")
+        Ok(())
     }
 }
 
@@ -166,7 +167,9 @@ pub struct ObjectNavAgent {
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     map: ExplorationMap,
-    navigator: Box<dyn PointNavigator>,
+    navigator: Navigator,
+    view: ViewConfig,
+    collided: bool,
     similarity: Arc<dyn TextSimilarity>,
     frontier_goal: Option<[f64; 2]>,
     visited_frontiers: Vec<[f64; 2]>,
@@ -178,13 +181,15 @@ pub struct ObjectNavAgent {
 
 impl ObjectNavAgent {
     /// An agent for `episode`, searching for the landmarks of `graph` (the parsed instruction),
-    /// over the known `space`, moving with `navigator` and matching text with `similarity`.
+    /// over the known navigable `grid`, seeing through `view`, moving with `navigator` (fed the
+    /// dead-reckoned pose) and matching text with `similarity`.
     pub fn new(
         config: ObjectNavConfig,
         episode: &Episode,
         graph: &InferredGraph,
-        space: Arc<FreeSpace>,
-        navigator: Box<dyn PointNavigator>,
+        grid: Arc<NavGrid>,
+        navigator: Navigator,
+        view: ViewConfig,
         similarity: Arc<dyn TextSimilarity>,
     ) -> Result<Self, BaselineError> {
         config.validate()?;
@@ -195,7 +200,7 @@ impl ObjectNavAgent {
             });
         }
         let s = episode.start;
-        if !s.iter().all(|v| v.is_finite()) || space.cell_of([s[0], s[1]]).is_none() {
+        if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
             return Err(BaselineError::BadStart {
                 episode: episode.id.clone(),
                 pose: s,
@@ -210,8 +215,10 @@ impl ObjectNavAgent {
             skipped: 0,
             dead_reckoning: DeadReckoning::new(s),
             banned_objects: Vec::new(),
-            map: ExplorationMap::new(space),
+            map: ExplorationMap::new(grid),
             navigator,
+            view,
+            collided: false,
             similarity,
             frontier_goal: None,
             visited_frontiers: Vec::new(),
@@ -291,7 +298,9 @@ impl ObjectNavAgent {
             .filter(|f| !self.visited_frontiers.iter().any(|&v| near(v, f.goal_m)))
             .collect();
         let cells: Vec<_> = frontiers.iter().map(|f| f.cell).collect();
-        let d = self.map.geodesic_distances([pose[0], pose[1]], &cells);
+        let d =
+            self.map
+                .geodesic_distances([pose[0], pose[1]], self.config.approach_radius_m, &cells);
         let mut best: Option<(f64, [f64; 2])> = None;
         for (f, d) in frontiers.iter().zip(d) {
             let Some(d) = d else { continue };
@@ -318,20 +327,18 @@ impl ObjectNavAgent {
                         None => continue,
                     }
                 }
-                let goal = self
-                    .map
-                    .space()
-                    .nearest_free(obj, self.config.approach_radius_m)
-                    .unwrap_or(obj);
-                match self.navigator.next_action(pose, goal) {
-                    NavStep::Act(a) if a != Action::Stop => return a,
-                    NavStep::Act(_) | NavStep::Arrived => {
+                let goal =
+                    nearest_navigable_point(self.map.space(), obj, self.config.approach_radius_m)
+                        .unwrap_or(obj);
+                match self.navigator.step(pose, goal, self.collided) {
+                    NavDecision::Act(a) if a != Action::Stop => return a,
+                    NavDecision::Act(_) | NavDecision::Arrived => {
                         match self.advance(ObjectNavStop::ReachedLastTarget) {
                             Some(a) => return a,
                             None => continue,
                         }
                     }
-                    NavStep::Unreachable => {
+                    NavDecision::Unreachable => {
                         self.banned_objects.push(k);
                         continue;
                     }
@@ -356,8 +363,8 @@ impl ObjectNavAgent {
                     None => continue,
                 }
             };
-            match self.navigator.next_action(pose, goal) {
-                NavStep::Act(a) if a != Action::Stop => return a,
+            match self.navigator.step(pose, goal, self.collided) {
+                NavDecision::Act(a) if a != Action::Stop => return a,
                 _ => {
                     // Reached (or cannot reach) this frontier: never pick it again for this target.
                     self.visited_frontiers.push(goal);
@@ -379,7 +386,10 @@ impl Agent for ObjectNavAgent {
         if self.stop.is_some() {
             return Action::Stop;
         }
-        let pose = self.dead_reckoning.update(&observation.odometry);
+        let pose = self
+            .config
+            .localization
+            .pose(&mut self.dead_reckoning, observation);
         if self.scanning && observation.odometry.dtheta_rad.is_finite() {
             self.scanned_rad += observation.odometry.dtheta_rad.abs();
         }
@@ -393,7 +403,8 @@ impl Agent for ObjectNavAgent {
                 score = score.max(s.clamp(0.0, 1.0));
             }
         }
-        self.map.observe(pose, &self.config.view, score);
+        self.collided = observation.collided;
+        self.map.observe(pose, &self.view, score);
         self.decide(pose)
     }
 }

@@ -14,9 +14,10 @@
 //! After the last step the agent stops.
 
 use crate::common::{
-    BaselineError, DeadReckoning, FreeSpace, NavStep, ObjectMemory, PointNavigator, TextSimilarity,
-    ViewConfig,
+    BaselineError, DeadReckoning, Localization, ObjectMemory, TextSimilarity,
+    nearest_navigable_point,
 };
+use nlslam_agent::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use nlslam_sim::{Action, Agent, Observation};
@@ -50,11 +51,11 @@ pub struct PlannerConfig {
     pub wall_margin_m: f64,
     /// Detections of the same text within this distance are one object, metres. Default 1.0.
     pub merge_radius_m: f64,
+    /// Pose source: `dead_reckoning` (default) or `true_pose` (oracle localization).
+    pub localization: Localization,
     /// Actions tried within one step before falling back to a turn (guards against loops).
     /// Default 16.
     pub max_decisions_per_step: usize,
-    /// The view footprint (range used to bound a straight move's look-ahead).
-    pub view: ViewConfig,
 }
 
 impl Default for PlannerConfig {
@@ -70,7 +71,7 @@ impl Default for PlannerConfig {
             wall_margin_m: 0.3,
             merge_radius_m: 1.0,
             max_decisions_per_step: 16,
-            view: ViewConfig::default(),
+            localization: Localization::DeadReckoning,
         }
     }
 }
@@ -107,7 +108,7 @@ impl PlannerConfig {
         if self.max_decisions_per_step == 0 {
             return Err(bad("max_decisions_per_step", "must be ≥ 1".into()));
         }
-        self.view.validate("planner.view.")
+        Ok(())
     }
 }
 
@@ -224,26 +225,29 @@ pub struct PlannerAgent {
     dead_reckoning: DeadReckoning,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
-    space: Arc<FreeSpace>,
-    navigator: Box<dyn PointNavigator>,
+    grid: Arc<NavGrid>,
+    navigator: Navigator,
+    collided: bool,
     similarity: Arc<dyn TextSimilarity>,
     stats: PlannerStats,
     stopped: bool,
 }
 
 impl PlannerAgent {
-    /// An agent for `episode` following the parsed instruction `graph` over the known `space`.
+    /// An agent for `episode` following the parsed instruction `graph` over the known navigable
+    /// `grid`, moving with `navigator` (fed the dead-reckoned pose) and matching landmark phrases
+    /// with `similarity`.
     pub fn new(
         config: PlannerConfig,
         episode: &Episode,
         graph: &InferredGraph,
-        space: Arc<FreeSpace>,
-        navigator: Box<dyn PointNavigator>,
+        grid: Arc<NavGrid>,
+        navigator: Navigator,
         similarity: Arc<dyn TextSimilarity>,
     ) -> Result<Self, BaselineError> {
         config.validate()?;
         let s = episode.start;
-        if !s.iter().all(|v| v.is_finite()) || space.cell_of([s[0], s[1]]).is_none() {
+        if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
             return Err(BaselineError::BadStart {
                 episode: episode.id.clone(),
                 pose: s,
@@ -258,8 +262,9 @@ impl PlannerAgent {
             phase: Phase::Start,
             dead_reckoning: DeadReckoning::new(s),
             banned_objects: Vec::new(),
-            space,
+            grid,
             navigator,
+            collided: false,
             similarity,
             stats: PlannerStats::default(),
             stopped: false,
@@ -282,13 +287,16 @@ impl PlannerAgent {
     /// The goal of a straight move of `distance_m` from `pose`: the farthest free point along the
     /// heading, backed off by the wall margin.
     fn straight_goal(&self, pose: [f64; 3], distance_m: f64) -> [f64; 2] {
-        let step = 0.5 * self.space.resolution_m();
+        let step = 0.5 * self.grid.resolution_m();
         let (s, c) = pose[2].sin_cos();
         let n = (distance_m / step).ceil() as usize;
         let mut reach = 0.0;
         for k in 1..=n {
             let d = (k as f64 * step).min(distance_m);
-            if !self.space.is_free_at([pose[0] + d * c, pose[1] + d * s]) {
+            if !self
+                .grid
+                .is_navigable_point([pose[0] + d * c, pose[1] + d * s])
+            {
                 reach = (d - step - self.config.wall_margin_m).max(0.0);
                 break;
             }
@@ -323,11 +331,11 @@ impl PlannerAgent {
 
     /// Drive towards `goal`: `Some(action)` while driving, `None` once there (or blocked).
     fn drive(&mut self, pose: [f64; 3], goal: [f64; 2]) -> Option<Action> {
-        if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.space.resolution_m() {
+        if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.grid.resolution_m() {
             return None;
         }
-        match self.navigator.next_action(pose, goal) {
-            NavStep::Act(a) if a != Action::Stop => Some(a),
+        match self.navigator.step(pose, goal, self.collided) {
+            NavDecision::Act(a) if a != Action::Stop => Some(a),
             _ => None,
         }
     }
@@ -399,13 +407,12 @@ impl PlannerAgent {
                             self.next_step();
                             continue;
                         }
-                        let goal = self
-                            .space
-                            .nearest_free(obj, self.config.approach_radius_m)
-                            .unwrap_or(obj);
-                        match self.navigator.next_action(pose, goal) {
-                            NavStep::Act(a) if a != Action::Stop => return a,
-                            NavStep::Unreachable => {
+                        let goal =
+                            nearest_navigable_point(&self.grid, obj, self.config.approach_radius_m)
+                                .unwrap_or(obj);
+                        match self.navigator.step(pose, goal, self.collided) {
+                            NavDecision::Act(a) if a != Action::Stop => return a,
+                            NavDecision::Unreachable => {
                                 self.banned_objects.push(k);
                                 continue;
                             }
@@ -475,10 +482,14 @@ impl Agent for PlannerAgent {
         if self.stopped {
             return Action::Stop;
         }
-        let pose = self.dead_reckoning.update(&observation.odometry);
+        let pose = self
+            .config
+            .localization
+            .pose(&mut self.dead_reckoning, observation);
         for d in &observation.detections {
             self.memory.add(pose, d);
         }
+        self.collided = observation.collided;
         let t = observation.odometry.dtheta_rad;
         let turned = if t.is_finite() { t } else { 0.0 };
         self.decide(pose, turned, observation.collided)

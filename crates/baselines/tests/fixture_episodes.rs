@@ -1,0 +1,165 @@
+//! Each baseline reaches its target on hand-built fixture episodes with the oracle detector, and
+//! runs are deterministic.
+
+mod common;
+
+use common::{Fixture, grid_and_navigator, run, single_room, two_rooms};
+use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStop};
+use nlslam_baselines::planner::{PlanStep, PlannerAgent, PlannerConfig, compile_plan};
+use nlslam_baselines::{Localization, ViewConfig, WordOverlap};
+use std::sync::Arc;
+
+fn objectnav(f: &Fixture, size: [f64; 2]) -> ObjectNavAgent {
+    objectnav_with(f, size, ObjectNavConfig::default())
+}
+
+fn objectnav_with(f: &Fixture, size: [f64; 2], config: ObjectNavConfig) -> ObjectNavAgent {
+    let (grid, nav) = grid_and_navigator(f, size);
+    ObjectNavAgent::new(
+        config,
+        &f.episode,
+        &f.episode.gold,
+        grid,
+        nav,
+        ViewConfig::from_detector(&f.config.detector),
+        Arc::new(WordOverlap),
+    )
+    .unwrap()
+}
+
+fn planner(f: &Fixture, size: [f64; 2]) -> PlannerAgent {
+    let (grid, nav) = grid_and_navigator(f, size);
+    PlannerAgent::new(
+        PlannerConfig::default(),
+        &f.episode,
+        &f.episode.gold,
+        grid,
+        nav,
+        Arc::new(WordOverlap),
+    )
+    .unwrap()
+}
+
+#[test]
+fn objectnav_reaches_the_table_in_one_room() {
+    let f = single_room();
+    let mut a = objectnav(&f, [8.0, 6.0]);
+    assert_eq!(a.targets(), ["blue chair", "wooden table"]);
+    let out = run(&f, &mut a, 1, 500);
+    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert_eq!(a.stop_reason(), Some(ObjectNavStop::ReachedLastTarget));
+    let d = out.final_distance(f.episode.goal);
+    assert!(d < 1.5, "ended {d:.2} m from the goal");
+}
+
+#[test]
+fn objectnav_explores_through_the_door() {
+    // Oracle localization: this tests the frontier search, not dead-reckoning drift.
+    let f = two_rooms();
+    let config = ObjectNavConfig {
+        localization: Localization::TruePose,
+        ..Default::default()
+    };
+    let mut a = objectnav_with(&f, [10.0, 6.0], config);
+    let out = run(&f, &mut a, 1, 500);
+    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert_eq!(a.stop_reason(), Some(ObjectNavStop::ReachedLastTarget));
+    assert!(
+        out.path.iter().any(|p| p[0] > 5.5),
+        "never crossed the door"
+    );
+    let d = out.final_distance(f.episode.goal);
+    assert!(d < 1.5, "ended {d:.2} m from the goal");
+}
+
+#[test]
+fn planner_compiles_and_follows_the_instruction() {
+    let f = single_room();
+    let plan = compile_plan(&f.episode.gold, &PlannerConfig::default());
+    assert_eq!(
+        plan,
+        vec![
+            PlanStep::Find {
+                phrase: "blue chair".into()
+            },
+            PlanStep::Turn {
+                angle_rad: std::f64::consts::FRAC_PI_2
+            },
+            PlanStep::Find {
+                phrase: "wooden table".into()
+            },
+        ]
+    );
+    let mut a = planner(&f, [8.0, 6.0]);
+    let out = run(&f, &mut a, 1, 500);
+    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert_eq!(a.stats().landmarks_reached, 2, "{:?}", a.stats());
+    let d = out.final_distance(f.episode.goal);
+    assert!(d < 1.5, "ended {d:.2} m from the goal");
+}
+
+#[test]
+fn planner_searches_for_an_unseen_landmark() {
+    let f = two_rooms();
+    let mut a = planner(&f, [10.0, 6.0]);
+    let out = run(&f, &mut a, 1, 500);
+    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    // The greedy search is allowed to fail here, but it must scan before giving up.
+    let turns = out
+        .actions
+        .iter()
+        .filter(|a| **a == nlslam_sim::Action::TurnLeft)
+        .count();
+    assert!(turns >= 24, "scanned only {turns} turns");
+}
+
+#[test]
+fn runs_are_deterministic_with_the_noisy_detector() {
+    for make in [single_room as fn() -> Fixture, two_rooms] {
+        let mut f = make();
+        f.config.detector.mode = nlslam_sim::DetectorMode::Noisy;
+        let size = if f.episode.id == "two-rooms" {
+            [10.0, 6.0]
+        } else {
+            [8.0, 6.0]
+        };
+        let a = run(&f, &mut objectnav(&f, size), 7, 300);
+        let b = run(&f, &mut objectnav(&f, size), 7, 300);
+        assert_eq!(a, b);
+        let a = run(&f, &mut planner(&f, size), 7, 300);
+        let b = run(&f, &mut planner(&f, size), 7, 300);
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn construction_errors_are_typed() {
+    let mut f = single_room();
+    f.episode.gold.landmarks.clear();
+    let (grid, nav) = grid_and_navigator(&f, [8.0, 6.0]);
+    let e = ObjectNavAgent::new(
+        ObjectNavConfig::default(),
+        &f.episode,
+        &f.episode.gold,
+        grid.clone(),
+        nav.clone(),
+        ViewConfig::default(),
+        Arc::new(WordOverlap),
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("single-room"), "{e}");
+    let mut f = single_room();
+    f.episode.start = [f64::NAN, 0.0, 0.0];
+    let e = PlannerAgent::new(
+        PlannerConfig::default(),
+        &f.episode,
+        &f.episode.gold,
+        grid,
+        nav,
+        Arc::new(WordOverlap),
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("start pose"), "{e}");
+}
