@@ -19,15 +19,12 @@ pub trait Geometry {
     /// away from the mean of the directions in which a small move collides. Implementations
     /// with exact contact queries may override it.
     fn contact_normal(&self, centre: [f64; 2], radius_m: f64, probe_m: f64) -> Option<[f64; 2]> {
-        const DIRECTIONS: usize = 32;
         const PROBE_SCALES: [f64; 3] = [1.0, 2.0, 4.0];
         for scale in PROBE_SCALES {
             let d = probe_m * scale;
             let (mut sx, mut sy) = (0.0, 0.0);
             let mut any = false;
-            for k in 0..DIRECTIONS {
-                let a = std::f64::consts::TAU * k as f64 / DIRECTIONS as f64;
-                let (s, c) = a.sin_cos();
+            for &[c, s] in probe_directions() {
                 if self.disc_collides([centre[0] + d * c, centre[1] + d * s], radius_m) {
                     sx += c;
                     sy += s;
@@ -41,6 +38,20 @@ pub trait Geometry {
         }
         None
     }
+}
+
+/// Number of directions probed by the default [`Geometry::contact_normal`].
+const PROBE_DIRECTIONS: usize = 32;
+
+/// Unit vectors of the probe directions, evenly spaced from angle 0 (computed once).
+fn probe_directions() -> &'static [[f64; 2]; PROBE_DIRECTIONS] {
+    static DIRS: std::sync::OnceLock<[[f64; 2]; PROBE_DIRECTIONS]> = std::sync::OnceLock::new();
+    DIRS.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let (s, c) = (std::f64::consts::TAU * k as f64 / PROBE_DIRECTIONS as f64).sin_cos();
+            [c, s]
+        })
+    })
 }
 
 /// An axis-aligned box, `min` and `max` corners in the world frame, metres.

@@ -24,6 +24,7 @@ pub mod kinematics;
 pub mod odometry;
 pub mod robot;
 pub mod simulator;
+pub mod world_bridge;
 
 pub use actions::parse_actions;
 pub use config::{DetectorConfig, DetectorMode, OdometryConfig, RobotConfig, SimConfig};
@@ -35,3 +36,4 @@ pub use kinematics::{Pose2, unicycle_delta, wrap_angle};
 pub use odometry::OdometryModel;
 pub use robot::{Motion, Robot};
 pub use simulator::Simulator;
+pub use world_bridge::{default_start, landmarks_of};
