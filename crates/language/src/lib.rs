@@ -1,6 +1,26 @@
-//! From instructions to language-inferred graphs.
+//! From instructions to language-inferred graphs (the first step of NL-SLAM).
+//!
+//! * [`spec`]: the [`InferredGraph`] (waypoints, landmarks, transitions, relations), its JSON form
+//!   and validation ([`InferredGraph::from_json_str`] names the first offending field).
+//! * [`factors`]: the [`FactorTable`], one Gaussian per action (SE(2)) and relation (R²).
+//! * [`parser`]: the offline rule-based parser, [`parse`] → [`ParseOutput`].
+//! * [`llm`]: the paper's prompt, import of an LLM's JSON answer, and (feature `llm-http`) an
+//!   OpenAI-compatible chat-completions client.
+//! * [`embeddings`]: [`TextEmbeddings`], all-MiniLM-L6-v2 phrase vectors for data association.
+//! * [`lexicon`]: the parser's nouns and attributes.
 #![warn(missing_docs)]
 
+pub mod embeddings;
+pub mod factors;
+pub mod lexicon;
+pub mod llm;
+pub mod parser;
 pub mod spec;
 
-pub use spec::{ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, Transition};
+pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};
+pub use factors::{FactorTable, R2Gaussian, Se2Gaussian};
+pub use llm::{LlmError, import_llm_answer};
+pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
+pub use spec::{
+    ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,
+};

@@ -116,3 +116,321 @@ pub enum RelationKind {
     /// The waypoint is between the landmark and `other`.
     Between,
 }
+
+/// Why an inferred graph is invalid: the first offending field, as a JSON path
+/// (`transitions[2].to`), and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SpecError {
+    /// The text is not JSON of the spec's shape (serde's message, with line and column).
+    #[error("not an inferred graph: {0}")]
+    Json(String),
+    /// A field holds a value the spec forbids.
+    #[error("{field}: {reason}")]
+    Field {
+        /// JSON path of the field, e.g. `transitions[2].to`.
+        field: String,
+        /// What is wrong, e.g. `unknown waypoint "w9"`.
+        reason: String,
+    },
+}
+
+fn field_err(field: impl Into<String>, reason: impl Into<String>) -> SpecError {
+    SpecError::Field {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl ActionKind {
+    /// Every action, in declaration order.
+    pub const ALL: [ActionKind; 7] = [
+        ActionKind::Forward,
+        ActionKind::TurnLeft,
+        ActionKind::TurnRight,
+        ActionKind::TurnAround,
+        ActionKind::GoThrough,
+        ActionKind::Pass,
+        ActionKind::GoTo,
+    ];
+
+    /// The snake_case name used in JSON and in the factor table (`"turn_left"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ActionKind::Forward => "forward",
+            ActionKind::TurnLeft => "turn_left",
+            ActionKind::TurnRight => "turn_right",
+            ActionKind::TurnAround => "turn_around",
+            ActionKind::GoThrough => "go_through",
+            ActionKind::Pass => "pass",
+            ActionKind::GoTo => "go_to",
+        }
+    }
+
+    /// Whether this action is a turn in place (`turn_left`, `turn_right`, `turn_around`).
+    pub fn is_turn(self) -> bool {
+        matches!(
+            self,
+            ActionKind::TurnLeft | ActionKind::TurnRight | ActionKind::TurnAround
+        )
+    }
+}
+
+impl RelationKind {
+    /// Every relation, in declaration order.
+    pub const ALL: [RelationKind; 8] = [
+        RelationKind::At,
+        RelationKind::Near,
+        RelationKind::LeftOf,
+        RelationKind::RightOf,
+        RelationKind::InFrontOf,
+        RelationKind::Behind,
+        RelationKind::Past,
+        RelationKind::Between,
+    ];
+
+    /// The snake_case name used in JSON and in the factor table (`"left_of"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RelationKind::At => "at",
+            RelationKind::Near => "near",
+            RelationKind::LeftOf => "left_of",
+            RelationKind::RightOf => "right_of",
+            RelationKind::InFrontOf => "in_front_of",
+            RelationKind::Behind => "behind",
+            RelationKind::Past => "past",
+            RelationKind::Between => "between",
+        }
+    }
+}
+
+impl std::fmt::Display for ActionKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::fmt::Display for RelationKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl InferredGraph {
+    /// Parse a graph from JSON text and [`validate`](Self::validate) it.
+    ///
+    /// ```
+    /// # use nlslam_language::InferredGraph;
+    /// let err = InferredGraph::from_json_str(
+    ///     r#"{"waypoints":["w0","w1"],"landmarks":[],
+    ///         "transitions":[{"from":"w0","to":"w9","action":"forward"}],"relations":[]}"#,
+    /// ).unwrap_err();
+    /// assert_eq!(err.to_string(), r#"transitions[0].to: unknown waypoint "w9""#);
+    /// ```
+    pub fn from_json_str(text: &str) -> Result<Self, SpecError> {
+        let graph: InferredGraph =
+            serde_json::from_str(text).map_err(|e| SpecError::Json(e.to_string()))?;
+        graph.validate()?;
+        Ok(graph)
+    }
+
+    /// The graph as compact JSON (one line), keys `waypoints`, `landmarks`, `transitions`,
+    /// `relations`.
+    pub fn to_json_string(&self) -> String {
+        // Serialising plain strings, enums and vectors cannot fail.
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Check the spec's invariants and report the first offending field:
+    /// ids are non-empty and unique; at least one waypoint if anything else is present;
+    /// every transition joins known waypoints and `to` comes right after `from` in the
+    /// waypoint order (one transition per consecutive pair at most); every relation names a
+    /// known waypoint and landmark; `between` has a known `other` landmark different from
+    /// `landmark`, and no other relation has one; landmark `category` and `phrase` are non-empty,
+    /// lower case, and `category` has no leading/trailing space; ordinals are ≥ 1.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        let mut waypoint_index = std::collections::BTreeMap::new();
+        for (i, w) in self.waypoints.iter().enumerate() {
+            let field = format!("waypoints[{i}]");
+            if w.trim().is_empty() {
+                return Err(field_err(field, "empty waypoint id"));
+            }
+            if waypoint_index.insert(w.as_str(), i).is_some() {
+                return Err(field_err(field, format!("duplicate waypoint id \"{w}\"")));
+            }
+        }
+        if self.waypoints.is_empty()
+            && !(self.landmarks.is_empty()
+                && self.transitions.is_empty()
+                && self.relations.is_empty())
+        {
+            return Err(field_err(
+                "waypoints",
+                "no waypoints but other lists are non-empty",
+            ));
+        }
+        let mut landmark_ids = std::collections::BTreeSet::new();
+        for (i, l) in self.landmarks.iter().enumerate() {
+            let f = |name: &str| format!("landmarks[{i}].{name}");
+            if l.id.trim().is_empty() {
+                return Err(field_err(f("id"), "empty landmark id"));
+            }
+            if waypoint_index.contains_key(l.id.as_str()) {
+                return Err(field_err(
+                    f("id"),
+                    format!("\"{}\" is also a waypoint id", l.id),
+                ));
+            }
+            if !landmark_ids.insert(l.id.as_str()) {
+                return Err(field_err(
+                    f("id"),
+                    format!("duplicate landmark id \"{}\"", l.id),
+                ));
+            }
+            for (name, value) in [("phrase", &l.phrase), ("category", &l.category)] {
+                if value.trim().is_empty() {
+                    return Err(field_err(f(name), "empty"));
+                }
+                if value.trim() != value {
+                    return Err(field_err(
+                        f(name),
+                        format!("leading or trailing space in \"{value}\""),
+                    ));
+                }
+                if value.chars().any(|c| c.is_uppercase()) {
+                    return Err(field_err(f(name), format!("not lower case: \"{value}\"")));
+                }
+            }
+            for (k, a) in l.attributes.iter().enumerate() {
+                if a.trim().is_empty() || a.chars().any(|c| c.is_uppercase()) {
+                    return Err(field_err(
+                        format!("landmarks[{i}].attributes[{k}]"),
+                        format!("attribute must be a non-empty lower-case word, got \"{a}\""),
+                    ));
+                }
+            }
+            if l.ordinal == Some(0) {
+                return Err(field_err(f("ordinal"), "ordinals are 1-based, got 0"));
+            }
+        }
+        for (i, t) in self.transitions.iter().enumerate() {
+            let from = waypoint_index
+                .get(t.from.as_str())
+                .copied()
+                .ok_or_else(|| {
+                    field_err(
+                        format!("transitions[{i}].from"),
+                        format!("unknown waypoint \"{}\"", t.from),
+                    )
+                })?;
+            let to = waypoint_index.get(t.to.as_str()).copied().ok_or_else(|| {
+                field_err(
+                    format!("transitions[{i}].to"),
+                    format!("unknown waypoint \"{}\"", t.to),
+                )
+            })?;
+            if to != from + 1 {
+                return Err(field_err(
+                    format!("transitions[{i}].to"),
+                    format!(
+                        "\"{}\" does not follow \"{}\" in the waypoint order",
+                        t.to, t.from
+                    ),
+                ));
+            }
+            if self.transitions[..i].iter().any(|p| p.from == t.from) {
+                return Err(field_err(
+                    format!("transitions[{i}].from"),
+                    format!("second transition out of \"{}\"", t.from),
+                ));
+            }
+        }
+        for (i, r) in self.relations.iter().enumerate() {
+            if !waypoint_index.contains_key(r.waypoint.as_str()) {
+                return Err(field_err(
+                    format!("relations[{i}].waypoint"),
+                    format!("unknown waypoint \"{}\"", r.waypoint),
+                ));
+            }
+            if !landmark_ids.contains(r.landmark.as_str()) {
+                return Err(field_err(
+                    format!("relations[{i}].landmark"),
+                    format!("unknown landmark \"{}\"", r.landmark),
+                ));
+            }
+            match (&r.other, r.relation) {
+                (None, RelationKind::Between) => {
+                    return Err(field_err(
+                        format!("relations[{i}].other"),
+                        "`between` needs a second landmark",
+                    ));
+                }
+                (Some(o), RelationKind::Between) => {
+                    if !landmark_ids.contains(o.as_str()) {
+                        return Err(field_err(
+                            format!("relations[{i}].other"),
+                            format!("unknown landmark \"{o}\""),
+                        ));
+                    }
+                    if *o == r.landmark {
+                        return Err(field_err(
+                            format!("relations[{i}].other"),
+                            format!("same landmark as `landmark` (\"{o}\")"),
+                        ));
+                    }
+                }
+                (Some(_), rel) => {
+                    return Err(field_err(
+                        format!("relations[{i}].other"),
+                        format!("only `between` takes a second landmark, not `{rel}`"),
+                    ));
+                }
+                (None, _) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The landmark with this id, if any.
+    pub fn landmark(&self, id: &str) -> Option<&LandmarkSpec> {
+        self.landmarks.iter().find(|l| l.id == id)
+    }
+
+    /// Index of a waypoint id in the waypoint order, if present.
+    pub fn waypoint_index(&self, id: &str) -> Option<usize> {
+        self.waypoints.iter().position(|w| w == id)
+    }
+
+    /// The relations attached to one waypoint, in list order.
+    pub fn relations_of<'a>(
+        &'a self,
+        waypoint: &'a str,
+    ) -> impl Iterator<Item = &'a Relation> + 'a {
+        self.relations
+            .iter()
+            .filter(move |r| r.waypoint == waypoint)
+    }
+
+    /// The stop waypoint (the last), if any.
+    pub fn stop_waypoint(&self) -> Option<&str> {
+        self.waypoints.last().map(String::as_str)
+    }
+
+    /// Whether the graph is empty (no waypoints).
+    pub fn is_empty(&self) -> bool {
+        self.waypoints.is_empty()
+    }
+}
+
+impl LandmarkSpec {
+    /// The text used for similarity lookups: the attributes then the category
+    /// (`"blue chair"`), whatever word order the instruction used.
+    pub fn similarity_phrase(&self) -> String {
+        let mut s = String::new();
+        for a in &self.attributes {
+            s.push_str(a);
+            s.push(' ');
+        }
+        s.push_str(&self.category);
+        s
+    }
+}
