@@ -1,10 +1,30 @@
 //! The NL-SLAM agent: the language-inferred factor graph fused with landmark SLAM, data
 //! association of detections to inferred landmarks, and the waypoint-selection policy of the
 //! paper, driving a geodesic navigator that emits VLN-CE discrete actions.
+//!
+//! Data flow per step (see [`agent`]): odometry → keyframe → association
+//! ([`association`]) → solve and marginals ([`estimator`]) → waypoint selection and target
+//! sampling ([`policy`]) → one action ([`navigator`]); optionally a per-step [`trace`].
 #![warn(missing_docs)]
 
+pub mod agent;
+pub mod association;
+pub mod config;
+pub mod estimator;
 pub mod navigator;
+pub mod policy;
+pub mod runner;
+pub mod trace;
 
+pub use agent::{AgentError, AgentStats, NlSlamAgent};
+pub use config::{
+    AgentConfig, AssociationMode, JointAssociationConfig, LandmarkNoise, NavigatorKind,
+    OdometryNoise, TargetConfig, Uncertainty,
+};
+pub use estimator::{Estimator, EstimatorError};
 pub use navigator::{
     Cell, DistanceField, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
 };
+pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};
+pub use runner::{EpisodeRun, run_episode};
+pub use trace::{StepTrace, Trace};

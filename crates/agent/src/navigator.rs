@@ -90,6 +90,37 @@ impl NavGrid {
             navigable,
         })
     }
+    /// Rasterises any simulator geometry over `[min, max]` (world frame, m): a cell is
+    /// navigable when a disc of `radius_m` at its centre collides with nothing (the occupancy
+    /// grid inflated by the robot radius). Meant for tests and small scenes; worlds come with
+    /// their own inflated grid.
+    pub fn from_geometry<G: nlslam_sim::Geometry + ?Sized>(
+        geometry: &G,
+        min: [f64; 2],
+        max: [f64; 2],
+        resolution_m: f64,
+        radius_m: f64,
+    ) -> Result<NavGrid, NavError> {
+        if !(resolution_m.is_finite() && resolution_m > 0.0) {
+            return Err(NavError::BadGeometry {
+                field: "resolution_m",
+                value: resolution_m,
+            });
+        }
+        let w = ((max[0] - min[0]) / resolution_m).ceil().max(0.0) as usize;
+        let h = ((max[1] - min[1]) / resolution_m).ceil().max(0.0) as usize;
+        let mut nav = Vec::with_capacity(w * h);
+        for j in 0..h {
+            for i in 0..w {
+                let c = [
+                    min[0] + (i as f64 + 0.5) * resolution_m,
+                    min[1] + (j as f64 + 0.5) * resolution_m,
+                ];
+                nav.push(!geometry.disc_collides(c, radius_m));
+            }
+        }
+        NavGrid::new(min, resolution_m, w, h, nav)
+    }
     /// Cell size (m).
     pub fn resolution_m(&self) -> f64 {
         self.resolution_m

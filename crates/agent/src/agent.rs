@@ -1,0 +1,589 @@
+//! The NL-SLAM agent: implements [`nlslam_sim::Agent`].
+//!
+//! Per step: compose odometry → (if there are detections) add a keyframe, associate each
+//! detection to an inferred landmark (pairwise or joint rule) or a SLAM landmark, add
+//! range-bearing factors, solve, refresh marginals → check whether the chosen waypoint is
+//! reached (estimated pose within `waypoint_reached_m` of its estimate; `Stop` at the last) →
+//! select the waypoint of least `‖w_j ⊖ x_i‖² + α·u(w_j)` among the remaining ones → (re)sample
+//! the navigation target from its posterior → one navigator decision.
+
+use crate::association::{
+    DetectionCandidate, Gaussian2, InferredCandidate, InstanceMemory, JointParams, Match,
+    SlamLandmarks, associate_joint, associate_pairwise,
+};
+use crate::config::{AgentConfig, AssociationMode, NavigatorKind};
+use crate::estimator::{Estimator, EstimatorError, slam_key};
+use crate::navigator::{NavDecision, NavGrid, Navigator};
+use crate::policy::{TargetSource, WaypointBelief, sample_target, select_waypoint};
+use crate::trace::{
+    AssociationRecord, AssociationTarget, LandmarkEstimate, StepTrace, Trace, WaypointEstimate,
+};
+use nalgebra::{Matrix2, Matrix2x3, Vector2};
+use nlslam_language::InferredGraph;
+use nlslam_language::embeddings::TextEmbeddings;
+use nlslam_seed::{Purpose, Rng, Stream};
+use nlslam_sim::{Action, Agent, Detection, Observation};
+use nlslam_solver::{Key, RobustKernel};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Errors constructing the agent.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// The configuration is out of range.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigRangeError),
+    /// The inferred graph or start pose is unusable.
+    #[error(transparent)]
+    Estimator(#[from] EstimatorError),
+}
+
+/// The current navigation target and the posterior it was drawn from.
+#[derive(Debug, Clone, Copy)]
+struct TargetState {
+    waypoint: usize,
+    point: [f64; 2],
+    source: TargetSource,
+    mean_at_draw: [f64; 2],
+    trace_at_draw: f64,
+    step_at_draw: usize,
+}
+
+/// Counters over an episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AgentStats {
+    /// Steps taken (calls to `act`).
+    pub steps: usize,
+    /// Solver failures (the previous estimate was kept).
+    pub solver_failures: usize,
+    /// Detections associated to inferred landmarks.
+    pub inferred_matches: usize,
+    /// Detections associated to SLAM landmarks.
+    pub slam_matches: usize,
+    /// Navigation targets drawn.
+    pub targets_drawn: usize,
+    /// Distance fields computed by the navigator.
+    pub fields_computed: usize,
+}
+
+/// The NL-SLAM agent of one episode.
+pub struct NlSlamAgent {
+    config: AgentConfig,
+    spec: InferredGraph,
+    embeddings: &'static TextEmbeddings,
+    estimator: Estimator,
+    navigator: Navigator,
+    rng: Rng,
+    /// Lowest waypoint index not yet reached (w0, the start, is reached at once).
+    next: usize,
+    chosen: Option<usize>,
+    target: Option<TargetState>,
+    slam: SlamLandmarks,
+    instances: InstanceMemory,
+    sim_memo: BTreeMap<String, Vec<f64>>,
+    step: usize,
+    stopped: bool,
+    stats: AgentStats,
+    trace: Option<Trace>,
+    latencies_us: Vec<f64>,
+    last_error: Option<String>,
+}
+
+impl NlSlamAgent {
+    /// An agent for one episode: `spec` is the parsed instruction, `start` the start pose
+    /// `[x_m, y_m, θ_rad]` (world frame), `grid` the world's navigable grid (inflated by the
+    /// robot radius); target draws come from `Stream(run_seed, episode_id, Purpose::Policy)`.
+    pub fn new(
+        config: AgentConfig,
+        spec: InferredGraph,
+        start: [f64; 3],
+        grid: &NavGrid,
+        run_seed: u64,
+        episode_id: &str,
+    ) -> Result<NlSlamAgent, AgentError> {
+        config.validate()?;
+        let estimator = Estimator::new(&spec, &config.factor_table, start, &config)?;
+        let navigator = match config.navigator {
+            NavigatorKind::Planner => Navigator::planner(grid, config.navigation.clone()),
+            NavigatorKind::Oracle => Navigator::oracle(grid, config.navigation.clone()),
+        };
+        Ok(NlSlamAgent {
+            spec,
+            embeddings: TextEmbeddings::builtin(),
+            estimator,
+            navigator,
+            rng: Stream::new(run_seed, episode_id, Purpose::Policy),
+            next: 1,
+            chosen: None,
+            target: None,
+            slam: SlamLandmarks::default(),
+            instances: InstanceMemory::default(),
+            sim_memo: BTreeMap::new(),
+            step: 0,
+            stopped: false,
+            stats: AgentStats::default(),
+            trace: None,
+            latencies_us: Vec::new(),
+            last_error: None,
+            config,
+        })
+    }
+
+    /// Record a per-step [`Trace`] from now on.
+    pub fn with_trace(mut self) -> NlSlamAgent {
+        self.trace = Some(Trace {
+            inferred_graph: self.spec.clone(),
+            steps: Vec::new(),
+        });
+        self
+    }
+
+    /// The recorded trace, if requested.
+    pub fn trace(&self) -> Option<&Trace> {
+        self.trace.as_ref()
+    }
+
+    /// Take the recorded trace.
+    pub fn take_trace(&mut self) -> Option<Trace> {
+        self.trace.take()
+    }
+
+    /// Wall-clock latency of every `act` call so far (µs).
+    pub fn latencies_us(&self) -> &[f64] {
+        &self.latencies_us
+    }
+
+    /// Episode counters.
+    pub fn stats(&self) -> AgentStats {
+        let mut s = self.stats;
+        s.fields_computed = self.navigator.fields_computed();
+        s
+    }
+
+    /// The estimator (for tests and diagnostics).
+    pub fn estimator(&self) -> &Estimator {
+        &self.estimator
+    }
+
+    /// The waypoint currently chosen by the policy.
+    pub fn chosen_waypoint(&self) -> Option<usize> {
+        self.chosen
+    }
+
+    /// The current navigation target (world frame, m).
+    pub fn target(&self) -> Option<[f64; 2]> {
+        self.target.map(|t| t.point)
+    }
+
+    /// The last solver error message, if any.
+    pub fn last_error(&self) -> Option<&str> {
+        self.last_error.as_deref()
+    }
+
+    /// The posterior of waypoint `j` as the policy sees it.
+    pub fn waypoint_belief(&self, j: usize) -> Option<WaypointBelief> {
+        let w = self.estimator.waypoint(j)?;
+        let c = self.estimator.waypoint_cov_xy(j)?;
+        Some(WaypointBelief {
+            index: j,
+            mean: [w.x, w.y, w.theta],
+            cov_xy: [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]],
+        })
+    }
+
+    fn similarities(&mut self, d: &Detection) -> Vec<f64> {
+        let phrase = TextEmbeddings::detection_phrase(&d.label, &d.attributes);
+        if let Some(v) = self.sim_memo.get(&phrase) {
+            return v.clone();
+        }
+        let v: Vec<f64> = self
+            .spec
+            .landmarks
+            .iter()
+            .map(|l| {
+                self.embeddings
+                    .landmark_detection_similarity(l, &d.label, &d.attributes)
+            })
+            .collect();
+        self.sim_memo.insert(phrase, v.clone());
+        v
+    }
+
+    /// World-frame Gaussian of a detection from the current pose estimate: measurement noise
+    /// and pose uncertainty propagated to first order.
+    fn detection_world(&self, d: &Detection) -> Gaussian2 {
+        let x = self.estimator.current_pose();
+        let pcov = self.estimator.current_pose_cov();
+        let (sb, cb) = d.bearing_rad.sin_cos();
+        let z = Vector2::new(d.range_m * cb, d.range_m * sb);
+        let r = x.rotation();
+        let p = x.translation() + r * z;
+        // ∂p/∂δ (body tangent): [R, R·(−z_y, z_x)].
+        let rz = r * Vector2::new(-z.y, z.x);
+        let jx = Matrix2x3::new(r[(0, 0)], r[(0, 1)], rz.x, r[(1, 0)], r[(1, 1)], rz.y);
+        // ∂p/∂(bearing, range).
+        let jz = r * Matrix2::new(-d.range_m * sb, cb, d.range_m * cb, sb);
+        let (s_b, s_r) = self.meas_sigmas(d.range_m);
+        let mz = Matrix2::new(s_b * s_b, 0.0, 0.0, s_r * s_r);
+        let cov = jx * pcov * jx.transpose() + jz * mz * jz.transpose();
+        Gaussian2::from_parts(p, cov)
+    }
+
+    fn meas_sigmas(&self, range_m: f64) -> (f64, f64) {
+        let n = &self.config.landmark_noise;
+        (n.bearing_rad, n.range_m + n.range_per_m * range_m)
+    }
+
+    /// Sense → associate → solve. Returns the associations made.
+    fn sense(&mut self, obs: &Observation) -> Vec<AssociationRecord> {
+        let dets: Vec<&Detection> = obs
+            .detections
+            .iter()
+            .filter(|d| {
+                d.range_m.is_finite()
+                    && d.bearing_rad.is_finite()
+                    && d.range_m > 0.0
+                    && d.range_m <= self.config.max_detection_range_m
+            })
+            .collect();
+        if dets.is_empty() {
+            return Vec::new();
+        }
+        let world: Vec<Gaussian2> = dets.iter().map(|d| self.detection_world(d)).collect();
+        let sim: Vec<Vec<f64>> = dets.iter().map(|d| self.similarities(d)).collect();
+        // Only landmarks with a variable can take observations.
+        let usable: Vec<bool> = (0..self.spec.landmarks.len())
+            .map(|j| self.estimator.has_landmark(j))
+            .collect();
+        let sim_usable: Vec<Vec<f64>> = sim
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .map(|(j, &s)| if usable[j] { s } else { f64::NEG_INFINITY })
+                    .collect()
+            })
+            .collect();
+        let matches: Vec<Match> = match self.config.association {
+            AssociationMode::Pairwise => {
+                associate_pairwise(&sim_usable, self.config.similarity_threshold)
+            }
+            AssociationMode::Joint => {
+                let cands: Vec<DetectionCandidate> = dets
+                    .iter()
+                    .zip(&world)
+                    .map(|(d, g)| DetectionCandidate {
+                        position: *g,
+                        instance: Some(self.instances.observe(
+                            &d.label,
+                            g.mean,
+                            self.config.joint.same_object_m,
+                        )),
+                    })
+                    .collect();
+                let lms: Vec<InferredCandidate> = (0..self.spec.landmarks.len())
+                    .map(|j| {
+                        let mean = self
+                            .estimator
+                            .point(Key::landmark(j as u64))
+                            .unwrap_or_default();
+                        let cov = self
+                            .estimator
+                            .landmark_cov(j)
+                            .unwrap_or_else(|| Matrix2::identity() * 1e6);
+                        InferredCandidate {
+                            belief: Gaussian2::from_parts(mean, cov),
+                            ordinal: self.spec.landmarks[j].ordinal,
+                        }
+                    })
+                    .collect();
+                let j = &self.config.joint;
+                associate_joint(
+                    &sim_usable,
+                    &cands,
+                    &lms,
+                    &JointParams {
+                        min_similarity: j.min_similarity,
+                        gate_chi2: j.gate_chi2,
+                        text_weight: j.text_weight,
+                    },
+                )
+            }
+        };
+        let oracle = self.config.navigator == NavigatorKind::Oracle;
+        let kf = match self
+            .estimator
+            .add_keyframe(oracle.then_some((obs.true_pose, &self.config.start_sigma)))
+        {
+            Ok(k) => k,
+            Err(e) => {
+                self.stats.solver_failures += 1;
+                self.last_error = Some(e.to_string());
+                return Vec::new();
+            }
+        };
+        let mut records = Vec::new();
+        let mut matched = vec![None; dets.len()];
+        for m in &matches {
+            matched[m.detection] = Some(*m);
+        }
+        let robust = if self.config.association == AssociationMode::Joint
+            && self.config.joint.huber_k > 0.0
+        {
+            RobustKernel::Huber {
+                k: self.config.joint.huber_k,
+            }
+        } else {
+            RobustKernel::None
+        };
+        for (i, d) in dets.iter().enumerate() {
+            let (s_b, s_r) = self.meas_sigmas(d.range_m);
+            let (key, target, kernel) = match matched[i] {
+                Some(m) => {
+                    self.stats.inferred_matches += 1;
+                    (
+                        Key::landmark(m.landmark as u64),
+                        AssociationTarget::Inferred {
+                            landmark: m.landmark,
+                            similarity: m.similarity,
+                            mahalanobis2: m.mahalanobis2,
+                        },
+                        robust,
+                    )
+                }
+                None => {
+                    let (s, is_new) =
+                        self.slam
+                            .associate(&d.label, &world[i], self.config.slam_gate_chi2);
+                    self.stats.slam_matches += 1;
+                    (
+                        slam_key(s),
+                        AssociationTarget::Slam {
+                            landmark: s,
+                            new: is_new,
+                        },
+                        RobustKernel::None,
+                    )
+                }
+            };
+            if let Err(e) = self.estimator.add_observation(
+                kf,
+                key,
+                d.bearing_rad,
+                d.range_m,
+                s_b,
+                s_r,
+                kernel,
+                world[i].mean,
+            ) {
+                self.stats.solver_failures += 1;
+                self.last_error = Some(e.to_string());
+                continue;
+            }
+            records.push(AssociationRecord {
+                detection: i,
+                label: d.label.clone(),
+                target,
+            });
+        }
+        if let Err(e) = self.estimator.solve(self.config.solver_iterations) {
+            self.stats.solver_failures += 1;
+            self.last_error = Some(e.to_string());
+        }
+        for l in 0..self.slam.landmarks.len() {
+            if let Some(p) = self.estimator.point(slam_key(l)) {
+                self.slam.set_mean(l, [p.x, p.y]);
+            }
+        }
+        records
+    }
+
+    /// The pose the policy and navigator use: the estimate, or the truth for the oracle.
+    fn nav_pose(&self, obs: &Observation) -> [f64; 3] {
+        match self.config.navigator {
+            NavigatorKind::Oracle => obs.true_pose,
+            NavigatorKind::Planner => {
+                let p = self.estimator.current_pose();
+                [p.x, p.y, p.theta]
+            }
+        }
+    }
+
+    fn draw_target(&mut self, w: &WaypointBelief) -> TargetState {
+        let (point, source) = sample_target(
+            &mut self.rng,
+            w,
+            self.navigator.grid(),
+            &self.config.target,
+            self.config.navigation.snap_radius_m,
+        );
+        self.stats.targets_drawn += 1;
+        TargetState {
+            waypoint: w.index,
+            point,
+            source,
+            mean_at_draw: [w.mean[0], w.mean[1]],
+            trace_at_draw: w.cov_xy[0][0] + w.cov_xy[1][1],
+            step_at_draw: self.step,
+        }
+    }
+
+    fn needs_redraw(&self, w: &WaypointBelief) -> bool {
+        let Some(t) = self.target else {
+            return true;
+        };
+        if t.waypoint != w.index {
+            return true;
+        }
+        if self.step < t.step_at_draw + self.config.target.min_steps_between_draws {
+            return false;
+        }
+        let shift = (w.mean[0] - t.mean_at_draw[0]).hypot(w.mean[1] - t.mean_at_draw[1]);
+        let tr = w.cov_xy[0][0] + w.cov_xy[1][1];
+        shift > self.config.target.resample_shift_m
+            || tr < self.config.target.resample_trace_ratio * t.trace_at_draw
+    }
+
+    fn decide(&mut self, obs: &Observation) -> (Action, Option<usize>) {
+        let n = self.estimator.num_waypoints();
+        if self.step >= self.config.max_steps || n <= 1 {
+            return (Action::Stop, None);
+        }
+        let pose = self.nav_pose(obs);
+        let xy = [pose[0], pose[1]];
+        // Reached the chosen waypoint?
+        if let Some(j) = self.chosen {
+            if let Some(w) = self.estimator.waypoint(j) {
+                if (w.x - xy[0]).hypot(w.y - xy[1]) <= self.config.waypoint_reached_m {
+                    if j + 1 >= n {
+                        return (Action::Stop, Some(j));
+                    }
+                    self.next = self.next.max(j + 1);
+                    self.target = None;
+                }
+            }
+        }
+        let remaining: Vec<WaypointBelief> = (self.next..n)
+            .filter_map(|j| self.waypoint_belief(j))
+            .collect();
+        let Some((j, _)) =
+            select_waypoint(xy, &remaining, self.config.alpha, self.config.uncertainty)
+        else {
+            return (Action::Stop, None);
+        };
+        self.chosen = Some(j);
+        let w = remaining
+            .iter()
+            .find(|b| b.index == j)
+            .copied()
+            .expect("selected from remaining");
+        if self.needs_redraw(&w) {
+            self.target = Some(self.draw_target(&w));
+        }
+        // At most two navigator calls: after an arrival at (or no path to) a target that is not
+        // the waypoint, draw a new one once.
+        for attempt in 0..2 {
+            let t = self.target.expect("drawn above").point;
+            match self.navigator.step(pose, t, obs.collided) {
+                NavDecision::Act(a) => return (a, Some(j)),
+                NavDecision::Arrived | NavDecision::Unreachable if attempt == 0 => {
+                    self.target = Some(self.draw_target(&w));
+                }
+                _ => {}
+            }
+        }
+        // Still nowhere to go: steer at the waypoint mean itself, else turn in place.
+        match self
+            .navigator
+            .step(pose, [w.mean[0], w.mean[1]], obs.collided)
+        {
+            NavDecision::Act(a) => (a, Some(j)),
+            _ => (Action::TurnLeft, Some(j)),
+        }
+    }
+
+    fn record(&mut self, obs: &Observation, assoc: Vec<AssociationRecord>, action: Action) {
+        if self.trace.is_none() {
+            return;
+        }
+        let est = self.estimator.current_pose();
+        let cov = self.estimator.current_pose_cov();
+        let waypoints = (0..self.estimator.num_waypoints())
+            .filter_map(|j| self.waypoint_belief(j))
+            .map(|b| WaypointEstimate {
+                index: b.index,
+                mean: b.mean,
+                cov_xy: b.cov_xy,
+            })
+            .collect();
+        let mut landmarks: Vec<LandmarkEstimate> = (0..self.spec.landmarks.len())
+            .filter_map(|j| {
+                let p = self.estimator.point(Key::landmark(j as u64))?;
+                let c = self.estimator.landmark_cov(j)?;
+                Some(LandmarkEstimate {
+                    kind: "inferred".into(),
+                    index: j,
+                    label: self.spec.landmarks[j].phrase.clone(),
+                    mean: [p.x, p.y],
+                    cov: [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]],
+                })
+            })
+            .collect();
+        for l in &self.slam.landmarks {
+            landmarks.push(LandmarkEstimate {
+                kind: "slam".into(),
+                index: l.index,
+                label: l.label.clone(),
+                mean: l.belief.mean,
+                cov: l.belief.cov,
+            });
+        }
+        let step = StepTrace {
+            step: obs.step,
+            true_pose: obs.true_pose,
+            estimated_pose: [est.x, est.y, est.theta],
+            pose_cov: [
+                [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)]],
+                [cov[(1, 0)], cov[(1, 1)], cov[(1, 2)]],
+                [cov[(2, 0)], cov[(2, 1)], cov[(2, 2)]],
+            ],
+            waypoints,
+            landmarks,
+            associations: assoc,
+            chosen_waypoint: self.chosen,
+            next_waypoint: self.next,
+            target: self.target.map(|t| t.point),
+            target_source: self.target.map(|t| t.source),
+            action,
+        };
+        if let Some(t) = self.trace.as_mut() {
+            t.steps.push(step);
+        }
+    }
+}
+
+impl Agent for NlSlamAgent {
+    fn act(&mut self, obs: &Observation) -> Action {
+        let t0 = Instant::now();
+        if self.stopped {
+            return Action::Stop;
+        }
+        if obs.step > 0 {
+            let o = obs.odometry;
+            if o.dx_m.is_finite() && o.dy_m.is_finite() && o.dtheta_rad.is_finite() {
+                self.estimator.predict(&o, &self.config.odometry_noise);
+            }
+        }
+        let assoc = self.sense(obs);
+        let (action, _) = self.decide(obs);
+        if action == Action::Stop {
+            self.stopped = true;
+        }
+        self.step += 1;
+        self.stats.steps = self.step;
+        // Latency of the agent step proper (the optional trace recording is not counted).
+        self.latencies_us.push(t0.elapsed().as_secs_f64() * 1e6);
+        self.record(obs, assoc, action);
+        action
+    }
+}

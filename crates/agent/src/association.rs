@@ -1,0 +1,423 @@
+//! Data association of detections to the instruction's inferred landmarks, and of the rest to
+//! ordinary SLAM landmarks.
+//!
+//! Both inferred-landmark rules take a text-similarity matrix `sim[d][j]` (cosine similarity of
+//! the text embeddings of detection `d`'s "attributes label" phrase and inferred landmark `j`'s
+//! phrase), computed by the agent with the language crate's embeddings.
+//!
+//! * [`associate_pairwise`] — the paper: each detection goes to its most similar inferred
+//!   landmark when the similarity reaches the threshold. Several detections may go to one
+//!   landmark in the same step; ordinals are ignored; no spatial information is used.
+//! * [`associate_joint`] — ours: a pair `(d, j)` is a candidate when `sim ≥ min_similarity`
+//!   (lower than the pairwise threshold, so a look-alike label can still match where the spatial
+//!   prior agrees), the ordinal of `j` (if any) matches the instance index of `d`, and the
+//!   squared Mahalanobis distance `D² = (p_d − μ_j)ᵀ (Σ_j + Σ_d)⁻¹ (p_d − μ_j)` between the
+//!   detection's world position and the inferred landmark's current marginal passes the
+//!   chi-square gate. Candidates are assigned one-to-one per step by increasing cost
+//!   `D² + text_weight·(1 − sim)/(1 − min_similarity)` (greedy; ties by detection then landmark
+//!   index). As an inferred landmark is observed its marginal shrinks and the gate rejects other
+//!   instances of the same category: the spatial prior disambiguates.
+//! * [`SlamLandmarks`] — detections left over go to the nearest existing SLAM landmark of the
+//!   same label within a Mahalanobis gate, or start a new one.
+
+use nalgebra::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// A 2D Gaussian in the world frame: mean (m) and covariance (m², row-major).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gaussian2 {
+    /// Mean `[x_m, y_m]`.
+    pub mean: [f64; 2],
+    /// Covariance (m²).
+    pub cov: [[f64; 2]; 2],
+}
+
+impl Gaussian2 {
+    /// Mean as a vector.
+    pub fn mean_v(&self) -> Vector2<f64> {
+        Vector2::new(self.mean[0], self.mean[1])
+    }
+    /// Covariance as a matrix.
+    pub fn cov_m(&self) -> Matrix2<f64> {
+        Matrix2::new(
+            self.cov[0][0],
+            self.cov[0][1],
+            self.cov[1][0],
+            self.cov[1][1],
+        )
+    }
+    /// From nalgebra types.
+    pub fn from_parts(mean: Vector2<f64>, cov: Matrix2<f64>) -> Gaussian2 {
+        Gaussian2 {
+            mean: [mean.x, mean.y],
+            cov: [[cov[(0, 0)], cov[(0, 1)]], [cov[(1, 0)], cov[(1, 1)]]],
+        }
+    }
+}
+
+/// Squared Mahalanobis distance between two independent 2D Gaussians' means under the sum of
+/// their covariances; `INFINITY` when the sum is singular.
+pub fn mahalanobis2(a: &Gaussian2, b: &Gaussian2) -> f64 {
+    let s = a.cov_m() + b.cov_m();
+    let d = a.mean_v() - b.mean_v();
+    match s.try_inverse() {
+        Some(si) => {
+            let m = (d.transpose() * si * d)[(0, 0)];
+            if m.is_finite() {
+                m.max(0.0)
+            } else {
+                f64::INFINITY
+            }
+        }
+        None => f64::INFINITY,
+    }
+}
+
+/// One association decision, for the trace.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Match {
+    /// Detection index within the step's observation.
+    pub detection: usize,
+    /// Inferred landmark index `j` (position in the inferred graph's landmark list).
+    pub landmark: usize,
+    /// Text similarity of the pair.
+    pub similarity: f64,
+    /// Squared Mahalanobis distance of the pair (`None` in pairwise mode, which ignores it).
+    pub mahalanobis2: Option<f64>,
+}
+
+/// The paper's rule: `argmax_j sim[d][j]` for each detection `d`, kept when it reaches
+/// `threshold` (ties: lowest `j`).
+pub fn associate_pairwise(sim: &[Vec<f64>], threshold: f64) -> Vec<Match> {
+    let mut out = Vec::new();
+    for (d, row) in sim.iter().enumerate() {
+        let mut best: Option<(usize, f64)> = None;
+        for (j, &s) in row.iter().enumerate() {
+            if s.is_finite() && best.is_none_or(|(_, bs)| s > bs) {
+                best = Some((j, s));
+            }
+        }
+        if let Some((j, s)) = best {
+            if s >= threshold {
+                out.push(Match {
+                    detection: d,
+                    landmark: j,
+                    similarity: s,
+                    mahalanobis2: None,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Inputs of the joint rule for one inferred landmark.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InferredCandidate {
+    /// Current marginal of the inferred landmark (world frame).
+    pub belief: Gaussian2,
+    /// The instruction's ordinal ("the second door" → `Some(2)`), if any.
+    pub ordinal: Option<u32>,
+}
+
+/// Inputs of the joint rule for one detection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionCandidate {
+    /// The detection's position in the world frame from the current pose estimate, with the
+    /// measurement and pose uncertainty propagated (m, m²).
+    pub position: Gaussian2,
+    /// 1-based index of the physical instance of its label, by order of first sighting (for
+    /// ordinals), if known.
+    pub instance: Option<u32>,
+}
+
+/// Parameters of [`associate_joint`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointParams {
+    /// Lowest similarity of a candidate pair.
+    pub min_similarity: f64,
+    /// Chi-square gate on D².
+    pub gate_chi2: f64,
+    /// Weight of the text term in the cost.
+    pub text_weight: f64,
+}
+
+/// The joint (text + spatial prior) rule; see the module docs.
+pub fn associate_joint(
+    sim: &[Vec<f64>],
+    detections: &[DetectionCandidate],
+    landmarks: &[InferredCandidate],
+    params: &JointParams,
+) -> Vec<Match> {
+    let mut cands: Vec<(f64, usize, usize, f64, f64)> = Vec::new();
+    let text_scale = (1.0 - params.min_similarity).max(1e-9);
+    for (d, row) in sim.iter().enumerate() {
+        let Some(det) = detections.get(d) else {
+            continue;
+        };
+        for (j, &s) in row.iter().enumerate() {
+            let Some(lm) = landmarks.get(j) else {
+                continue;
+            };
+            if !(s.is_finite() && s >= params.min_similarity) {
+                continue;
+            }
+            if let (Some(o), Some(i)) = (lm.ordinal, det.instance) {
+                if o != i {
+                    continue;
+                }
+            }
+            let m2 = mahalanobis2(&det.position, &lm.belief);
+            if m2 > params.gate_chi2 {
+                continue;
+            }
+            let cost = m2 + params.text_weight * (1.0 - s).max(0.0) / text_scale;
+            cands.push((cost, d, j, s, m2));
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut used_d = vec![false; sim.len()];
+    let mut used_j = vec![false; landmarks.len()];
+    let mut out = Vec::new();
+    for (_, d, j, s, m2) in cands {
+        if used_d[d] || used_j[j] {
+            continue;
+        }
+        used_d[d] = true;
+        used_j[j] = true;
+        out.push(Match {
+            detection: d,
+            landmark: j,
+            similarity: s,
+            mahalanobis2: Some(m2),
+        });
+    }
+    out.sort_by_key(|m| m.detection);
+    out
+}
+
+/// An ordinary SLAM landmark (an object the instruction did not name, or did not match).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SlamLandmark {
+    /// Index of the landmark's solver variable (`Key::new('s', index)`).
+    pub index: usize,
+    /// The detector's label.
+    pub label: String,
+    /// Estimate (world frame). The covariance is the information-form fusion of the sightings'
+    /// world-frame covariances (a cheap stand-in for the solver marginal, used for gating only).
+    pub belief: Gaussian2,
+    /// Number of sightings.
+    pub sightings: usize,
+}
+
+/// The SLAM landmark map with Mahalanobis-gated nearest-neighbour association.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SlamLandmarks {
+    /// The landmarks, by index.
+    pub landmarks: Vec<SlamLandmark>,
+}
+
+impl SlamLandmarks {
+    /// The landmark of `label` with the smallest D² to `detection` within `gate_chi2`, if any.
+    pub fn nearest(&self, label: &str, detection: &Gaussian2, gate_chi2: f64) -> Option<usize> {
+        let mut best: Option<(f64, usize)> = None;
+        for l in &self.landmarks {
+            if l.label != label {
+                continue;
+            }
+            let m2 = mahalanobis2(detection, &l.belief);
+            if m2 <= gate_chi2 && best.is_none_or(|(bm, _)| m2 < bm) {
+                best = Some((m2, l.index));
+            }
+        }
+        best.map(|(_, i)| i)
+    }
+    /// Associates a detection: returns `(index, is_new)`. A matched landmark's gating belief
+    /// is fused with the detection; a new one starts from it.
+    pub fn associate(
+        &mut self,
+        label: &str,
+        detection: &Gaussian2,
+        gate_chi2: f64,
+    ) -> (usize, bool) {
+        match self.nearest(label, detection, gate_chi2) {
+            Some(i) => {
+                let l = &mut self.landmarks[i];
+                l.belief = fuse(&l.belief, detection);
+                l.sightings += 1;
+                (i, false)
+            }
+            None => {
+                let index = self.landmarks.len();
+                self.landmarks.push(SlamLandmark {
+                    index,
+                    label: label.to_string(),
+                    belief: *detection,
+                    sightings: 1,
+                });
+                (index, true)
+            }
+        }
+    }
+    /// Replaces a landmark's mean by the solver's estimate (keeps the gating covariance).
+    pub fn set_mean(&mut self, index: usize, mean: [f64; 2]) {
+        if let Some(l) = self.landmarks.get_mut(index) {
+            l.belief.mean = mean;
+        }
+    }
+}
+
+/// Information-form fusion of two Gaussians (returns `a` if either is singular).
+pub fn fuse(a: &Gaussian2, b: &Gaussian2) -> Gaussian2 {
+    let (Some(ia), Some(ib)) = (a.cov_m().try_inverse(), b.cov_m().try_inverse()) else {
+        return *a;
+    };
+    let Some(c) = (ia + ib).try_inverse() else {
+        return *a;
+    };
+    Gaussian2::from_parts(c * (ia * a.mean_v() + ib * b.mean_v()), c)
+}
+
+/// Instances of each label seen so far, by order of first sighting, for ordinals.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct InstanceMemory {
+    /// `(label, positions of its distinct instances in first-sighting order)`, sorted by label.
+    pub instances: Vec<(String, Vec<[f64; 2]>)>,
+}
+
+impl InstanceMemory {
+    /// The 1-based instance index of a sighting of `label` at `p` (world frame): the first
+    /// known instance within `same_object_m`, or a new one.
+    pub fn observe(&mut self, label: &str, p: [f64; 2], same_object_m: f64) -> u32 {
+        let pos = match self
+            .instances
+            .binary_search_by(|(l, _)| l.as_str().cmp(label))
+        {
+            Ok(i) => i,
+            Err(i) => {
+                self.instances.insert(i, (label.to_string(), Vec::new()));
+                i
+            }
+        };
+        let list = &mut self.instances[pos].1;
+        for (k, q) in list.iter_mut().enumerate() {
+            if (q[0] - p[0]).hypot(q[1] - p[1]) <= same_object_m {
+                return k as u32 + 1;
+            }
+        }
+        list.push(p);
+        list.len() as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn g(x: f64, y: f64, var: f64) -> Gaussian2 {
+        Gaussian2 {
+            mean: [x, y],
+            cov: [[var, 0.0], [0.0, var]],
+        }
+    }
+
+    #[test]
+    fn pairwise_takes_the_best_text_match_above_threshold() {
+        let sim = vec![vec![0.9, 0.95], vec![0.3, 0.2], vec![0.85, 0.1]];
+        let m = associate_pairwise(&sim, 0.8);
+        assert_eq!(m.len(), 2);
+        assert_eq!((m[0].detection, m[0].landmark), (0, 1));
+        assert_eq!((m[1].detection, m[1].landmark), (2, 0));
+    }
+
+    #[test]
+    fn joint_uses_the_spatial_prior_to_pick_the_instance() {
+        // Two chairs seen at once, equal text similarity; the inferred chair is expected on the
+        // left (y = +2) with 0.5 m σ.
+        let sim = vec![vec![1.0], vec![1.0]];
+        let dets = [
+            DetectionCandidate {
+                position: g(3.0, -2.0, 0.04),
+                instance: None,
+            },
+            DetectionCandidate {
+                position: g(3.0, 2.2, 0.04),
+                instance: None,
+            },
+        ];
+        let lms = [InferredCandidate {
+            belief: g(3.0, 2.0, 0.25),
+            ordinal: None,
+        }];
+        let p = JointParams {
+            min_similarity: 0.5,
+            gate_chi2: 9.21,
+            text_weight: 6.0,
+        };
+        let m = associate_joint(&sim, &dets, &lms, &p);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].detection, 1);
+        // Pairwise, by contrast, takes both.
+        assert_eq!(associate_pairwise(&sim, 0.8).len(), 2);
+        // A look-alike label (low similarity) still matches when it sits where expected ...
+        let m = associate_joint(&[vec![0.6]], &dets[1..], &lms, &p);
+        assert_eq!(m.len(), 1);
+        // ... but not when far away.
+        assert!(associate_joint(&[vec![0.6]], &dets[..1], &lms, &p).is_empty());
+    }
+
+    #[test]
+    fn joint_respects_ordinals() {
+        let sim = vec![vec![1.0], vec![1.0]];
+        let dets = [
+            DetectionCandidate {
+                position: g(1.0, 0.0, 0.04),
+                instance: Some(1),
+            },
+            DetectionCandidate {
+                position: g(2.0, 0.0, 0.04),
+                instance: Some(2),
+            },
+        ];
+        let lms = [InferredCandidate {
+            belief: g(1.5, 0.0, 4.0),
+            ordinal: Some(2),
+        }];
+        let p = JointParams {
+            min_similarity: 0.5,
+            gate_chi2: 9.21,
+            text_weight: 6.0,
+        };
+        let m = associate_joint(&sim, &dets, &lms, &p);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].detection, 1);
+    }
+
+    #[test]
+    fn slam_landmarks_gate_by_label_and_distance() {
+        let mut s = SlamLandmarks::default();
+        assert_eq!(s.associate("chair", &g(1.0, 1.0, 0.01), 9.21), (0, true));
+        assert_eq!(s.associate("chair", &g(1.1, 1.0, 0.01), 9.21), (0, false));
+        assert_eq!(s.associate("sofa", &g(1.1, 1.0, 0.01), 9.21), (1, true));
+        assert_eq!(s.associate("chair", &g(3.0, 1.0, 0.01), 9.21), (2, true));
+        // Fusion shrinks the gating covariance.
+        assert!(s.landmarks[0].belief.cov[0][0] < 0.01);
+        assert_eq!(s.landmarks[0].sightings, 2);
+    }
+
+    #[test]
+    fn instance_memory_counts_distinct_objects() {
+        let mut m = InstanceMemory::default();
+        assert_eq!(m.observe("door", [0.0, 0.0], 1.0), 1);
+        assert_eq!(m.observe("door", [0.3, 0.0], 1.0), 1);
+        assert_eq!(m.observe("door", [4.0, 0.0], 1.0), 2);
+        assert_eq!(m.observe("chair", [4.0, 0.0], 1.0), 1);
+        assert_eq!(m.observe("door", [0.0, 0.2], 1.0), 1);
+    }
+
+    #[test]
+    fn mahalanobis_of_singular_sum_is_infinite() {
+        assert!(mahalanobis2(&g(0.0, 0.0, 0.0), &g(1.0, 0.0, 0.0)).is_infinite());
+        assert!((mahalanobis2(&g(0.0, 0.0, 0.5), &g(1.0, 0.0, 0.5)) - 1.0).abs() < 1e-12);
+    }
+}

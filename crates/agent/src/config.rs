@@ -1,0 +1,394 @@
+//! [`AgentConfig`]: every knob of the NL-SLAM agent, with documented defaults.
+//!
+//! Overridable with `--set key=value` through `nlslam-config` (`alpha=0.5`,
+//! `agent.association=joint`, `agent.navigation.lookahead_m=0.75`, ...).
+
+use crate::navigator::NavigatorConfig;
+use nlslam_language::factors::FactorTable;
+use serde::{Deserialize, Serialize};
+
+/// The uncertainty measure `u(w_j)` of the waypoint-selection rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Uncertainty {
+    /// `tr(Λ)`, the trace of the information matrix `Σ⁻¹` of the waypoint's position, as the
+    /// paper writes it (taken literally this *prefers* the least-known waypoint: exploration).
+    Information,
+    /// `tr(Σ)`, the trace of the position covariance (m²): prefers well-localised waypoints.
+    Covariance,
+}
+
+/// How detections are associated to the instruction's (inferred) landmarks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssociationMode {
+    /// The paper: each detection goes to the inferred landmark of highest text cosine
+    /// similarity, if it is above [`AgentConfig::similarity_threshold`].
+    Pairwise,
+    /// Ours: text *and* spatial prior. Candidates by (a lower) text similarity, gated by the
+    /// Mahalanobis distance to the inferred landmark's current marginal, assigned one-to-one per
+    /// step by least joint cost, ordinals respected, robust (Huber) observation factors.
+    Joint,
+}
+
+/// Which pose the navigator plans from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NavigatorKind {
+    /// Geodesic planner on the (coarsened) navigable grid, from the *estimated* pose.
+    Planner,
+    /// True pose (`Observation::true_pose`) and exact shortest paths on the world grid: the
+    /// ablation that removes localisation error from navigation.
+    Oracle,
+}
+
+/// Odometry noise the agent assumes for its between factors (per step, 1σ).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OdometryNoise {
+    /// Forward σ per step, plus this fraction of the step's translation (m). Default 0.02 m.
+    pub x_m: f64,
+    /// Lateral σ per step (m). Default 0.02 m.
+    pub y_m: f64,
+    /// Heading σ per step (rad). Default 0.035 rad (2°).
+    pub theta_rad: f64,
+    /// Extra forward σ per metre travelled (m/m). Default 0.05.
+    pub x_per_m: f64,
+    /// Extra heading σ per radian turned (rad/rad). Default 0.05.
+    pub theta_per_rad: f64,
+}
+
+impl Default for OdometryNoise {
+    fn default() -> Self {
+        OdometryNoise {
+            x_m: 0.02,
+            y_m: 0.02,
+            theta_rad: 0.035,
+            x_per_m: 0.05,
+            theta_per_rad: 0.05,
+        }
+    }
+}
+
+/// Landmark measurement noise the agent assumes for its range-bearing factors (1σ).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LandmarkNoise {
+    /// Range σ at zero range (m). Default 0.1 m.
+    pub range_m: f64,
+    /// Extra range σ per metre of range (m/m). Default 0.05.
+    pub range_per_m: f64,
+    /// Bearing σ (rad). Default 0.05 rad (≈ 3°).
+    pub bearing_rad: f64,
+}
+
+impl Default for LandmarkNoise {
+    fn default() -> Self {
+        LandmarkNoise {
+            range_m: 0.1,
+            range_per_m: 0.05,
+            bearing_rad: 0.05,
+        }
+    }
+}
+
+/// Parameters of the joint (text + spatial) association.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointAssociationConfig {
+    /// Lowest text similarity for a detection to be a candidate of an inferred landmark (lower
+    /// than the pairwise threshold, so that a look-alike label can still match where the spatial
+    /// prior agrees). Default 0.5.
+    pub min_similarity: f64,
+    /// Chi-square gate on the squared Mahalanobis distance (2 dof) between the detection and the
+    /// inferred landmark's marginal. Default 9.21 (99 %).
+    pub gate_chi2: f64,
+    /// Weight of the text term in the assignment cost `D² + text_weight·(1 − sim)/(1 − min_sim)`
+    /// (dimensionless, like D²). Default 6.
+    pub text_weight: f64,
+    /// Huber threshold (whitened units) on the observation factors of inferred landmarks, so a
+    /// wrong match weighs less. 0 disables. Default 2.
+    pub huber_k: f64,
+    /// Two sightings of one category closer than this (m, world frame, from the estimate) are
+    /// taken as the same object when counting instances for ordinals ("the second door").
+    /// Default 1.0 m.
+    pub same_object_m: f64,
+}
+
+impl Default for JointAssociationConfig {
+    fn default() -> Self {
+        JointAssociationConfig {
+            min_similarity: 0.5,
+            gate_chi2: 9.21,
+            text_weight: 6.0,
+            huber_k: 2.0,
+            same_object_m: 1.0,
+        }
+    }
+}
+
+/// When and how the navigation target is drawn from the chosen waypoint's posterior.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TargetConfig {
+    /// Rejection-sampling attempts for a navigable target before falling back to the navigable
+    /// cell nearest the posterior mean. Default 32.
+    pub max_draws: usize,
+    /// Resample when the chosen waypoint's mean moved this far (m) since the draw. Default 0.5 m.
+    pub resample_shift_m: f64,
+    /// Resample when the trace of the chosen waypoint's position covariance fell below this
+    /// fraction of its value at the draw. Default 0.5.
+    pub resample_trace_ratio: f64,
+    /// Fewest steps between two draws for the same waypoint (bounds planning cost), except when
+    /// the target is reached or unreachable. Default 10.
+    pub min_steps_between_draws: usize,
+    /// Scale on the posterior σ when sampling (1 = the posterior itself). Default 1.
+    pub sigma_scale: f64,
+}
+
+impl Default for TargetConfig {
+    fn default() -> Self {
+        TargetConfig {
+            max_draws: 32,
+            resample_shift_m: 0.5,
+            resample_trace_ratio: 0.5,
+            min_steps_between_draws: 10,
+            sigma_scale: 1.0,
+        }
+    }
+}
+
+/// All parameters of the NL-SLAM agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentConfig {
+    /// α of the waypoint-selection rule `‖w_j ⊖ x_i‖² + α·u(w_j)` (m² per unit of `u`).
+    /// Default 0.5.
+    pub alpha: f64,
+    /// The measure `u`. Default `covariance` (see the crate README for the study).
+    pub uncertainty: Uncertainty,
+    /// Cosine similarity of text embeddings above which a detection matches an inferred
+    /// landmark (pairwise mode). Default 0.8.
+    pub similarity_threshold: f64,
+    /// Association mode. Default `pairwise` (the paper).
+    pub association: AssociationMode,
+    /// Navigator. Default `planner`.
+    pub navigator: NavigatorKind,
+    /// A waypoint is reached when the *estimated* pose is within this distance (m) of its
+    /// estimated position. Default 0.5 m (the paper).
+    pub waypoint_reached_m: f64,
+    /// The agent stops by itself after this many steps (VLN-CE's limit). Default 500.
+    pub max_steps: usize,
+    /// Prior σ on the start pose `[x_m, y_m, θ_rad]` (the start pose is given). Default
+    /// `[0.01, 0.01, 0.01]`.
+    pub start_sigma: [f64; 3],
+    /// σ of the tie between the start pose and waypoint `w0` `[x_m, y_m, θ_rad]`. Default
+    /// `[0.05, 0.05, 0.05]`.
+    pub start_waypoint_sigma: [f64; 3],
+    /// Assumed odometry noise.
+    pub odometry_noise: OdometryNoise,
+    /// Assumed landmark measurement noise.
+    pub landmark_noise: LandmarkNoise,
+    /// Chi-square gate (2 dof) for associating a detection with an existing SLAM landmark of the
+    /// same label; otherwise it starts a new one. Default 9.21 (99 %).
+    pub slam_gate_chi2: f64,
+    /// Gauss-Newton iterations per step (warm-started from the last solution). Default 2.
+    pub solver_iterations: usize,
+    /// A new pose variable is added at a step with detections, or after this many steps without
+    /// one (odometry in between is composed). Default 10.
+    pub max_steps_between_poses: usize,
+    /// Detections beyond this range (m) are ignored (their bearing is too noisy). Default 8 m.
+    pub max_detection_range_m: f64,
+    /// Joint association parameters.
+    pub joint: JointAssociationConfig,
+    /// Navigation-target sampling.
+    pub target: TargetConfig,
+    /// The navigator's parameters.
+    pub navigation: NavigatorConfig,
+    /// The factor table (defaults: the language crate's `data/factor_table.toml`).
+    pub factor_table: FactorTable,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        AgentConfig {
+            alpha: 0.5,
+            uncertainty: Uncertainty::Covariance,
+            similarity_threshold: 0.8,
+            association: AssociationMode::Pairwise,
+            navigator: NavigatorKind::Planner,
+            waypoint_reached_m: 0.5,
+            max_steps: 500,
+            start_sigma: [0.01, 0.01, 0.01],
+            start_waypoint_sigma: [0.05, 0.05, 0.05],
+            odometry_noise: OdometryNoise::default(),
+            landmark_noise: LandmarkNoise::default(),
+            slam_gate_chi2: 9.21,
+            solver_iterations: 2,
+            max_steps_between_poses: 10,
+            max_detection_range_m: 8.0,
+            joint: JointAssociationConfig::default(),
+            target: TargetConfig::default(),
+            navigation: NavigatorConfig::default(),
+            factor_table: FactorTable::default(),
+        }
+    }
+}
+
+/// A configuration value out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("agent config `{key}` = {value}: {problem}")]
+pub struct ConfigRangeError {
+    /// Dotted key.
+    pub key: String,
+    /// The value, formatted.
+    pub value: String,
+    /// What is wrong.
+    pub problem: String,
+}
+
+impl AgentConfig {
+    /// Checks every number is finite and in range.
+    pub fn validate(&self) -> Result<(), ConfigRangeError> {
+        let positive = [
+            ("waypoint_reached_m", self.waypoint_reached_m),
+            ("start_sigma[0]", self.start_sigma[0]),
+            ("start_sigma[1]", self.start_sigma[1]),
+            ("start_sigma[2]", self.start_sigma[2]),
+            ("start_waypoint_sigma[0]", self.start_waypoint_sigma[0]),
+            ("start_waypoint_sigma[1]", self.start_waypoint_sigma[1]),
+            ("start_waypoint_sigma[2]", self.start_waypoint_sigma[2]),
+            ("odometry_noise.x_m", self.odometry_noise.x_m),
+            ("odometry_noise.y_m", self.odometry_noise.y_m),
+            ("odometry_noise.theta_rad", self.odometry_noise.theta_rad),
+            ("landmark_noise.range_m", self.landmark_noise.range_m),
+            (
+                "landmark_noise.bearing_rad",
+                self.landmark_noise.bearing_rad,
+            ),
+            ("slam_gate_chi2", self.slam_gate_chi2),
+            ("max_detection_range_m", self.max_detection_range_m),
+            ("joint.gate_chi2", self.joint.gate_chi2),
+            ("joint.same_object_m", self.joint.same_object_m),
+            ("target.resample_shift_m", self.target.resample_shift_m),
+            ("target.sigma_scale", self.target.sigma_scale),
+            ("navigation.lookahead_m", self.navigation.lookahead_m),
+            ("navigation.turn_step_deg", self.navigation.turn_step_deg),
+            ("navigation.arrive_m", self.navigation.arrive_m),
+            (
+                "navigation.planning_resolution_m",
+                self.navigation.planning_resolution_m,
+            ),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigRangeError {
+                    key: key.into(),
+                    value: v.to_string(),
+                    problem: "must be finite and positive".into(),
+                });
+            }
+        }
+        let non_negative = [
+            ("alpha", self.alpha),
+            ("odometry_noise.x_per_m", self.odometry_noise.x_per_m),
+            (
+                "odometry_noise.theta_per_rad",
+                self.odometry_noise.theta_per_rad,
+            ),
+            (
+                "landmark_noise.range_per_m",
+                self.landmark_noise.range_per_m,
+            ),
+            ("joint.text_weight", self.joint.text_weight),
+            ("joint.huber_k", self.joint.huber_k),
+            ("navigation.snap_radius_m", self.navigation.snap_radius_m),
+        ];
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigRangeError {
+                    key: key.into(),
+                    value: v.to_string(),
+                    problem: "must be finite and non-negative".into(),
+                });
+            }
+        }
+        let unit = [
+            ("similarity_threshold", self.similarity_threshold),
+            ("joint.min_similarity", self.joint.min_similarity),
+            (
+                "target.resample_trace_ratio",
+                self.target.resample_trace_ratio,
+            ),
+        ];
+        for (key, v) in unit {
+            if !(v.is_finite() && (-1.0..1.0).contains(&v)) {
+                return Err(ConfigRangeError {
+                    key: key.into(),
+                    value: v.to_string(),
+                    problem: "must lie in [-1, 1)".into(),
+                });
+            }
+        }
+        if self.solver_iterations == 0 {
+            return Err(ConfigRangeError {
+                key: "solver_iterations".into(),
+                value: "0".into(),
+                problem: "must be at least 1".into(),
+            });
+        }
+        if self.max_steps_between_poses == 0 {
+            return Err(ConfigRangeError {
+                key: "max_steps_between_poses".into(),
+                value: "0".into(),
+                problem: "must be at least 1".into(),
+            });
+        }
+        if let Err((key, problem)) = self.factor_table.validate() {
+            return Err(ConfigRangeError {
+                key: format!("factor_table.{key}"),
+                value: String::new(),
+                problem,
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_round_trip() {
+        let c = AgentConfig::default();
+        c.validate().unwrap();
+        let j = serde_json::to_string(&c).unwrap();
+        let back: AgentConfig = serde_json::from_str(&j).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_rejected() {
+        assert!(serde_json::from_str::<AgentConfig>(r#"{"alfa": 1}"#).is_err());
+        let c: AgentConfig =
+            serde_json::from_str(r#"{"alpha": 2, "uncertainty": "information"}"#).unwrap();
+        assert_eq!(c.uncertainty, Uncertainty::Information);
+        let bad = AgentConfig {
+            waypoint_reached_m: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "waypoint_reached_m");
+    }
+
+    #[test]
+    fn overrides_through_nlslam_config() {
+        let sets = [
+            nlslam_config::Override::parse("association=joint").unwrap(),
+            nlslam_config::Override::parse("navigation.lookahead_m=0.75").unwrap(),
+        ];
+        let c: AgentConfig = nlslam_config::apply(&AgentConfig::default(), &sets, &[]).unwrap();
+        assert_eq!(c.association, AssociationMode::Joint);
+        assert_eq!(c.navigation.lookahead_m, 0.75);
+    }
+}

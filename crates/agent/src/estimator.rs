@@ -1,0 +1,410 @@
+//! The estimator: the language-inferred factor graph augmented with robot poses, odometry and
+//! landmark observations, solved with `nlslam-solver`.
+//!
+//! Variables: robot pose keyframes `x_k` (`Key::pose`), inferred waypoints `w_j`
+//! (`Key::waypoint`), inferred landmarks `l_j` (`Key::landmark`, index = position in the
+//! instruction's landmark list) and SLAM landmarks `s_i` (`Key::new('s', i)`).
+//!
+//! Factors: a prior on `x_0` at the given start pose; `w_0` tied to `x_0` (between, identity);
+//! one between factor per transition (factor table, action → SE(2) Gaussian); one
+//! waypoint-landmark factor per relation (factor table, relation → R² Gaussian; `between` adds
+//! the mirrored mean for `other`); odometry between consecutive keyframes; range-bearing factors
+//! for associated detections.
+//!
+//! **Keyframes.** A pose variable is only created at a step whose detections are added. Between
+//! keyframes the odometry is composed (`T_kf_now`) with its covariance propagated in the body
+//! tangent (`Σ ← Ad(u⁻¹) Σ Ad(u⁻¹)ᵀ + Σ_u`). This is exact for the MAP estimate: a chain of poses
+//! with only odometry is a leaf of the graph and changes no other estimate, so the graph is only
+//! re-solved when an observation arrives.
+
+use crate::config::{AgentConfig, OdometryNoise};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Vector2, Vector3};
+use nlslam_language::factors::FactorTable;
+use nlslam_language::{InferredGraph, RelationKind};
+use nlslam_sim::Odometry;
+use nlslam_solver::{
+    Factor, FactorGraph, GaussNewton, GaussNewtonParams, Gaussian, Key, Marginals, Point2, Pose2,
+    RobustKernel, SolverError, StoppingCriteria, Values,
+};
+use std::collections::BTreeMap;
+
+/// Errors building or solving the agent's factor graph.
+#[derive(Debug, thiserror::Error)]
+pub enum EstimatorError {
+    /// The inferred graph is malformed.
+    #[error("inferred graph: {0}")]
+    Graph(String),
+    /// The start pose is not finite.
+    #[error("start pose {0:?} is not finite")]
+    StartPose([f64; 3]),
+    /// The solver failed.
+    #[error("solver: {0}")]
+    Solver(#[from] SolverError),
+}
+
+/// SLAM landmark key.
+pub fn slam_key(i: usize) -> Key {
+    Key::new('s', i as u64)
+}
+
+/// The factor graph, its current estimate and the cached marginals.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    graph: FactorGraph,
+    values: Values,
+    keyframes: usize,
+    /// Odometry composed since the last keyframe, `T_kf_now`.
+    since_kf: Pose2,
+    /// Its covariance in the body tangent at `now` (x, y, θ).
+    since_kf_cov: Matrix3<f64>,
+    steps_since_kf: usize,
+    /// Marginal covariances from the last solve.
+    marginals: BTreeMap<Key, DMatrix<f64>>,
+    /// Which keys to compute marginals for after each solve (besides the last keyframe).
+    marginal_keys: Vec<Key>,
+    waypoints: usize,
+    /// Inferred landmarks that have a variable (those with at least one relation).
+    landmark_vars: Vec<bool>,
+    solves: usize,
+    iterations: usize,
+}
+
+fn gaussian(sigmas: &[f64]) -> Result<Gaussian, EstimatorError> {
+    Ok(Gaussian::from_sigmas(sigmas)?)
+}
+
+fn pose_of(a: [f64; 3]) -> Pose2 {
+    Pose2::new(a[0], a[1], a[2])
+}
+
+impl Estimator {
+    /// Builds the language-inferred graph tied to `start` (`[x_m, y_m, θ_rad]`, world frame),
+    /// initialises every variable by composing factor means, and computes the first marginals.
+    pub fn new(
+        spec: &InferredGraph,
+        table: &FactorTable,
+        start: [f64; 3],
+        config: &AgentConfig,
+    ) -> Result<Estimator, EstimatorError> {
+        if !start.iter().all(|v| v.is_finite()) {
+            return Err(EstimatorError::StartPose(start));
+        }
+        let n = spec.waypoints.len();
+        if n == 0 {
+            return Err(EstimatorError::Graph("no waypoints".into()));
+        }
+        let wp_index: BTreeMap<&str, usize> = spec
+            .waypoints
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (w.as_str(), i))
+            .collect();
+        if wp_index.len() != n {
+            return Err(EstimatorError::Graph("duplicate waypoint id".into()));
+        }
+        let lm_index: BTreeMap<&str, usize> = spec
+            .landmarks
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.id.as_str(), i))
+            .collect();
+        if lm_index.len() != spec.landmarks.len() {
+            return Err(EstimatorError::Graph("duplicate landmark id".into()));
+        }
+        let mut graph = FactorGraph::new();
+        let mut values = Values::new();
+        let x0 = pose_of(start);
+        graph.add(Factor::prior_pose2(
+            Key::pose(0),
+            x0,
+            gaussian(&config.start_sigma)?,
+        ))?;
+        values.insert_pose(Key::pose(0), x0)?;
+        graph.add(Factor::between_pose2(
+            Key::pose(0),
+            Key::waypoint(0),
+            Pose2::identity(),
+            gaussian(&config.start_waypoint_sigma)?,
+        ))?;
+        values.insert_pose(Key::waypoint(0), x0)?;
+        // Transitions: incoming transition of each waypoint (the first one listed wins).
+        let mut incoming: Vec<Option<(usize, nlslam_language::ActionKind)>> = vec![None; n];
+        for t in &spec.transitions {
+            let (Some(&a), Some(&b)) = (wp_index.get(t.from.as_str()), wp_index.get(t.to.as_str()))
+            else {
+                return Err(EstimatorError::Graph(format!(
+                    "transition {} -> {} names an unknown waypoint",
+                    t.from, t.to
+                )));
+            };
+            if a >= b {
+                return Err(EstimatorError::Graph(format!(
+                    "transition {} -> {} goes backwards",
+                    t.from, t.to
+                )));
+            }
+            if incoming[b].is_none() {
+                incoming[b] = Some((a, t.action));
+            }
+        }
+        let mut wp_init = vec![x0; n];
+        for (b, inc) in incoming.iter().enumerate().skip(1) {
+            // A waypoint with no transition into it gets the broad `go_to` prior from the
+            // previous one (documented in the README).
+            let (a, action) = inc.unwrap_or((b - 1, nlslam_language::ActionKind::GoTo));
+            let g = table.action(action);
+            let m = pose_of(g.mean());
+            graph.add(Factor::between_pose2(
+                Key::waypoint(a as u64),
+                Key::waypoint(b as u64),
+                m,
+                gaussian(&g.sigmas())?,
+            ))?;
+            wp_init[b] = wp_init[a].compose(&m);
+            values.insert_pose(Key::waypoint(b as u64), wp_init[b])?;
+        }
+        // Relations.
+        let mut landmark_vars = vec![false; spec.landmarks.len()];
+        for r in &spec.relations {
+            let Some(&w) = wp_index.get(r.waypoint.as_str()) else {
+                return Err(EstimatorError::Graph(format!(
+                    "relation names unknown waypoint {}",
+                    r.waypoint
+                )));
+            };
+            let Some(&l) = lm_index.get(r.landmark.as_str()) else {
+                return Err(EstimatorError::Graph(format!(
+                    "relation names unknown landmark {}",
+                    r.landmark
+                )));
+            };
+            let g = table.relation(r.relation);
+            let mut pairs = vec![(l, g.mean())];
+            if r.relation == RelationKind::Between {
+                if let Some(o) = &r.other {
+                    let Some(&lo) = lm_index.get(o.as_str()) else {
+                        return Err(EstimatorError::Graph(format!(
+                            "relation names unknown landmark {o}"
+                        )));
+                    };
+                    pairs.push((lo, g.mirrored_mean()));
+                }
+            }
+            for (l, mean) in pairs {
+                let off = Point2::new(mean[0], mean[1]);
+                graph.add(Factor::waypoint_landmark(
+                    Key::waypoint(w as u64),
+                    Key::landmark(l as u64),
+                    off,
+                    gaussian(&g.sigmas())?,
+                ))?;
+                if !landmark_vars[l] {
+                    landmark_vars[l] = true;
+                    values
+                        .insert_point(Key::landmark(l as u64), wp_init[w].transform_from(&off))?;
+                }
+            }
+        }
+        let mut marginal_keys: Vec<Key> = (0..n as u64).map(Key::waypoint).collect();
+        marginal_keys.extend(
+            landmark_vars
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v)
+                .map(|(i, _)| Key::landmark(i as u64)),
+        );
+        let mut e = Estimator {
+            graph,
+            values,
+            keyframes: 1,
+            since_kf: Pose2::identity(),
+            since_kf_cov: Matrix3::zeros(),
+            steps_since_kf: 0,
+            marginals: BTreeMap::new(),
+            marginal_keys,
+            waypoints: n,
+            landmark_vars,
+            solves: 0,
+            iterations: 0,
+        };
+        e.solve(1)?;
+        Ok(e)
+    }
+
+    /// Composes one step of reported odometry onto the running estimate.
+    pub fn predict(&mut self, odo: &Odometry, noise: &OdometryNoise) {
+        let u = Pose2::new(odo.dx_m, odo.dy_m, odo.dtheta_rad);
+        let ad = u.inverse().adjoint();
+        let sx = noise.x_m + noise.x_per_m * odo.dx_m.hypot(odo.dy_m);
+        let st = noise.theta_rad + noise.theta_per_rad * odo.dtheta_rad.abs();
+        let q = Matrix3::from_diagonal(&Vector3::new(sx * sx, noise.y_m.powi(2), st * st));
+        self.since_kf_cov = ad * self.since_kf_cov * ad.transpose() + q;
+        self.since_kf = self.since_kf.compose(&u);
+        self.steps_since_kf += 1;
+    }
+
+    /// Key of the latest keyframe.
+    pub fn last_keyframe(&self) -> Key {
+        Key::pose(self.keyframes as u64 - 1)
+    }
+
+    /// Steps since the latest keyframe.
+    pub fn steps_since_keyframe(&self) -> usize {
+        self.steps_since_kf
+    }
+
+    /// The current pose estimate `T_world_robot` (last keyframe ⊕ composed odometry).
+    pub fn current_pose(&self) -> Pose2 {
+        self.values
+            .pose(self.last_keyframe())
+            .unwrap_or_default()
+            .compose(&self.since_kf)
+    }
+
+    /// Covariance of the current pose in its body tangent (x, y, θ): the last keyframe's
+    /// marginal carried through the composed odometry, plus the odometry noise.
+    pub fn current_pose_cov(&self) -> Matrix3<f64> {
+        let kf = self
+            .marginals
+            .get(&self.last_keyframe())
+            .map(|m| Matrix3::from_fn(|i, j| m[(i, j)]))
+            .unwrap_or_else(Matrix3::zeros);
+        let ad = self.since_kf.inverse().adjoint();
+        ad * kf * ad.transpose() + self.since_kf_cov
+    }
+
+    /// Adds a keyframe at the current estimate, with an odometry factor from the previous one
+    /// (or, with `true_pose`, a tight prior at it instead: the oracle ablation). Returns its key.
+    pub fn add_keyframe(
+        &mut self,
+        true_pose: Option<([f64; 3], &[f64; 3])>,
+    ) -> Result<Key, EstimatorError> {
+        let prev = self.last_keyframe();
+        let key = Key::pose(self.keyframes as u64);
+        let init = match true_pose {
+            Some((p, _)) => pose_of(p),
+            None => self.current_pose(),
+        };
+        let cov = self.since_kf_cov + Matrix3::from_diagonal(&Vector3::new(1e-10, 1e-10, 1e-10));
+        let noise = Gaussian::from_covariance(&DMatrix::from_fn(3, 3, |i, j| cov[(i, j)]))?;
+        self.graph
+            .add(Factor::between_pose2(prev, key, self.since_kf, noise))?;
+        if let Some((p, sigma)) = true_pose {
+            self.graph
+                .add(Factor::prior_pose2(key, pose_of(p), gaussian(sigma)?))?;
+        }
+        self.values.insert_pose(key, init)?;
+        self.keyframes += 1;
+        self.since_kf = Pose2::identity();
+        self.since_kf_cov = Matrix3::zeros();
+        self.steps_since_kf = 0;
+        Ok(key)
+    }
+
+    /// Adds a range-bearing observation of `landmark` from pose `pose` (noise σ in rad, m),
+    /// inserting the landmark at `init` (world frame) if it has no value yet.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_observation(
+        &mut self,
+        pose: Key,
+        landmark: Key,
+        bearing_rad: f64,
+        range_m: f64,
+        sigma_bearing_rad: f64,
+        sigma_range_m: f64,
+        robust: RobustKernel,
+        init: [f64; 2],
+    ) -> Result<(), EstimatorError> {
+        let f = Factor::range_bearing(
+            pose,
+            landmark,
+            bearing_rad,
+            range_m,
+            gaussian(&[sigma_bearing_rad, sigma_range_m])?,
+        )
+        .with_robust(robust);
+        self.graph.add(f)?;
+        if !self.values.contains(landmark) {
+            self.values
+                .insert_point(landmark, Point2::new(init[0], init[1]))?;
+        }
+        Ok(())
+    }
+
+    /// Gauss-Newton from the current estimate (at most `iterations`), then marginals of every
+    /// waypoint, inferred landmark and the last keyframe.
+    pub fn solve(&mut self, iterations: usize) -> Result<(), EstimatorError> {
+        let gn = GaussNewton::new(GaussNewtonParams {
+            stopping: StoppingCriteria {
+                max_iterations: iterations,
+                ..Default::default()
+            },
+        });
+        let res = gn.optimize(&self.graph, &self.values)?;
+        self.iterations += res.iterations;
+        self.solves += 1;
+        self.values = res.values;
+        let m = Marginals::new(&self.graph, &self.values)?;
+        let mut keys = self.marginal_keys.clone();
+        keys.push(self.last_keyframe());
+        let covs = m.marginal_covariances(&keys)?;
+        self.marginals = keys.into_iter().zip(covs).collect();
+        Ok(())
+    }
+
+    /// The estimate of waypoint `j` (world frame).
+    pub fn waypoint(&self, j: usize) -> Option<Pose2> {
+        self.values.pose(Key::waypoint(j as u64))
+    }
+
+    /// World-frame covariance (m²) of waypoint `j`'s position: the body-tangent marginal's
+    /// translation block rotated by the waypoint's heading.
+    pub fn waypoint_cov_xy(&self, j: usize) -> Option<Matrix2<f64>> {
+        let w = self.waypoint(j)?;
+        let m = self.marginals.get(&Key::waypoint(j as u64))?;
+        let c = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+        let r = w.rotation();
+        Some(r * c * r.transpose())
+    }
+
+    /// Whether inferred landmark `j` has a variable.
+    pub fn has_landmark(&self, j: usize) -> bool {
+        self.landmark_vars.get(j).copied().unwrap_or(false)
+    }
+
+    /// The estimate of a point variable (inferred or SLAM landmark), world frame.
+    pub fn point(&self, key: Key) -> Option<Vector2<f64>> {
+        self.values.point(key)
+    }
+
+    /// The marginal covariance (m², world frame) of an inferred landmark from the last solve.
+    pub fn landmark_cov(&self, j: usize) -> Option<Matrix2<f64>> {
+        let m = self.marginals.get(&Key::landmark(j as u64))?;
+        Some(Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]))
+    }
+
+    /// Number of waypoints.
+    pub fn num_waypoints(&self) -> usize {
+        self.waypoints
+    }
+
+    /// Number of keyframes, factors, solves and Gauss-Newton iterations so far.
+    pub fn stats(&self) -> (usize, usize, usize, usize) {
+        (
+            self.keyframes,
+            self.graph.len(),
+            self.solves,
+            self.iterations,
+        )
+    }
+
+    /// The graph (for diagnostics).
+    pub fn graph(&self) -> &FactorGraph {
+        &self.graph
+    }
+
+    /// The current values (for diagnostics).
+    pub fn values(&self) -> &Values {
+        &self.values
+    }
+}
