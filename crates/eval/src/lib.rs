@@ -23,6 +23,7 @@ pub mod record;
 pub mod rundir;
 pub mod runner;
 pub mod summary;
+pub mod sweep;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
 pub use env::{EnvWorld, RoomWorld, WorldSource};
