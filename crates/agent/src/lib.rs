@@ -27,4 +27,4 @@ pub use navigator::{
 };
 pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};
 pub use runner::{EpisodeRun, run_episode};
-pub use trace::{StepTrace, Trace};
+pub use trace::{StepTrace, TRACE_FORMAT, Trace, TraceFile};

@@ -90,6 +90,17 @@ impl NavGrid {
             navigable,
         })
     }
+    /// The world crate's navigable grid (occupancy inflated by the robot radius) as is.
+    pub fn from_navigable(grid: &nlslam_world::NavigableGrid) -> Result<NavGrid, NavError> {
+        let g = &grid.geometry;
+        NavGrid::new(
+            g.origin,
+            g.resolution_m,
+            g.width,
+            g.height,
+            grid.mask().to_vec(),
+        )
+    }
     /// Rasterises any simulator geometry over `[min, max]` (world frame, m): a cell is
     /// navigable when a disc of `radius_m` at its centre collides with nothing (the occupancy
     /// grid inflated by the robot radius). Meant for tests and small scenes; worlds come with

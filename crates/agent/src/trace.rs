@@ -102,3 +102,30 @@ pub enum AssociationTarget {
         new: bool,
     },
 }
+
+/// The document `nlslam run --trace OUT.json` writes (format `nlslam-trace/1`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TraceFile {
+    /// `"nlslam-trace/1"`.
+    pub format: String,
+    /// Episode id.
+    pub episode: String,
+    /// World file name (relative to `worlds/`).
+    pub world: String,
+    /// Run seed.
+    pub seed: u64,
+    /// The instruction.
+    pub instruction: String,
+    /// Goal `[x_m, y_m]`, world frame.
+    pub goal: [f64; 2],
+    /// Reference path `[[x_m, y_m], ...]`, world frame.
+    pub reference_path: Vec<[f64; 2]>,
+    /// True positions `[x_m, y_m]`: the start, then after each action.
+    pub path: Vec<[f64; 2]>,
+    /// The agent's per-step trace.
+    #[serde(flatten)]
+    pub trace: Trace,
+}
+
+/// The format tag of [`TraceFile`].
+pub const TRACE_FORMAT: &str = "nlslam-trace/1";
