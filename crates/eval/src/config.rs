@@ -7,6 +7,7 @@ use crate::summary::SummaryConfig;
 use nlslam_baselines::OracleConfig;
 use nlslam_config::{ConfigError, Override};
 use nlslam_sim::SimConfig;
+use nlslam_world::GridConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -20,6 +21,9 @@ pub struct EvalConfig {
     pub metrics: MetricsConfig,
     /// Bootstrap intervals (1000 replicates, 95%).
     pub summary: SummaryConfig,
+    /// The navigable grid of world files, for the geodesic distances of the metrics
+    /// (0.05 m cells; `robot_radius_m` should equal `sim.robot.radius_m`, 0.18 m).
+    pub grid: GridConfig,
 }
 
 impl Default for EvalConfig {
@@ -28,6 +32,7 @@ impl Default for EvalConfig {
             max_steps: 500,
             metrics: MetricsConfig::default(),
             summary: SummaryConfig::default(),
+            grid: GridConfig::default(),
         }
     }
 }

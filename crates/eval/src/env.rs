@@ -2,13 +2,18 @@
 //! the geodesic distance to a goal for the metrics. A world is loaded once and shared by every
 //! episode in it across threads (`Arc<dyn EnvWorld>`).
 //!
+//! [`FileWorld`] is a world file of `worlds/` (the `nlslam-world/1` format) with its parry2d
+//! scene and inflated navigable grid; [`FileWorlds`] loads them by name from a folder (and
+//! resolves `room:WxH` names to [`RoomWorld`]s).
 //! [`RoomWorld`] is a tiny hand-built world (an empty rectangular room with box objects, whose
 //! geodesic distance is the Euclidean one) for tests, fixtures and benchmarks.
 
 use crate::error::EvalError;
 use crate::metrics::Point;
+use nalgebra::Point2;
 use nlslam_sim::{Aabb, BoxScene, Geometry, Landmark};
-use nlslam_world::Vocabulary;
+use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The geodesic distance to one goal, metres, as a function of position (world frame).
@@ -107,5 +112,130 @@ impl WorldSource for StaticWorlds {
                 world: name.to_string(),
                 message: "no such world".into(),
             })
+    }
+}
+
+/// The world crate's parry2d scene as simulator geometry.
+struct SceneGeometry(Scene);
+
+impl Geometry for SceneGeometry {
+    fn disc_collides(&self, centre: [f64; 2], radius_m: f64) -> bool {
+        self.0
+            .disc_collides(Point2::new(centre[0], centre[1]), radius_m)
+    }
+    fn line_of_sight(&self, from: [f64; 2], object_id: u32, _target: [f64; 2]) -> bool {
+        self.0.visible(Point2::new(from[0], from[1]), object_id)
+    }
+}
+
+/// A world file with its collision scene and navigable grid, built once.
+pub struct FileWorld {
+    name: String,
+    world: World,
+    scene: SceneGeometry,
+    grid: NavigableGrid,
+    landmarks: Vec<Landmark>,
+}
+
+impl FileWorld {
+    /// Load `path` (named `name` in episodes) and build its grid with `grid`.
+    pub fn load(name: &str, path: &Path, grid: &GridConfig) -> Result<FileWorld, EvalError> {
+        let err = |message: String| EvalError::World {
+            world: path.display().to_string(),
+            message,
+        };
+        let world = World::load(path).map_err(|e| err(e.to_string()))?;
+        let nav = NavigableGrid::from_world(&world, grid).map_err(|e| err(e.to_string()))?;
+        let scene = SceneGeometry(Scene::new(&world));
+        let landmarks = world
+            .objects
+            .iter()
+            .map(|o| Landmark {
+                id: o.id,
+                category: o.category.clone(),
+                attributes: o.attributes.clone(),
+                position: o.position,
+            })
+            .collect();
+        Ok(FileWorld {
+            name: name.to_string(),
+            world,
+            scene,
+            grid: nav,
+            landmarks,
+        })
+    }
+
+    /// The world model.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The navigable grid (occupancy inflated by the robot radius).
+    pub fn grid(&self) -> &NavigableGrid {
+        &self.grid
+    }
+}
+
+impl EnvWorld for FileWorld {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn geometry(&self) -> &dyn Geometry {
+        &self.scene
+    }
+    fn landmarks(&self) -> &[Landmark] {
+        &self.landmarks
+    }
+    fn vocabulary(&self) -> &Vocabulary {
+        Vocabulary::builtin()
+    }
+    /// The grid's geodesic field to the goal (snapped to the nearest navigable point when it
+    /// is not navigable). A query
+    /// point in a non-navigable cell (the robot disc grazing an inflated obstacle) is measured
+    /// from the nearest navigable point plus the straight distance to it.
+    fn geodesic_to(&self, goal: [f64; 2]) -> Result<GeodesicFn<'_>, EvalError> {
+        let err = |message: String| EvalError::World {
+            world: self.name.clone(),
+            message,
+        };
+        let g = Point2::new(goal[0], goal[1]);
+        let source = if self.grid.is_navigable(g) {
+            g
+        } else {
+            self.grid
+                .nearest_navigable(g)
+                .ok_or_else(|| err(format!("goal {goal:?}: no navigable cell nearby")))?
+        };
+        let field = GeodesicField::new(&self.grid, source).map_err(|e| err(e.to_string()))?;
+        Ok(Box::new(move |p: [f64; 2]| {
+            let q = Point2::new(p[0], p[1]);
+            field
+                .distance_m(q)
+                .or_else(|| {
+                    let n = self.grid.nearest_navigable(q)?;
+                    field.distance_m(n).map(|d| d + (q - n).norm())
+                })
+                .unwrap_or(f64::INFINITY)
+        }))
+    }
+}
+
+/// Loads worlds by episode name: `room:WxH` → [`RoomWorld`], anything else → the file of that
+/// name in `dir` ([`FileWorld`]).
+pub struct FileWorlds {
+    /// The worlds folder (`worlds/`).
+    pub dir: PathBuf,
+    /// Grid parameters for the geodesic fields.
+    pub grid: GridConfig,
+}
+
+impl WorldSource for FileWorlds {
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
+        if name.starts_with("room:") {
+            return crate::fixture::RoomWorlds.load(name);
+        }
+        let path = self.dir.join(name);
+        Ok(Arc::new(FileWorld::load(name, &path, &self.grid)?))
     }
 }

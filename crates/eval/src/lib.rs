@@ -20,6 +20,7 @@ pub mod fixture;
 pub mod method;
 pub mod metrics;
 pub mod record;
+pub mod report;
 pub mod rundir;
 pub mod runner;
 pub mod summary;
@@ -33,3 +34,6 @@ pub use metrics::{EpisodeMetrics, MetricsConfig, MetricsError, Trajectory, episo
 pub use record::{EpisodeRecord, Failure, TimingRecord};
 pub use rundir::{RunIdentity, Shard};
 pub use runner::{MetricsFile, RunReport, RunRequest, evaluate, merge, run_episode};
+
+/// Re-exported for the CLI's progress bars.
+pub use indicatif;

@@ -1,14 +1,106 @@
-//! `nlslam eval` (being built; see the open issues).
+//! `nlslam eval`: evaluate a method on a file of episodes, in parallel, resumable.
+
+use anyhow::Context;
+use nlslam_config::Override;
+use nlslam_eval::env::FileWorlds;
+use nlslam_eval::report::metrics_table;
+use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name};
+use std::path::PathBuf;
 
 /// Arguments of `nlslam eval`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// Episode file (JSON Lines, e.g. instructions/oc2d.jsonl).
+    #[arg(long)]
+    pub episodes: PathBuf,
+    /// Method: oracle (more as they land; an unknown name lists them).
+    #[arg(long)]
+    pub method: String,
+    /// Config file (.json or .toml) over the defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override a config key: dotted path (sim.detector.fov_deg=120) or alias (detector=oracle).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Run seed: every random stream is keyed by (seed, episode id, purpose).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output directory (created; an existing one of the same run is resumed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run only the K-th of N deterministic slices (0-based K: episodes with index % N == K).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Only the first N episodes of the file (before sharding).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Folder of the world files named by the episodes.
+    #[arg(long, default_value = "worlds")]
+    pub worlds: PathBuf,
+}
+
+/// Parse `--set` values.
+pub fn overrides(set: &[String]) -> anyhow::Result<Vec<Override>> {
+    Ok(set
+        .iter()
+        .map(|s| Override::parse(s))
+        .collect::<Result<_, _>>()?)
+}
+
+/// Default thread count: the machine's parallelism.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam eval` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config = RunConfig::load(args.config.as_deref(), &overrides(&args.set)?)?;
+    let method = method_by_name(&args.method)?;
+    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    if args.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let req = RunRequest {
+        episodes_file: args.episodes.clone(),
+        method: args.method.clone(),
+        seed: args.seed,
+        threads: args.threads.unwrap_or_else(default_threads),
+        out: args.out.clone(),
+        shard,
+        limit: args.limit,
+    };
+    let worlds = FileWorlds {
+        dir: args.worlds.clone(),
+        grid: config.eval.grid.clone(),
+    };
+    let bar = nlslam_eval::indicatif::ProgressBar::new(0);
+    bar.set_style(
+        nlslam_eval::indicatif::ProgressStyle::with_template(
+            "{spinner} {pos}/{len} episodes [{elapsed_precise}, eta {eta}] {per_sec}",
+        )
+        .unwrap_or_else(|_| nlslam_eval::indicatif::ProgressStyle::default_bar()),
+    );
+    let report = evaluate(&req, &config, method.as_ref(), &worlds, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })
+    .with_context(|| format!("eval {}", args.episodes.display()))?;
+    bar.finish_and_clear();
+    let m = &report.metrics;
+    println!(
+        "{}: {} episodes run, {} already done; {} in total, {:.1} episodes/s on {} threads; step latency p50 {} µs, p99 {} µs",
+        args.out.display(),
+        report.ran,
+        report.skipped,
+        m.episodes,
+        m.episodes_per_s,
+        m.threads,
+        m.step_latency_us.p50,
+        m.step_latency_us.p99
+    );
+    print!("{}", metrics_table(&[(args.method.clone(), m.clone())]));
+    Ok(())
 }

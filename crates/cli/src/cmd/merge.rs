@@ -1,14 +1,29 @@
-//! `nlslam merge` (being built; see the open issues).
+//! `nlslam merge`: join the output directories of a sharded `eval` into one.
+
+use nlslam_eval::merge;
+use nlslam_eval::report::metrics_table;
+use std::path::PathBuf;
 
 /// Arguments of `nlslam merge`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// The shard directories (every shard 0..N of one run, each once).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output directory: gets exactly the files an unsharded run writes.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam merge` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let m = merge(&args.dirs, &args.out)?;
+    println!(
+        "{}: merged {} shards, {} episodes",
+        args.out.display(),
+        args.dirs.len(),
+        m.episodes
+    );
+    print!("{}", metrics_table(&[(m.method.clone(), m)]));
+    Ok(())
 }
