@@ -1,14 +1,146 @@
-//! `nlslam solve` (being built; see the open issues).
+//! `nlslam solve FILE`: optimise a 2D pose-graph / landmark-SLAM dataset (g2o, TORO, GTSAM text,
+//! iSAM text) with Levenberg-Marquardt or Gauss-Newton, anchoring the first pose with a prior
+//! as GTSAM's examples do.
+
+use anyhow::Context;
+use nlslam_solver::io::{self, Format};
+use nlslam_solver::{GaussNewton, GaussNewtonParams, LevenbergMarquardt, LevenbergMarquardtParams};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Optimiser choice.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Method {
+    /// Levenberg-Marquardt (GTSAM defaults).
+    Lm,
+    /// Gauss-Newton (GTSAM defaults).
+    Gn,
+}
 
 /// Arguments of `nlslam solve`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// The dataset file.
+    pub file: PathBuf,
+    /// Optimiser.
+    #[arg(long, value_enum, default_value = "lm")]
+    pub method: Method,
+    /// File format (g2o, toro, gtsam, isam); detected from the extension and tags if absent.
+    #[arg(long)]
+    pub format: Option<Format>,
+    /// Print one JSON object (poses, landmarks, edges, initial_error, final_error, iterations,
+    /// solve_ms, ...) instead of a text summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the optimised graph to this g2o file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sigmas of the prior on the first pose: x (m), y (m), θ (rad).
+    #[arg(long, num_args = 3, value_names = ["X", "Y", "THETA"], default_values_t = [1e-3, 1e-3, 1e-4])]
+    pub prior_sigmas: Vec<f64>,
+    /// Override an optimiser parameter, e.g. `--set lambda_initial=1e-3` or
+    /// `--set stopping.max_iterations=50` (fields of LevenbergMarquardtParams / GaussNewtonParams).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Repeat the optimisation this many times and report the median solve time.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+}
+
+/// Applies `key=value` overrides (dotted paths) to a serde-serialisable parameter struct.
+fn apply_overrides<T: serde::Serialize + serde::de::DeserializeOwned>(
+    params: T,
+    sets: &[String],
+) -> anyhow::Result<T> {
+    let mut v = serde_json::to_value(params)?;
+    for s in sets {
+        let (key, val) = s
+            .split_once('=')
+            .with_context(|| format!("--set `{s}`: expected KEY=VALUE"))?;
+        let mut cur = &mut v;
+        for part in key.split('.') {
+            cur = cur
+                .get_mut(part)
+                .with_context(|| format!("--set: unknown parameter `{key}`"))?;
+        }
+        let parsed: serde_json::Value = serde_json::from_str(val)
+            .with_context(|| format!("--set {key}: `{val}` is not a number or boolean"))?;
+        *cur = parsed;
+    }
+    serde_json::from_value(v).context("--set: invalid parameter value")
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam solve` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    nlslam_solver::set_sequential();
+    let sig: [f64; 3] = args
+        .prior_sigmas
+        .clone()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--prior-sigmas needs three numbers"))?;
+    let mut ds = io::read(&args.file, args.format)?;
+    ds.anchor_first_pose(sig)
+        .with_context(|| format!("{}: anchoring the first pose", args.file.display()))?;
+    let repeat = args.repeat.max(1);
+    let mut times = Vec::with_capacity(repeat);
+    let mut result = None;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let r = match args.method {
+            Method::Lm => {
+                let p = apply_overrides(LevenbergMarquardtParams::default(), &args.set)?;
+                LevenbergMarquardt::new(p).optimize(&ds.graph, &ds.initial)
+            }
+            Method::Gn => {
+                let p = apply_overrides(GaussNewtonParams::default(), &args.set)?;
+                GaussNewton::new(p).optimize(&ds.graph, &ds.initial)
+            }
+        }
+        .with_context(|| format!("{}: optimisation failed", args.file.display()))?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        result = Some(r);
+    }
+    let r = result.context("no run")?;
+    times.sort_by(f64::total_cmp);
+    let solve_ms = times[times.len() / 2];
+    if let Some(out) = &args.out {
+        io::write_g2o(out, &ds.graph, &r.values)?;
+    }
+    let method = match args.method {
+        Method::Lm => "lm",
+        Method::Gn => "gn",
+    };
+    if args.json {
+        let j = serde_json::json!({
+            "file": args.file.display().to_string(),
+            "format": ds.format,
+            "method": method,
+            "poses": ds.num_poses,
+            "landmarks": ds.num_landmarks,
+            "edges": ds.graph.len() - 1,
+            "initial_error": r.initial_error,
+            "final_error": r.final_error,
+            "iterations": r.iterations,
+            "linear_solves": r.linear_solves,
+            "lambda": r.lambda,
+            "termination": r.termination,
+            "solve_ms": solve_ms,
+            "solve_ms_all": times,
+        });
+        println!("{j}");
+    } else {
+        println!(
+            "{}: {} poses, {} landmarks, {} edges; {method}: error {:.6} -> {:.6} in {} iterations ({:?}), {:.2} ms",
+            args.file.display(),
+            ds.num_poses,
+            ds.num_landmarks,
+            ds.graph.len() - 1,
+            r.initial_error,
+            r.final_error,
+            r.iterations,
+            r.termination,
+            solve_ms
+        );
+    }
+    Ok(())
 }
