@@ -277,7 +277,7 @@ fn check_config(c: &GridConfig) -> Result<(), GridError> {
 }
 
 /// Point in a convex polygon of either orientation (boundary counts as inside).
-fn convex_contains(poly: &Polygon, p: Point2<f64>) -> bool {
+pub(crate) fn convex_contains(poly: &Polygon, p: Point2<f64>) -> bool {
     let n = poly.0.len();
     let mut sign = 0.0f64;
     for i in 0..n {

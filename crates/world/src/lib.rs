@@ -20,3 +20,8 @@ pub mod grid;
 pub use grid::{
     GeodesicField, GridConfig, GridError, GridGeometry, NavigableGrid, OccupancyGrid, path_length_m,
 };
+pub mod generate;
+pub use generate::{
+    FurnitureConfig, GENERATOR_VERSION, GenerateError, GeneratorConfig, LayoutKind, generate,
+    place_furniture,
+};
