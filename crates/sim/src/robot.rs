@@ -115,7 +115,7 @@ impl Robot {
         let mut pos = start;
         let mut rest = delta;
         let mut collided = false;
-        for _ in 0..=self.config.max_slides {
+        for attempt in 0..=self.config.max_slides {
             match self.advance(geometry, pos, rest) {
                 Advance::Free(end) => {
                     pos = end;
@@ -123,6 +123,10 @@ impl Robot {
                 }
                 Advance::Blocked { at, fraction } => {
                     collided = true;
+                    if attempt > 0 && fraction == 0.0 {
+                        // The slide direction itself is blocked at once: a corner.
+                        break;
+                    }
                     pos = at;
                     let left = 1.0 - fraction;
                     rest = [rest[0] * left, rest[1] * left];
