@@ -524,7 +524,10 @@ fn tokenize(text: &str) -> Vec<Vec<Vec<String>>> {
                 }
             }
             '\'' | '\u{2019}' | '\u{2018}' | '`' => {}
-            c if c.is_alphanumeric() || c == '-' => word.extend(c.to_lowercase()),
+            // letters without a lower-case form (e.g. mathematical capitals) are dropped
+            c if c.is_alphanumeric() || c == '-' => {
+                word.extend(c.to_lowercase().filter(|l| !l.is_uppercase()))
+            }
             _ => flush(&mut word, &mut sentences),
         }
     }
@@ -662,6 +665,8 @@ struct Mention {
     np: Np,
     other: Option<Np>,
     side: Option<Side>,
+    /// "with X behind you" / "with your back to X".
+    behind: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -732,7 +737,7 @@ fn analyse(
         None
     };
     let mut pending_side: Option<Side> = None;
-    let mut last_np_end = usize::MAX;
+    let mut back_to = false;
     while i < w.len() {
         let word = w[i];
         // side phrases: "on your left", "to the right", "on the left hand side", "at your left"
@@ -747,7 +752,10 @@ fn analyse(
                     end += 1;
                 }
                 if w.get(end) != Some(&"of") {
-                    let prev_is_np = last_np_end == i && !c.mentions.is_empty();
+                    let prev_is_np = c
+                        .mentions
+                        .last()
+                        .is_some_and(|m| m.side.is_none() && !m.behind);
                     if prev_is_np {
                         if let Some(m) = c.mentions.last_mut() {
                             m.side = Some(s);
@@ -766,10 +774,35 @@ fn analyse(
                 }
             }
         }
+        // "turn around", "turn back": before "around" is read as a preposition
+        if c.verb == Some(Verb::Turn) && c.turn.is_none() && matches!(word, "around" | "back") {
+            c.turn = Some(Turn::Around);
+            i += 1;
+            continue;
+        }
+        // "with the piano behind you", "with your back to the door"
+        if word == "behind" && matches!(w.get(i + 1), Some(&"you") | Some(&"yourself")) {
+            if let Some(m) = c.mentions.last_mut() {
+                m.behind = true;
+            }
+            i += 2;
+            continue;
+        }
+        if word == "your" && w.get(i + 1) == Some(&"back") && w.get(i + 2) == Some(&"to") {
+            prep = Some(Prep::Behind);
+            back_to = true;
+            i += 3;
+            continue;
+        }
         // multi-word prepositions
         if let Some((len, p)) = match_prep(&w[i..]) {
-            // "right by" / "left of" only when not a turn direction
-            prep = Some(p);
+            // "walk by the sofa" is a pass
+            let after_motion = i > 0 && verb_class(w[i - 1]).is_some_and(|v| v == Verb::Motion);
+            prep = Some(if p == Prep::Near && word == "by" && after_motion {
+                Prep::Past
+            } else {
+                p
+            });
             i += len;
             continue;
         }
@@ -852,14 +885,13 @@ fn analyse(
                 np,
                 other,
                 side,
+                behind: std::mem::take(&mut back_to),
             });
-            last_np_end = end;
             // "the table and (the) chairs": keep the preposition for a conjoined noun phrase
             if matches!(w.get(end), Some(&"and") | Some(&"or"))
                 && w.get(end + 1).is_some_and(|n| !starts_clause(n, None))
             {
                 i = end + 1;
-                last_np_end = i;
                 continue;
             }
             i = end;
@@ -999,9 +1031,13 @@ fn parse_np(
         if let Some((k, sing, kind)) = matched {
             // an attribute that is also a noun ("light", "glass", "orange") is an attribute when
             // more content follows
-            let next_is_content = w
-                .get(j + k)
-                .is_some_and(|n| lex.attribute(n).is_some() || lex.noun_or_plural(n).is_some());
+            let next_is_content = w.get(j + k).is_some_and(|n| {
+                lex.attribute(n).is_some()
+                    || (1..=lex.max_words()).any(|m| {
+                        j + k + m <= w.len()
+                            && lex.noun_or_plural(&w[j + k..j + k + m].join(" ")).is_some()
+                    })
+            });
             if k == 1 && attr.is_some() && next_is_content {
                 items.push((Item::Attr(word.to_string()), j, j + 1));
                 j += 1;
@@ -1373,6 +1409,20 @@ impl<'a> Builder<'a> {
                     self.relate(&wp, m, relation_for(m, RelationKind::At));
                 }
             }
+            // "With the fireplace behind you, …", "Facing the TV, …", "the mirror will be on your
+            // right": a description of where the robot already is
+            None if !c.mentions.is_empty()
+                && c.turn.is_none()
+                && !c.forward
+                && c.mentions.iter().all(|m| {
+                    matches!(m.prep, Prep::With | Prep::Facing) || m.side.is_some() || m.behind
+                }) =>
+            {
+                let wp = self.last_wp();
+                for m in lms {
+                    self.relate(&wp, m, relation_for(m, RelationKind::Near));
+                }
+            }
             Some(Verb::See) => {
                 let wp = self.last_wp();
                 for m in lms {
@@ -1390,7 +1440,7 @@ impl<'a> Builder<'a> {
                 if c.turn.is_some() && c.verb != Some(Verb::Pass) {
                     self.turn_only(c);
                 }
-                if c.back {
+                if c.back && self.incoming(&self.last_wp()) != Some(ActionKind::TurnAround) {
                     self.new_waypoint(ActionKind::TurnAround);
                 }
                 self.motion(c, &lms);
@@ -1507,7 +1557,7 @@ impl<'a> Builder<'a> {
 
     fn motion(&mut self, c: &Clause, lms: &[&Mention]) {
         let door_through = c.mentions.iter().any(|m| {
-            matches!(m.prep, Prep::Through)
+            matches!(m.prep, Prep::Through) && m.np.kind != NounKind::Region
                 || matches!(m.prep, Prep::Into | Prep::OutOf | Prep::Direct)
                     && (is_door_like(&m.np.category)
                         || m.np.kind == NounKind::Region && m.prep != Prep::Direct)
@@ -1525,7 +1575,13 @@ impl<'a> Builder<'a> {
         } else if lms.iter().any(|m| {
             matches!(
                 m.prep,
-                Prep::To | Prep::Towards | Prep::At | Prep::Direct | Prep::Near | Prep::InFrontOf
+                Prep::To
+                    | Prep::Towards
+                    | Prep::At
+                    | Prep::Direct
+                    | Prep::Near
+                    | Prep::InFrontOf
+                    | Prep::Between
             )
         }) {
             ActionKind::GoTo
@@ -1586,6 +1642,9 @@ fn relation_for(m: &Mention, default: RelationKind) -> RelationKind {
         Prep::Between => RelationKind::Between,
         Prep::With => RelationKind::Near,
     };
+    if m.behind {
+        return RelationKind::Behind;
+    }
     match (base, m.side) {
         (RelationKind::Near | RelationKind::InFrontOf, Some(Side::Left)) => RelationKind::LeftOf,
         (RelationKind::Near | RelationKind::InFrontOf, Some(Side::Right)) => RelationKind::RightOf,
