@@ -149,6 +149,47 @@ impl<F: Fn(&str, &str) -> f64 + Send + Sync> TextSimilarity for F {
     }
 }
 
+/// The similarity the NL-SLAM agent associates with: cosine of the language crate's compiled-in
+/// all-MiniLM-L6-v2 phrase vectors ([`nlslam_language::TextEmbeddings::builtin`]). The default
+/// for the baselines, so that every method matches text the same way.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EmbeddingSimilarity;
+
+impl TextSimilarity for EmbeddingSimilarity {
+    fn similarity(&self, phrase: &str, observed: &str) -> f64 {
+        nlslam_language::TextEmbeddings::builtin().similarity(phrase, observed)
+    }
+}
+
+/// Memoised similarities of instruction phrases against detection texts, per agent (texts
+/// repeat every step; the embedding lookup does not need to).
+pub struct SimilarityMemo {
+    similarity: std::sync::Arc<dyn TextSimilarity>,
+    memo: std::collections::BTreeMap<(String, String), f64>,
+}
+
+impl SimilarityMemo {
+    /// Memoise `similarity`.
+    pub fn new(similarity: std::sync::Arc<dyn TextSimilarity>) -> Self {
+        SimilarityMemo {
+            similarity,
+            memo: std::collections::BTreeMap::new(),
+        }
+    }
+
+    /// `similarity(phrase, observed)`, computed once per pair; non-finite values become −1.
+    pub fn get(&mut self, phrase: &str, observed: &str) -> f64 {
+        if let Some(&s) = self.memo.get(&(phrase.to_string(), observed.to_string())) {
+            return s;
+        }
+        let s = self.similarity.similarity(phrase, observed);
+        let s = if s.is_finite() { s } else { -1.0 };
+        self.memo
+            .insert((phrase.to_string(), observed.to_string()), s);
+        s
+    }
+}
+
 /// A deterministic stand-in similarity for tests and fixtures: the Dice coefficient of the two
 /// word sets (`"blue chair"` vs `"chair"` = 2·1/3). It knows no synonyms.
 #[derive(Debug, Clone, Copy, Default)]
@@ -350,6 +391,27 @@ mod tests {
         });
         assert_eq!(dr.pose(), p);
         assert_eq!(dr.rejected(), 1);
+    }
+
+    #[test]
+    fn embedding_similarity_orders_sensibly() {
+        let s = EmbeddingSimilarity;
+        let same = s.similarity("blue chair", "blue chair");
+        let dropped = s.similarity("blue chair", "chair");
+        let other = s.similarity("blue chair", "refrigerator");
+        assert!((same - 1.0).abs() < 1e-6, "{same}");
+        assert!(dropped > other, "{dropped} vs {other}");
+        for (a, b) in [
+            ("blue chair", "chair"),
+            ("wooden table", "table"),
+            ("table", "coffee table"),
+            ("chair", "armchair"),
+            ("television", "fireplace"),
+            ("chair", "refrigerator"),
+            ("wooden table", "black table"),
+        ] {
+            eprintln!("sim({a:?}, {b:?}) = {:.3}", s.similarity(a, b));
+        }
     }
 
     #[test]

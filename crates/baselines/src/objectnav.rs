@@ -16,8 +16,8 @@
 //! no frontier is left the target is skipped (or, for the last one, the agent stops).
 
 use crate::common::{
-    BaselineError, DeadReckoning, Localization, ObjectMemory, TextSimilarity, ViewConfig,
-    detection_text, nearest_navigable_point,
+    BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo, TextSimilarity,
+    ViewConfig, detection_text, nearest_navigable_point,
 };
 use crate::explore::ExplorationMap;
 use nlslam_agent::{NavDecision, NavGrid, Navigator};
@@ -170,7 +170,7 @@ pub struct ObjectNavAgent {
     navigator: Navigator,
     view: ViewConfig,
     collided: bool,
-    similarity: Arc<dyn TextSimilarity>,
+    similarity: SimilarityMemo,
     frontier_goal: Option<[f64; 2]>,
     visited_frontiers: Vec<[f64; 2]>,
     steps_since_rank: usize,
@@ -219,7 +219,7 @@ impl ObjectNavAgent {
             navigator,
             view,
             collided: false,
-            similarity,
+            similarity: SimilarityMemo::new(similarity),
             frontier_goal: None,
             visited_frontiers: Vec::new(),
             steps_since_rank: 0,
@@ -257,14 +257,14 @@ impl ObjectNavAgent {
         &self.memory
     }
 
-    fn matched_target(&self, pose: [f64; 3]) -> Option<usize> {
+    fn matched_target(&mut self, pose: [f64; 3]) -> Option<usize> {
         let phrase = &self.targets[self.current];
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.memory.objects().iter().enumerate() {
             if self.banned_objects.contains(&k) {
                 continue;
             }
-            let s = self.similarity.similarity(phrase, &o.text);
+            let s = self.similarity.get(phrase, &o.text);
             if !(s >= self.config.similarity_threshold) {
                 continue;
             }
@@ -398,7 +398,7 @@ impl Agent for ObjectNavAgent {
         let mut score: f64 = 0.0;
         for d in &observation.detections {
             self.memory.add(pose, d);
-            let s = self.similarity.similarity(phrase, &detection_text(d));
+            let s = self.similarity.get(phrase, &detection_text(d));
             if s.is_finite() {
                 score = score.max(s.clamp(0.0, 1.0));
             }

@@ -14,7 +14,7 @@
 //! After the last step the agent stops.
 
 use crate::common::{
-    BaselineError, DeadReckoning, Localization, ObjectMemory, TextSimilarity,
+    BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo, TextSimilarity,
     nearest_navigable_point,
 };
 use nlslam_agent::{NavDecision, NavGrid, Navigator};
@@ -228,7 +228,7 @@ pub struct PlannerAgent {
     grid: Arc<NavGrid>,
     navigator: Navigator,
     collided: bool,
-    similarity: Arc<dyn TextSimilarity>,
+    similarity: SimilarityMemo,
     stats: PlannerStats,
     stopped: bool,
 }
@@ -265,7 +265,7 @@ impl PlannerAgent {
             grid,
             navigator,
             collided: false,
-            similarity,
+            similarity: SimilarityMemo::new(similarity),
             stats: PlannerStats::default(),
             stopped: false,
         })
@@ -305,13 +305,13 @@ impl PlannerAgent {
         [pose[0] + reach * c, pose[1] + reach * s]
     }
 
-    fn matched(&self, phrase: &str, pose: [f64; 3]) -> Option<usize> {
+    fn matched(&mut self, phrase: &str, pose: [f64; 3]) -> Option<usize> {
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.memory.objects().iter().enumerate() {
             if self.banned_objects.contains(&k) {
                 continue;
             }
-            let s = self.similarity.similarity(phrase, &o.text);
+            let s = self.similarity.get(phrase, &o.text);
             if !(s >= self.config.similarity_threshold) {
                 continue;
             }

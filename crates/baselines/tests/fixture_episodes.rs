@@ -6,7 +6,7 @@ mod common;
 use common::{Fixture, grid_and_navigator, run, single_room, two_rooms};
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStop};
 use nlslam_baselines::planner::{PlanStep, PlannerAgent, PlannerConfig, compile_plan};
-use nlslam_baselines::{Localization, ViewConfig, WordOverlap};
+use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
 use std::sync::Arc;
 
 fn objectnav(f: &Fixture, size: [f64; 2]) -> ObjectNavAgent {
@@ -22,7 +22,7 @@ fn objectnav_with(f: &Fixture, size: [f64; 2], config: ObjectNavConfig) -> Objec
         grid,
         nav,
         ViewConfig::from_detector(&f.config.detector),
-        Arc::new(WordOverlap),
+        Arc::new(EmbeddingSimilarity),
     )
     .unwrap()
 }
@@ -35,7 +35,7 @@ fn planner(f: &Fixture, size: [f64; 2]) -> PlannerAgent {
         &f.episode.gold,
         grid,
         nav,
-        Arc::new(WordOverlap),
+        Arc::new(EmbeddingSimilarity),
     )
     .unwrap()
 }
@@ -144,7 +144,7 @@ fn construction_errors_are_typed() {
         grid.clone(),
         nav.clone(),
         ViewConfig::default(),
-        Arc::new(WordOverlap),
+        Arc::new(EmbeddingSimilarity),
     )
     .err()
     .unwrap();
@@ -157,7 +157,7 @@ fn construction_errors_are_typed() {
         &f.episode.gold,
         grid,
         nav,
-        Arc::new(WordOverlap),
+        Arc::new(EmbeddingSimilarity),
     )
     .err()
     .unwrap();
