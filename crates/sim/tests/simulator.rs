@@ -211,3 +211,67 @@ fn bad_start_poses_are_typed_errors() {
     .unwrap();
     assert!(e.to_string().contains("sim.detector.fov_deg"), "{e}");
 }
+
+/// Golden values: the draws of rand_distr / ChaCha8 are pinned. If this fails after a
+/// dependency update, sampled values changed and committed results are no longer reproducible.
+#[test]
+fn golden_values() {
+    let cfg = SimConfig::default();
+    let (obs, traj) = run(&cfg, 2026, "golden");
+    let last = traj[traj.len() - 1];
+    let o = obs[3].odometry;
+    let got = format!(
+        "{:?} {:?} {} {:?}",
+        last,
+        [o.dx_m, o.dy_m, o.dtheta_rad],
+        obs.iter().map(|o| o.detections.len()).sum::<usize>(),
+        obs[0].detections.first().map(|d| d.range_m)
+    );
+    assert_eq!(got, GOLDEN);
+}
+
+const GOLDEN: &str = "[3.8197560778815416, 0.18098847892839393, -0.20163646457391993] \
+    [0.26278400488283254, 0.0007346699662072755, 0.02096579621263979] 37 Some(1.7889702679354962)";
+
+mod properties {
+    use super::*;
+    use nlslam_sim::{Pose2, Robot, RobotConfig};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// In a room cluttered with random boxes, a noisy robot never ends a step inside an
+        /// obstacle, and a blocked step never moves it further than commanded.
+        #[test]
+        fn never_inside_an_obstacle(
+            boxes in proptest::collection::vec((0.5f64..7.5, 0.5f64..5.5, 0.05f64..1.5, 0.05f64..1.5), 1..12),
+            seed in 0u64..1000,
+            heading in -3.1f64..3.1,
+        ) {
+            let mut scene = BoxScene::room(8.0, 6.0, 0.1);
+            for (x, y, w, h) in boxes {
+                scene.walls.push(Aabb::centred([x, y], [w, h]));
+            }
+            let cfg = RobotConfig { forward_heading_sigma_deg: 10.0, ..RobotConfig::default() };
+            let robot = Robot::new(&cfg);
+            // Start at the first free cell of a coarse grid.
+            let start = (0..16 * 12)
+                .map(|k| [0.25 + 0.5 * (k % 16) as f64, 0.25 + 0.5 * (k / 16) as f64])
+                .find(|p| !scene.disc_collides(*p, cfg.radius_m));
+            prop_assume!(start.is_some());
+            let s = start.unwrap();
+            let mut p = Pose2::new(s[0], s[1], heading);
+            let mut rng = nlslam_seed::Stream::new(seed, "prop", nlslam_seed::Purpose::Actuation);
+            for i in 0..150 {
+                let a = if i % 6 == 5 { Action::TurnLeft } else { Action::Forward };
+                let m = robot.execute(&scene, p, a, &mut rng);
+                prop_assert!(!scene.disc_collides(m.pose.position(), cfg.radius_m), "{:?}", m);
+                let moved = (m.pose.x_m - p.x_m).hypot(m.pose.y_m - p.y_m);
+                // Forward noise: 0.25 m + 6σ of 0.01 m.
+                prop_assert!(moved <= 0.25 + 0.06 + 1e-9, "{} {:?}", moved, m);
+                p = m.pose;
+            }
+        }
+    }
+}
