@@ -170,6 +170,9 @@ pub struct FurnitureConfig {
     pub size_prob: f64,
     /// Position attempts per object. Default 60.
     pub max_attempts: usize,
+    /// Random points tried per position attempt to find a reachable cell in the room.
+    /// Default 20.
+    pub point_attempts: usize,
     /// Blocking objects placed before the navigable space is re-checked (a failed batch is
     /// retried one by one). Default 6.
     pub connectivity_batch: usize,
@@ -225,6 +228,7 @@ impl Default for FurnitureConfig {
             material_prob: 0.5,
             size_prob: 0.25,
             max_attempts: 60,
+            point_attempts: 20,
             connectivity_batch: 6,
             grid: GridConfig::default(),
         }
@@ -629,6 +633,8 @@ struct Placer<'a> {
     cfg: &'a FurnitureConfig,
     occ: OccupancyGrid,
     baseline_components: usize,
+    /// Cells of the largest navigable component before placement: where objects are sampled.
+    reachable: Vec<bool>,
     /// Footprint bounds of placed non-blocking objects, per mount.
     soft: Vec<(Mount, [f64; 2], [f64; 2])>,
     doors: Vec<Point2<f64>>,
@@ -647,11 +653,29 @@ pub fn place_furniture(
         ..cfg.grid.clone()
     };
     let occ = OccupancyGrid::from_world(world, &grid_cfg)?;
-    let baseline_components = occ.inflate(cfg.grid.robot_radius_m).num_components();
+    let nav = occ.inflate(cfg.grid.robot_radius_m);
+    let baseline_components = nav.num_components();
+    let largest = nav.largest_component();
+    // Sampling mask: free cells within reach of the largest navigable component (its cells,
+    // plus cells closer than the robot radius + 2 cells to it, e.g. along walls).
+    let g = nav.geometry;
+    let outside: Vec<bool> = (0..g.len())
+        .map(|i| {
+            let (x, y) = g.cell(i);
+            largest.is_none() || nav.component_of(g.center(x, y)) != largest
+        })
+        .collect();
+    let d2 = crate::grid::squared_distance_transform(&outside, g.width, g.height);
+    let reach_cells = cfg.grid.robot_radius_m / g.resolution_m + 2.0;
+    let reachable: Vec<bool> = d2
+        .iter()
+        .map(|&d| largest.is_some() && (d as f64) <= reach_cells * reach_cells)
+        .collect();
     let mut placer = Placer {
         cfg,
         occ,
         baseline_components,
+        reachable,
         soft: Vec::new(),
         doors: world.doorways.iter().map(|d| d.center()).collect(),
     };
@@ -833,7 +857,11 @@ impl Placer<'_> {
                 rng.random_range(lo[0]..=hi[0]),
                 rng.random_range(lo[1]..=hi[1]),
             );
-            if room.polygon.contains(p) && !self.occ.is_occupied(p) {
+            let g = self.occ.geometry;
+            let reachable = g
+                .cell_of(p)
+                .is_some_and(|(x, y)| self.reachable[g.index(x, y)]);
+            if reachable && room.polygon.contains(p) && !self.occ.is_occupied(p) {
                 return Some(p);
             }
         }

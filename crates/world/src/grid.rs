@@ -295,7 +295,7 @@ pub(crate) fn convex_contains(poly: &Polygon, p: Point2<f64>) -> bool {
 
 /// Squared Euclidean distance (in cells², between cell centres) from every cell to the nearest
 /// occupied cell; cells outside the grid count as occupied. Felzenszwalb–Huttenlocher, O(n).
-fn squared_distance_transform(occupied: &[bool], w: usize, h: usize) -> Vec<f32> {
+pub(crate) fn squared_distance_transform(occupied: &[bool], w: usize, h: usize) -> Vec<f32> {
     const INF: f64 = 1e20;
     // Pad by one ring of occupied cells so the outside counts as an obstacle.
     let (pw, ph) = (w + 2, h + 2);

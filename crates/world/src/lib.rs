@@ -25,3 +25,5 @@ pub use generate::{
     FurnitureConfig, GENERATOR_VERSION, GenerateError, GeneratorConfig, LayoutKind, generate,
     place_furniture,
 };
+pub mod render;
+pub use render::{RenderStyle, WorldSvg};
