@@ -29,7 +29,7 @@ use std::collections::{BTreeMap, BTreeSet};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct IncrementalParams {
-    /// Gauss-Newton steps per update at most (default 3); stopping as GTSAM's (`stopping`).
+    /// Gauss-Newton steps per update at most (default 1, as iSAM2); stopping as GTSAM's.
     pub max_iterations: usize,
     /// Convergence test between steps (GTSAM defaults; its `max_iterations` is unused).
     pub stopping: StoppingCriteria,
@@ -42,7 +42,7 @@ pub struct IncrementalParams {
 impl Default for IncrementalParams {
     fn default() -> Self {
         IncrementalParams {
-            max_iterations: 3,
+            max_iterations: 1,
             stopping: StoppingCriteria::default(),
             leaf_shortcut: true,
             fallback: LevenbergMarquardtParams::default(),
@@ -402,4 +402,106 @@ impl IncrementalSolver {
         }
         Ok(out)
     }
+}
+
+/// One update of a pose-by-pose replay of a dataset (see [`pose_by_pose`]).
+#[derive(Clone, Debug)]
+pub struct ReplayStep {
+    /// Factors whose newest pose is this step's pose (in file order).
+    pub factors: Vec<Factor>,
+    /// Variables first touched at this step.
+    pub new_keys: Vec<Key>,
+}
+
+/// Splits a dataset into one update per pose, as iSAM2 benchmarks feed it: step `i` holds the
+/// factors whose highest pose index is `i`, and the variables they introduce. Factors on
+/// landmarks only (priors) go with the first step.
+pub fn pose_by_pose(graph: &FactorGraph) -> Vec<ReplayStep> {
+    let mut by_step: BTreeMap<u64, Vec<Factor>> = BTreeMap::new();
+    for f in graph.factors() {
+        let t = f
+            .keys()
+            .iter()
+            .filter(|k| k.symbol() == 'x')
+            .map(|k| k.index())
+            .max()
+            .unwrap_or(0);
+        by_step.entry(t).or_default().push(*f);
+    }
+    let mut seen = BTreeSet::new();
+    let mut out = Vec::with_capacity(by_step.len());
+    for (_, factors) in by_step {
+        let mut new_keys = Vec::new();
+        for f in &factors {
+            for k in f.keys() {
+                if seen.insert(*k) {
+                    new_keys.push(*k);
+                }
+            }
+        }
+        out.push(ReplayStep { factors, new_keys });
+    }
+    out
+}
+
+/// Initial values for a replay step's new variables: a pose from the current estimate of an
+/// earlier pose composed with a between factor of the step (odometry), a landmark from its
+/// first observation in the step; otherwise `fallback` (e.g. the file's initial values).
+pub fn step_initial_values(step: &ReplayStep, estimate: &Values, fallback: &Values) -> Values {
+    let mut nv = Values::new();
+    let known = |k: &Key, nv: &Values| estimate.contains(*k) || nv.contains(*k);
+    // poses first, in order, so chains within a step compose
+    for _ in 0..2 {
+        for f in &step.factors {
+            let k = f.keys();
+            if let Measurement::BetweenPose2(z) = f.measurement {
+                let get = |key: Key, nv: &Values| estimate.pose(key).or_else(|| nv.pose(key));
+                if known(&k[0], &nv) && !known(&k[1], &nv) {
+                    if let Some(p) = get(k[0], &nv) {
+                        nv.set(k[1], Variable::Pose2(p.compose(&z)));
+                    }
+                } else if known(&k[1], &nv) && !known(&k[0], &nv) {
+                    if let Some(p) = get(k[1], &nv) {
+                        nv.set(k[0], Variable::Pose2(p.compose(&z.inverse())));
+                    }
+                }
+            }
+        }
+    }
+    for k in &step.new_keys {
+        if !nv.contains(*k) && k.symbol() == 'x' {
+            if let Some(v) = fallback.get(*k) {
+                nv.set(*k, *v);
+            }
+        }
+    }
+    for f in &step.factors {
+        let k = f.keys();
+        if k.len() != 2 || known(&k[1], &nv) {
+            continue;
+        }
+        let Some(p) = estimate.pose(k[0]).or_else(|| nv.pose(k[0])) else {
+            continue;
+        };
+        let local = match f.measurement {
+            Measurement::PosePoint { x, y } | Measurement::WaypointLandmark { x, y } => {
+                Point2::new(x, y)
+            }
+            Measurement::RangeBearing {
+                bearing_rad,
+                range_m,
+            } => Point2::new(range_m * bearing_rad.cos(), range_m * bearing_rad.sin()),
+            _ => continue,
+        };
+        let l = p.transform_from(&local);
+        nv.set(k[1], Variable::Point2 { x: l.x, y: l.y });
+    }
+    for k in &step.new_keys {
+        if !nv.contains(*k) {
+            if let Some(v) = fallback.get(*k) {
+                nv.set(*k, *v);
+            }
+        }
+    }
+    nv
 }

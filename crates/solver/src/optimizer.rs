@@ -313,3 +313,36 @@ impl LevenbergMarquardt {
         })
     }
 }
+
+/// Wall time (ms) of each phase of one Gauss-Newton iteration on `graph` at `values`:
+/// `[check + anchoring, ordering + symbolic, linearise, factorise, solve, error]`. For
+/// benchmarks and profiling.
+#[doc(hidden)]
+pub fn profile_phases(graph: &FactorGraph, values: &Values) -> Result<[f64; 6], SolverError> {
+    use std::time::Instant;
+    let t0 = Instant::now();
+    graph.check(values)?;
+    graph.check_anchored()?;
+    let t1 = Instant::now();
+    let mut sys = LinearSystem::new(graph.factors(), values)?;
+    let state = sys.gather(values);
+    let t2 = Instant::now();
+    sys.linearize(graph.factors(), &state);
+    let t3 = Instant::now();
+    sys.factorize(0.0, false, 0.0, 0.0)?;
+    let t4 = Instant::now();
+    let d = sys.solve();
+    let t5 = Instant::now();
+    let s2 = sys.retract(&state, &d);
+    let _ = sys.error(graph.factors(), &s2);
+    let t6 = Instant::now();
+    let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+    Ok([
+        ms(t0, t1),
+        ms(t1, t2),
+        ms(t2, t3),
+        ms(t3, t4),
+        ms(t4, t5),
+        ms(t5, t6),
+    ])
+}

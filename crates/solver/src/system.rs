@@ -66,6 +66,7 @@ impl LinearSystem {
     /// Builds the structure for `factors` over `values` (checked by the caller). Variables are
     /// those the factors touch. `constrained_last`: keys forced to the end of the ordering.
     pub fn new(factors: &[Factor], values: &Values) -> Result<LinearSystem, SolverError> {
+        let t0 = std::time::Instant::now();
         // 1. variables in first-appearance order
         let mut index0: BTreeMap<Key, usize> = BTreeMap::new();
         let mut keys0: Vec<Key> = Vec::new();
@@ -101,6 +102,7 @@ impl LinearSystem {
             a.sort_unstable();
             a.dedup();
         }
+        let t1 = std::time::Instant::now();
         // 3. AMD on the block pattern
         let mut bcol = Vec::with_capacity(nv + 1);
         let mut brow = Vec::new();
@@ -124,7 +126,17 @@ impl LinearSystem {
             )
             .map_err(la)?;
         }
-        Self::with_order(factors, values, &keys0, &fv0, &adj, &fwd, &inv)
+        let t2 = std::time::Instant::now();
+        let r = Self::with_order(factors, values, &keys0, &fv0, &adj, &fwd, &inv);
+        if std::env::var("NLSLAM_PROFILE").is_ok() {
+            eprintln!(
+                "vars+adj {:?} amd {:?} rest {:?}",
+                t1 - t0,
+                t2 - t1,
+                t2.elapsed()
+            );
+        }
+        r
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -224,6 +236,7 @@ impl LinearSystem {
         // symbolic Cholesky (identity ordering: the variables are already AMD-ordered). With the
         // identity ordering faer's symbolic analysis reads its input as the *upper* triangle, so
         // it gets the transpose of our lower pattern; the numeric factorisation takes the lower.
+        let t_sym = std::time::Instant::now();
         let (ucol, urow) = transpose_pattern(n, &col_ptr, &row_idx);
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &ucol, None, &urow);
         let symbolic = factorize_symbolic_cholesky(
@@ -236,6 +249,9 @@ impl LinearSystem {
             },
         )
         .map_err(la)?;
+        if std::env::var("NLSLAM_PROFILE").is_ok() {
+            eprintln!("faer symbolic {:?}", t_sym.elapsed());
+        }
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),

@@ -42,6 +42,10 @@ pub struct Args {
     /// `--set stopping.max_iterations=50` (fields of LevenbergMarquardtParams / GaussNewtonParams).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Replay the dataset pose by pose through the incremental solver (one update per pose, as
+    /// iSAM2 benchmarks do) and report per-update latency percentiles instead of a batch solve.
+    #[arg(long)]
+    pub incremental: bool,
     /// Repeat the optimisation this many times and report the median solve time.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
@@ -81,6 +85,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut ds = io::read(&args.file, args.format)?;
     ds.anchor_first_pose(sig)
         .with_context(|| format!("{}: anchoring the first pose", args.file.display()))?;
+    if args.incremental {
+        return run_incremental(&args, &ds);
+    }
     let repeat = args.repeat.max(1);
     let mut times = Vec::with_capacity(repeat);
     let mut result = None;
@@ -140,6 +147,72 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.iterations,
             r.termination,
             solve_ms
+        );
+    }
+    Ok(())
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i]
+}
+
+/// `--incremental`: one `IncrementalSolver::update` per pose, timed.
+fn run_incremental(args: &Args, ds: &io::Dataset) -> anyhow::Result<()> {
+    use nlslam_solver::incremental::{pose_by_pose, step_initial_values};
+    use nlslam_solver::{IncrementalParams, IncrementalSolver};
+    let params = apply_overrides(IncrementalParams::default(), &args.set)?;
+    let steps = pose_by_pose(&ds.graph);
+    let mut inc = IncrementalSolver::new(params);
+    let mut times = Vec::with_capacity(steps.len());
+    let (mut rebuilt, mut shortcut, mut fallback) = (0usize, 0usize, 0usize);
+    for (i, step) in steps.iter().enumerate() {
+        let nv = step_initial_values(step, inc.estimate(), &ds.initial);
+        let t = Instant::now();
+        let rep = inc
+            .update(&step.factors, &nv)
+            .with_context(|| format!("{}: incremental update {i}", args.file.display()))?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        rebuilt += rep.rebuilt_structure as usize;
+        shortcut += rep.leaf_shortcut as usize;
+        fallback += rep.fallback as usize;
+    }
+    let final_error = inc.error()?;
+    let total: f64 = times.iter().sum();
+    let t = Instant::now();
+    let batch = inc.relinearize_all()?;
+    let final_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let j = serde_json::json!({
+        "file": args.file.display().to_string(),
+        "mode": "incremental",
+        "updates": times.len(),
+        "per_update_ms_p50": percentile(&sorted, 0.5),
+        "per_update_ms_p99": percentile(&sorted, 0.99),
+        "per_update_ms_max": sorted.last().copied().unwrap_or(f64::NAN),
+        "total_update_s": total / 1e3,
+        "final_error": final_error,
+        "final_error_after_batch": batch.error_after,
+        "final_batch_ms": final_ms,
+        "structure_rebuilds": rebuilt,
+        "leaf_shortcuts": shortcut,
+        "lm_fallbacks": fallback,
+    });
+    if args.json {
+        println!("{j}");
+    } else {
+        println!(
+            "{}: {} updates, per update p50 {:.3} ms, p99 {:.3} ms, final error {:.6} ({:.6} after a final batch LM)",
+            args.file.display(),
+            times.len(),
+            percentile(&sorted, 0.5),
+            percentile(&sorted, 0.99),
+            final_error,
+            batch.error_after
         );
     }
     Ok(())
