@@ -19,7 +19,7 @@ pub mod spec;
 
 pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};
 pub use factors::{FactorTable, R2Gaussian, Se2Gaussian};
-pub use llm::{LlmError, import_llm_answer};
+pub use llm::{LlmClientConfig, LlmError, import_llm_answer, render_prompt};
 pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
 pub use spec::{
     ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,

@@ -1,25 +1,238 @@
-//! The LLM route of the paper: the prompt template and the import of an LLM's answer.
+//! The LLM route of the paper: the prompt (`data/llm_prompt.txt`: the paper's prompt and our
+//! in-context examples), the import of an LLM's JSON answer, and, behind the cargo feature
+//! `llm-http` (off by default), a client for an OpenAI-compatible `/chat/completions` endpoint
+//! (plain HTTP only: the workspace builds `ureq` without TLS).
 
 use crate::spec::{InferredGraph, SpecError};
 
-/// Errors importing an LLM answer.
+/// The prompt template: a `### SYSTEM` part and a `### USER` part with `{{instruction}}`.
+pub const PROMPT_TEMPLATE: &str = include_str!("../data/llm_prompt.txt");
+
+/// Errors of the LLM route.
 #[derive(Debug, thiserror::Error)]
 pub enum LlmError {
     /// The answer holds no JSON object.
     #[error("LLM answer: no JSON object found")]
     NoJson,
-    /// The JSON is not a valid inferred graph.
+    /// The JSON is not a valid inferred graph (names the first offending field).
     #[error("LLM answer: {0}")]
     Spec(#[from] SpecError),
+    /// The HTTP exchange failed (connection, status, or a reply that is not a chat completion).
+    #[error("LLM server {url}: {reason}")]
+    Http {
+        /// Endpoint.
+        url: String,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
-/// Import an LLM's answer: the first JSON object in the text (inside a ```json fence if any).
+/// The prompt for one instruction: `(system message, user message)`.
+pub fn render_prompt(instruction: &str) -> (String, String) {
+    let body = PROMPT_TEMPLATE
+        .strip_prefix("### SYSTEM\n")
+        .unwrap_or(PROMPT_TEMPLATE);
+    let (system, user) = body
+        .split_once("### USER\n")
+        .unwrap_or((body, "Instruction: {{instruction}}\nAnswer:\n"));
+    (
+        system.trim_end().to_string(),
+        user.replace("{{instruction}}", instruction.trim())
+            .trim_end()
+            .to_string(),
+    )
+}
+
+/// The in-context examples of the prompt: `(instruction, answer JSON)` pairs.
+pub fn prompt_examples() -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut instruction: Option<&str> = None;
+    for line in PROMPT_TEMPLATE.lines() {
+        if let Some(i) = line.strip_prefix("Instruction: ") {
+            instruction = Some(i);
+        } else if let (Some(a), Some(i)) = (line.strip_prefix("Answer: "), instruction.take()) {
+            out.push((i.to_string(), a.to_string()));
+        }
+    }
+    out
+}
+
+/// Import an LLM's answer: the content of the first ```` ```json ```` (or ```` ``` ````) fenced
+/// block if there is one, else the text from its first `{` to its last `}`; then validated.
 pub fn import_llm_answer(text: &str) -> Result<InferredGraph, LlmError> {
-    let body = text.trim();
+    let mut body = text;
+    if let Some(start) = text.find("```") {
+        let after = &text[start + 3..];
+        let after = after
+            .strip_prefix("json")
+            .or_else(|| after.strip_prefix("JSON"))
+            .unwrap_or(after);
+        body = after.split_once("```").map_or(after, |(inside, _)| inside);
+    }
     let start = body.find('{').ok_or(LlmError::NoJson)?;
     let end = body.rfind('}').ok_or(LlmError::NoJson)?;
     if end < start {
         return Err(LlmError::NoJson);
     }
     Ok(InferredGraph::from_json_str(&body[start..=end])?)
+}
+
+/// Settings of the OpenAI-compatible client.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LlmClientConfig {
+    /// Base URL up to `/v1` (the client posts to `{base_url}/chat/completions`); plain `http://`.
+    pub base_url: String,
+    /// Model name sent in the request.
+    pub model: String,
+    /// Sampling temperature (0 = as deterministic as the server allows).
+    pub temperature: f64,
+    /// Whole-request timeout, seconds.
+    pub timeout_s: f64,
+}
+
+impl Default for LlmClientConfig {
+    fn default() -> Self {
+        Self {
+            base_url: "http://127.0.0.1:8000/v1".into(),
+            model: "gpt-4".into(),
+            temperature: 0.0,
+            timeout_s: 60.0,
+        }
+    }
+}
+
+/// The JSON body of a chat-completions request for one instruction.
+pub fn chat_request_body(config: &LlmClientConfig, instruction: &str) -> String {
+    let (system, user) = render_prompt(instruction);
+    serde_json::json!({
+        "model": config.model,
+        "temperature": config.temperature,
+        "messages": [
+            {"role": "system", "content": system},
+            {"role": "user", "content": user},
+        ],
+    })
+    .to_string()
+}
+
+/// The assistant's text from a chat-completions reply (`choices[0].message.content`).
+pub fn chat_reply_content(reply: &str) -> Result<String, String> {
+    let v: serde_json::Value =
+        serde_json::from_str(reply).map_err(|e| format!("reply is not JSON: {e}"))?;
+    v.pointer("/choices/0/message/content")
+        .and_then(|c| c.as_str())
+        .map(str::to_string)
+        .ok_or_else(|| "reply has no choices[0].message.content".to_string())
+}
+
+/// Ask an OpenAI-compatible server for the graph of an instruction (feature `llm-http`).
+/// `api_key`, if given, is sent as a bearer token.
+#[cfg(feature = "llm-http")]
+pub fn ask_llm(
+    config: &LlmClientConfig,
+    api_key: Option<&str>,
+    instruction: &str,
+) -> Result<InferredGraph, LlmError> {
+    let url = format!("{}/chat/completions", config.base_url.trim_end_matches('/'));
+    let http = |reason: String| LlmError::Http {
+        url: url.clone(),
+        reason,
+    };
+    if !(config.timeout_s.is_finite() && config.timeout_s > 0.0) {
+        return Err(http(format!(
+            "timeout_s must be > 0, got {}",
+            config.timeout_s
+        )));
+    }
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(std::time::Duration::from_secs_f64(config.timeout_s)))
+        .http_status_as_error(false)
+        .build()
+        .into();
+    let mut req = agent.post(&url).header("Content-Type", "application/json");
+    if let Some(k) = api_key {
+        req = req.header("Authorization", &format!("Bearer {k}"));
+    }
+    let mut resp = req
+        .send(chat_request_body(config, instruction))
+        .map_err(|e| http(e.to_string()))?;
+    let status = resp.status().as_u16();
+    let text = resp
+        .body_mut()
+        .read_to_string()
+        .map_err(|e| http(e.to_string()))?;
+    if status != 200 {
+        let first: String = text.chars().take(200).collect();
+        return Err(http(format!("HTTP {status}: {first}")));
+    }
+    let content = chat_reply_content(&text).map_err(http)?;
+    import_llm_answer(&content)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prompt_has_the_papers_text_and_the_instruction() {
+        let (system, user) = render_prompt("  Go to the sofa. ");
+        assert!(system.starts_with("You are an expert in guiding a home navigation robot."));
+        assert!(system.contains("'waypoint-to-landmark spatial relationship'"));
+        assert_eq!(user, "Instruction: Go to the sofa.\nAnswer:");
+    }
+
+    #[test]
+    fn in_context_examples_are_valid_and_match_the_parser_on_structure() {
+        let ex = prompt_examples();
+        assert_eq!(ex.len(), 4);
+        for (instruction, answer) in ex {
+            let g = InferredGraph::from_json_str(&answer)
+                .unwrap_or_else(|e| panic!("{instruction}: {e}"));
+            let p = crate::parse(&instruction).unwrap().graph;
+            let cats = |g: &InferredGraph| {
+                g.landmarks
+                    .iter()
+                    .map(|l| l.category.clone())
+                    .collect::<Vec<_>>()
+            };
+            let acts =
+                |g: &InferredGraph| g.transitions.iter().map(|t| t.action).collect::<Vec<_>>();
+            assert_eq!(cats(&p), cats(&g), "{instruction}");
+            assert_eq!(acts(&p), acts(&g), "{instruction}");
+            assert_eq!(p.relations, g.relations, "{instruction}");
+        }
+    }
+
+    #[test]
+    fn answers_in_fences_or_prose_import() {
+        let (_, json) = &prompt_examples()[0];
+        let fenced = format!("Sure! Here it is:\n```json\n{json}\n```\nHope this helps {{:)}}");
+        assert_eq!(import_llm_answer(&fenced).unwrap().waypoints.len(), 4);
+        let bare = format!("The graph is {json}.");
+        assert_eq!(import_llm_answer(&bare).unwrap().landmarks.len(), 2);
+        assert!(matches!(
+            import_llm_answer("I cannot do that."),
+            Err(LlmError::NoJson)
+        ));
+        let bad = json.replace("\"to\":\"w3\"", "\"to\":\"w9\"");
+        let e = import_llm_answer(&bad).unwrap_err().to_string();
+        assert_eq!(e, "LLM answer: transitions[2].to: unknown waypoint \"w9\"");
+        let e = import_llm_answer("```json\n{\"waypoints\": [\"w0\"], \"landmarks\": 3}\n```")
+            .unwrap_err();
+        assert!(e.to_string().contains("landmarks"), "{e}");
+    }
+
+    #[test]
+    fn chat_body_and_reply() {
+        let body: serde_json::Value =
+            serde_json::from_str(&chat_request_body(&LlmClientConfig::default(), "go")).unwrap();
+        assert_eq!(body["messages"][0]["role"], "system");
+        assert_eq!(body["messages"][1]["content"], "Instruction: go\nAnswer:");
+        assert_eq!(
+            chat_reply_content(r#"{"choices":[{"message":{"content":"hi"}}]}"#).unwrap(),
+            "hi"
+        );
+        assert!(chat_reply_content("{}").is_err());
+    }
 }

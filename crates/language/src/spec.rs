@@ -227,10 +227,53 @@ impl InferredGraph {
     /// assert_eq!(err.to_string(), r#"transitions[0].to: unknown waypoint "w9""#);
     /// ```
     pub fn from_json_str(text: &str) -> Result<Self, SpecError> {
-        let graph: InferredGraph =
+        let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| SpecError::Json(e.to_string()))?;
+        let graph = Self::from_json_value(&value)?;
         graph.validate()?;
         Ok(graph)
+    }
+
+    /// Convert a JSON value, naming the offending field on a shape error
+    /// (`landmarks[1]: missing field `category``); does not [`validate`](Self::validate).
+    pub fn from_json_value(value: &serde_json::Value) -> Result<Self, SpecError> {
+        let obj = value.as_object().ok_or_else(|| {
+            SpecError::Json(
+                "expected a JSON object with keys waypoints, landmarks, transitions, relations"
+                    .into(),
+            )
+        })?;
+        const KEYS: [&str; 4] = ["waypoints", "landmarks", "transitions", "relations"];
+        if let Some(k) = obj.keys().find(|k| !KEYS.contains(&k.as_str())) {
+            return Err(field_err(
+                k.clone(),
+                "unknown field (expected waypoints, landmarks, transitions, relations)",
+            ));
+        }
+        fn list<T: serde::de::DeserializeOwned>(
+            obj: &serde_json::Map<String, serde_json::Value>,
+            key: &str,
+        ) -> Result<Vec<T>, SpecError> {
+            let v = obj
+                .get(key)
+                .ok_or_else(|| field_err(key, "missing field"))?;
+            let arr = v
+                .as_array()
+                .ok_or_else(|| field_err(key, format!("expected a list, got {v}")))?;
+            arr.iter()
+                .enumerate()
+                .map(|(i, e)| {
+                    serde_json::from_value(e.clone())
+                        .map_err(|err| field_err(format!("{key}[{i}]"), err.to_string()))
+                })
+                .collect()
+        }
+        Ok(InferredGraph {
+            waypoints: list(obj, "waypoints")?,
+            landmarks: list(obj, "landmarks")?,
+            transitions: list(obj, "transitions")?,
+            relations: list(obj, "relations")?,
+        })
     }
 
     /// The graph as compact JSON (one line), keys `waypoints`, `landmarks`, `transitions`,
@@ -432,5 +475,147 @@ impl LandmarkSpec {
         }
         s.push_str(&self.category);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn piano() -> InferredGraph {
+        InferredGraph::from_json_str(
+            r#"{"waypoints":["w0","w1","w2"],
+                "landmarks":[{"id":"l0","phrase":"piano","category":"piano","attributes":[]},
+                             {"id":"l1","phrase":"red sofa","category":"sofa","attributes":["red"]}],
+                "transitions":[{"from":"w0","to":"w1","action":"forward"},{"from":"w1","to":"w2","action":"turn_right"}],
+                "relations":[{"waypoint":"w1","landmark":"l0","relation":"at"},
+                             {"waypoint":"w2","landmark":"l0","relation":"between","other":"l1"}]}"#,
+        )
+        .unwrap()
+    }
+
+    fn err_of(edit: impl Fn(&mut serde_json::Value)) -> String {
+        let mut v = serde_json::to_value(piano()).unwrap();
+        edit(&mut v);
+        InferredGraph::from_json_str(&v.to_string())
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn json_round_trip() {
+        let g = piano();
+        assert_eq!(
+            InferredGraph::from_json_str(&g.to_json_string()).unwrap(),
+            g
+        );
+        assert!(g.to_json_string().starts_with(r#"{"waypoints":"#));
+    }
+
+    #[test]
+    fn first_offending_field_is_named() {
+        use serde_json::json;
+        assert_eq!(
+            err_of(|v| v["transitions"][1]["to"] = json!("w9")),
+            r#"transitions[1].to: unknown waypoint "w9""#
+        );
+        assert_eq!(
+            err_of(|v| v["transitions"][1]["from"] = json!("w0")),
+            r#"transitions[1].to: "w2" does not follow "w0" in the waypoint order"#
+        );
+        assert_eq!(
+            err_of(|v| v["relations"][0]["landmark"] = json!("l7")),
+            r#"relations[0].landmark: unknown landmark "l7""#
+        );
+        assert_eq!(
+            err_of(|v| v["relations"][1]["other"] = json!("l0")),
+            r#"relations[1].other: same landmark as `landmark` ("l0")"#
+        );
+        assert!(
+            err_of(|v| v["relations"][0]["other"] = json!("l1"))
+                .starts_with("relations[0].other: only `between`")
+        );
+        assert!(
+            err_of(|v| v["relations"][1]
+                .as_object_mut()
+                .unwrap()
+                .remove("other")
+                .map(|_| ())
+                .unwrap())
+            .starts_with("relations[1].other")
+        );
+        assert_eq!(
+            err_of(|v| v["waypoints"][2] = json!("w1")),
+            r#"waypoints[2]: duplicate waypoint id "w1""#
+        );
+        assert_eq!(
+            err_of(|v| v["landmarks"][1]["id"] = json!("l0")),
+            r#"landmarks[1].id: duplicate landmark id "l0""#
+        );
+        assert_eq!(
+            err_of(|v| v["landmarks"][0]["category"] = json!("Piano")),
+            r#"landmarks[0].category: not lower case: "Piano""#
+        );
+        assert_eq!(
+            err_of(|v| v["landmarks"][0]["category"] = json!("")),
+            "landmarks[0].category: empty"
+        );
+        assert_eq!(
+            err_of(|v| v["landmarks"][0]["ordinal"] = json!(0)),
+            "landmarks[0].ordinal: ordinals are 1-based, got 0"
+        );
+        assert!(
+            err_of(|v| v["transitions"][0]["action"] = json!("fly"))
+                .starts_with("transitions[0]: unknown variant `fly`")
+        );
+        assert!(
+            err_of(|v| v["relations"][0]["relation"] = json!("on"))
+                .starts_with("relations[0]: unknown variant `on`")
+        );
+        assert!(err_of(|v| v["landmarks"] = json!(3)).starts_with("landmarks: expected a list"));
+        assert!(
+            err_of(|v| {
+                v.as_object_mut().unwrap().remove("relations");
+            })
+            .starts_with("relations: missing field")
+        );
+        assert!(err_of(|v| v["extra"] = json!(1)).starts_with("extra: unknown field"));
+        assert!(
+            err_of(|v| v["landmarks"][0]
+                .as_object_mut()
+                .unwrap()
+                .remove("phrase")
+                .map(|_| ())
+                .unwrap())
+            .contains("landmarks[0]: missing field `phrase`")
+        );
+        assert!(
+            InferredGraph::from_json_str("[1,2")
+                .unwrap_err()
+                .to_string()
+                .starts_with("not an inferred graph")
+        );
+        assert!(InferredGraph::from_json_str("[]").is_err());
+    }
+
+    #[test]
+    fn helpers() {
+        let g = piano();
+        assert_eq!(g.landmark("l1").unwrap().similarity_phrase(), "red sofa");
+        assert_eq!(g.waypoint_index("w2"), Some(2));
+        assert_eq!(g.relations_of("w1").count(), 1);
+        assert_eq!(g.stop_waypoint(), Some("w2"));
+        assert!(InferredGraph::default().validate().is_ok());
+        assert_eq!(ActionKind::ALL.len(), 7);
+        assert_eq!(
+            serde_json::to_string(&RelationKind::InFrontOf).unwrap(),
+            "\"in_front_of\""
+        );
+        for a in ActionKind::ALL {
+            assert_eq!(serde_json::to_string(&a).unwrap(), format!("\"{a}\""));
+        }
+        for r in RelationKind::ALL {
+            assert_eq!(serde_json::to_string(&r).unwrap(), format!("\"{r}\""));
+        }
     }
 }
