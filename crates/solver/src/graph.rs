@@ -5,7 +5,7 @@ use crate::factor::Factor;
 use crate::key::Key;
 use crate::values::{Values, Variable};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::HashMap;
 
 /// A nonlinear factor graph. Factors keep the index they were added at.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -77,11 +77,16 @@ impl FactorGraph {
     /// Checks that every connected component has a unary factor; returns a key of the first
     /// component without one.
     pub fn check_anchored(&self) -> Result<(), SolverError> {
-        let mut index: BTreeMap<Key, usize> = BTreeMap::new();
+        // lookups only; the report below walks `order` (first appearance), not the map
+        let mut index: HashMap<Key, usize> = HashMap::new();
+        let mut order: Vec<Key> = Vec::new();
         for f in &self.factors {
             for k in f.keys() {
                 let n = index.len();
-                index.entry(*k).or_insert(n);
+                index.entry(*k).or_insert_with(|| {
+                    order.push(*k);
+                    n
+                });
             }
         }
         let mut uf = UnionFind::new(index.len());
@@ -99,7 +104,7 @@ impl FactorGraph {
                 anchored[r] = true;
             }
         }
-        for (k, &i) in &index {
+        for (i, k) in order.iter().enumerate() {
             let r = uf.find(i);
             if !anchored[r] {
                 return Err(SolverError::Unanchored { key: *k });

@@ -100,6 +100,10 @@ impl IncrementalSolver {
         }
     }
 
+    /// Replaces the parameters (takes effect at the next update).
+    pub fn set_params(&mut self, params: IncrementalParams) {
+        self.params = params;
+    }
     /// The current estimate.
     pub fn estimate(&self) -> &Values {
         &self.values

@@ -20,7 +20,7 @@ use faer::sparse::linalg::{SupernodalThreshold, amd};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use nalgebra::{DMatrix, Matrix3};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 const NONE: u32 = u32::MAX;
 
@@ -66,9 +66,9 @@ impl LinearSystem {
     /// Builds the structure for `factors` over `values` (checked by the caller). Variables are
     /// those the factors touch. `constrained_last`: keys forced to the end of the ordering.
     pub fn new(factors: &[Factor], values: &Values) -> Result<LinearSystem, SolverError> {
-        let t0 = std::time::Instant::now();
         // 1. variables in first-appearance order
-        let mut index0: BTreeMap<Key, usize> = BTreeMap::new();
+        // lookups only (never iterated), so a HashMap does not leak any order
+        let mut index0: HashMap<Key, usize> = HashMap::with_capacity(values.len());
         let mut keys0: Vec<Key> = Vec::new();
         let mut fv0: Vec<[u32; 2]> = Vec::with_capacity(factors.len());
         for (fi, f) in factors.iter().enumerate() {
@@ -102,7 +102,6 @@ impl LinearSystem {
             a.sort_unstable();
             a.dedup();
         }
-        let t1 = std::time::Instant::now();
         // 3. AMD on the block pattern
         let mut bcol = Vec::with_capacity(nv + 1);
         let mut brow = Vec::new();
@@ -126,17 +125,7 @@ impl LinearSystem {
             )
             .map_err(la)?;
         }
-        let t2 = std::time::Instant::now();
-        let r = Self::with_order(factors, values, &keys0, &fv0, &adj, &fwd, &inv);
-        if std::env::var("NLSLAM_PROFILE").is_ok() {
-            eprintln!(
-                "vars+adj {:?} amd {:?} rest {:?}",
-                t1 - t0,
-                t2 - t1,
-                t2.elapsed()
-            );
-        }
-        r
+        Self::with_order(factors, values, &keys0, &fv0, &adj, &fwd, &inv)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -236,7 +225,6 @@ impl LinearSystem {
         // symbolic Cholesky (identity ordering: the variables are already AMD-ordered). With the
         // identity ordering faer's symbolic analysis reads its input as the *upper* triangle, so
         // it gets the transpose of our lower pattern; the numeric factorisation takes the lower.
-        let t_sym = std::time::Instant::now();
         let (ucol, urow) = transpose_pattern(n, &col_ptr, &row_idx);
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &ucol, None, &urow);
         let symbolic = factorize_symbolic_cholesky(
@@ -249,9 +237,6 @@ impl LinearSystem {
             },
         )
         .map_err(la)?;
-        if std::env::var("NLSLAM_PROFILE").is_ok() {
-            eprintln!("faer symbolic {:?}", t_sym.elapsed());
-        }
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
