@@ -67,6 +67,7 @@ pub struct AgentStats {
 }
 
 /// The NL-SLAM agent of one episode.
+#[derive(Clone)]
 pub struct NlSlamAgent {
     config: AgentConfig,
     spec: InferredGraph,
@@ -246,7 +247,10 @@ impl NlSlamAgent {
                     && d.range_m <= self.config.max_detection_range_m
             })
             .collect();
-        if dets.is_empty() {
+        if dets.is_empty()
+            || (self.step > 0
+                && self.estimator.steps_since_keyframe() < self.config.min_steps_between_keyframes)
+        {
             return Vec::new();
         }
         let world: Vec<Gaussian2> = dets.iter().map(|d| self.detection_world(d)).collect();

@@ -194,9 +194,11 @@ pub struct AgentConfig {
     pub slam_gate_chi2: f64,
     /// Gauss-Newton iterations per step (warm-started from the last solution). Default 2.
     pub solver_iterations: usize,
-    /// A new pose variable is added at a step with detections, or after this many steps without
-    /// one (odometry in between is composed). Default 10.
-    pub max_steps_between_poses: usize,
+    /// A new pose variable (keyframe) is added at a step with detections only when at least
+    /// this many steps passed since the last one; the detections of the steps in between are
+    /// not used (the same objects are seen again). Bounds the graph size and the solves per
+    /// episode. Default 2.
+    pub min_steps_between_keyframes: usize,
     /// Detections beyond this range (m) are ignored (their bearing is too noisy). Default 8 m.
     pub max_detection_range_m: f64,
     /// Joint association parameters.
@@ -225,7 +227,7 @@ impl Default for AgentConfig {
             landmark_noise: LandmarkNoise::default(),
             slam_gate_chi2: 9.21,
             solver_iterations: 2,
-            max_steps_between_poses: 10,
+            min_steps_between_keyframes: 2,
             max_detection_range_m: 8.0,
             joint: JointAssociationConfig::default(),
             target: TargetConfig::default(),
@@ -337,9 +339,9 @@ impl AgentConfig {
                 problem: "must be at least 1".into(),
             });
         }
-        if self.max_steps_between_poses == 0 {
+        if self.min_steps_between_keyframes == 0 {
             return Err(ConfigRangeError {
-                key: "max_steps_between_poses".into(),
+                key: "min_steps_between_keyframes".into(),
                 value: "0".into(),
                 problem: "must be at least 1".into(),
             });

@@ -233,10 +233,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         m.steps
     );
     println!(
-        "agent step latency: p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} steps",
+        "agent step latency: p50 {:.0} us, p99 {:.0} us, max {:.0} us, mean {:.0} us over {} steps",
         percentile(&lat, 0.5),
         percentile(&lat, 0.99),
         lat.last().copied().unwrap_or(f64::NAN),
+        lat.iter().sum::<f64>() / lat.len().max(1) as f64,
         lat.len()
     );
     println!(
