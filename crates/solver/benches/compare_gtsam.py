@@ -2,9 +2,9 @@
 """Side-by-side: GTSAM (PyPI gtsam) and `nlslam solve` on the same files, in the same run.
 
 Batch: for every dataset, alternately times GTSAM's LevenbergMarquardtOptimizer.optimize()
-(construction excluded, as gtsam_reference.json) and `nlslam solve FILE --json` (its solve_ms
-covers graph checks, ordering, symbolic analysis and all iterations), `--repeat` times each;
-reports medians and the ratio ours / GTSAM.
+(construction excluded, as gtsam_reference.json) and `nlslam solve FILE --json --repeat INNER`
+(its solve_ms, the in-process median, covers graph checks, ordering, symbolic analysis and all
+iterations; file reading excluded), `--repeat` rounds; reports medians and ours / GTSAM.
 Incremental (--incremental): M3500 and INTEL fed pose by pose (one update per pose; a new pose
 starts at the previous estimate composed with its odometry), iSAM2 defaults vs
 `nlslam solve --incremental`; per-update p50 / p99.
@@ -83,7 +83,9 @@ def batch(args, ref):
             if graph is not None:
                 t, g_err, g_it = gtsam_lm(graph, initial)
                 g_times.append(t)
-            o = ours(args.nlslam, path)
+            # our binary repeats in-process too (median of --inner runs), as GTSAM's optimize()
+            # calls all run in one warm Python process
+            o = ours(args.nlslam, path, ["--repeat", str(args.inner)])
             o_times.append(o["solve_ms"])
         r = ref.get(name, {})
         if graph is None:  # cityTrees: GTSAM needs a Python CustomFactor (not comparable)
@@ -170,7 +172,8 @@ def incremental(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--nlslam", default=os.path.join(ROOT, "target", "release", "nlslam"))
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds (GTSAM run, nlslam run)")
+    ap.add_argument("--inner", type=int, default=3, help="in-process repeats of nlslam per round")
     ap.add_argument("--datasets", nargs="*")
     ap.add_argument("--incremental", action="store_true")
     ap.add_argument("--no-batch", action="store_true")
