@@ -1,14 +1,157 @@
-//! `nlslam parse` (being built; see the open issues).
+//! `nlslam parse`: instructions → language-inferred graphs (JSON), with the offline parser or
+//! from an LLM's answer.
+//!
+//! * `nlslam parse "TEXT"`: one graph, pretty JSON (keys waypoints, landmarks, transitions,
+//!   relations) on stdout; warnings on stderr.
+//! * `nlslam parse --file F [--out O]`: one instruction per line → JSON Lines in the same order
+//!   (a blank line gives an empty graph and a warning naming the line).
+//! * `nlslam parse --llm-answer FILE`: validate and import an LLM's JSON answer (a ```json fence
+//!   and prose around it are tolerated).
+//! * `--set KEY=VALUE` overrides a [`ParserConfig`] field (`--set max_input_bytes=10000`).
+
+use anyhow::{Context, bail};
+use nlslam_language::{InferredGraph, ParseError, ParserConfig, import_llm_answer, parse_with};
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `nlslam parse`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// The instruction text (quote it).
+    #[arg(conflicts_with_all = ["file", "llm_answer"])]
+    pub text: Option<String>,
+    /// A file with one instruction per line (UTF-8); writes JSON Lines.
+    #[arg(long, conflicts_with = "llm_answer")]
+    pub file: Option<PathBuf>,
+    /// An LLM's answer to import and validate instead of parsing.
+    #[arg(long, value_name = "FILE")]
+    pub llm_answer: Option<PathBuf>,
+    /// Write the output to this file (atomically: temp file + rename) instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the parser's warnings as a `warnings` list in the JSON too (not only on stderr).
+    #[arg(long)]
+    pub with_warnings: bool,
+    /// Override a parser setting: max_input_bytes, regions_as_landmarks, guess_unknown_nouns,
+    /// correct_typos.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam parse` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let overrides = args
+        .set
+        .iter()
+        .map(|s| nlslam_config::Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let config: ParserConfig = nlslam_config::apply(&ParserConfig::default(), &overrides, &[])?;
+    let output = if let Some(path) = &args.llm_answer {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+        let graph = import_llm_answer(&text).with_context(|| format!("{}", path.display()))?;
+        graph_json(&graph, None, true)?
+    } else if let Some(path) = &args.file {
+        parse_file(path, &config, args.with_warnings)?
+    } else if let Some(text) = &args.text {
+        let out = parse_with(text, &config).map_err(describe)?;
+        warn_all("", &out.warnings);
+        graph_json(
+            &out.graph,
+            args.with_warnings.then_some(&out.warnings),
+            true,
+        )?
+    } else {
+        bail!("give an instruction TEXT, --file FILE or --llm-answer FILE");
+    };
+    match &args.out {
+        Some(out) => write_atomically(out, &output),
+        None => {
+            let mut stdout = std::io::stdout().lock();
+            stdout.write_all(output.as_bytes())?;
+            stdout.flush()?;
+            Ok(())
+        }
+    }
+}
+
+fn describe(e: ParseError) -> anyhow::Error {
+    anyhow::anyhow!(e)
+}
+
+fn warn_all(prefix: &str, warnings: &[String]) {
+    for w in warnings {
+        eprintln!("nlslam: warning: {prefix}{w}");
+    }
+}
+
+fn graph_json(
+    graph: &InferredGraph,
+    warnings: Option<&Vec<String>>,
+    pretty: bool,
+) -> anyhow::Result<String> {
+    /// The graph's keys in spec order, then `warnings`.
+    #[derive(serde::Serialize)]
+    struct WithWarnings<'a> {
+        #[serde(flatten)]
+        graph: &'a InferredGraph,
+        warnings: &'a [String],
+    }
+    let mut s = match (warnings, pretty) {
+        (Some(w), true) => serde_json::to_string_pretty(&WithWarnings { graph, warnings: w })?,
+        (Some(w), false) => serde_json::to_string(&WithWarnings { graph, warnings: w })?,
+        (None, true) => serde_json::to_string_pretty(graph)?,
+        (None, false) => serde_json::to_string(graph)?,
+    };
+    s.push('\n');
+    Ok(s)
+}
+
+fn parse_file(path: &Path, config: &ParserConfig, with_warnings: bool) -> anyhow::Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}", path.display()))?;
+    let mut out = String::new();
+    let mut all_warnings = Vec::new();
+    for (i, line) in bytes.split(|b| *b == b'\n').enumerate() {
+        let n = i + 1;
+        if i > 0 && line.is_empty() && n == bytes.split(|b| *b == b'\n').count() {
+            break; // the final newline
+        }
+        let line = std::str::from_utf8(line).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: line {n}: invalid UTF-8 at byte {}",
+                path.display(),
+                e.valid_up_to()
+            )
+        })?;
+        let line = line.strip_suffix('\r').unwrap_or(line);
+        let prefix = format!("{}: line {n}: ", path.display());
+        let (graph, warnings) = match parse_with(line, config) {
+            Ok(o) => (o.graph, o.warnings),
+            Err(ParseError::Empty) => (
+                InferredGraph::default(),
+                vec!["empty instruction, empty graph written".to_string()],
+            ),
+            Err(e) => bail!("{prefix}{e}"),
+        };
+        all_warnings.extend(warnings.iter().map(|w| format!("{prefix}{w}")));
+        out.push_str(&graph_json(
+            &graph,
+            with_warnings.then_some(&warnings),
+            false,
+        )?);
+    }
+    // only once every line parsed, so that an error stays the one line on stderr
+    warn_all("", &all_warnings);
+    Ok(out)
+}
+
+fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, text).with_context(|| format!("{}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}", path.display()))?;
+    Ok(())
 }
