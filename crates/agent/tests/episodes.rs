@@ -123,3 +123,107 @@ fn oracle_detector_reaches_the_goal_on_hand_checked_episodes() {
         }
     }
 }
+
+/// Two chairs in view at once; the instruction's prior ("go forward to the chair": straight
+/// ahead) fits only one of them. The joint rule matches that one; the paper's pairwise rule
+/// matches both and pulls the inferred chair between them.
+#[test]
+fn joint_association_picks_the_instance_the_spatial_prior_predicts() {
+    let mut scene = BoxScene::room(10.0, 8.0, 0.2);
+    let mut lms = Vec::new();
+    let ahead = [4.0, 4.0];
+    object(&mut scene, &mut lms, 1, "chair", &[], ahead, true);
+    object(&mut scene, &mut lms, 2, "chair", &[], [4.0, 6.2], true);
+    let w = World {
+        scene,
+        landmarks: lms,
+    };
+    let text = "go forward to the chair and stop.";
+    let start = [1.0, 4.0, 0.0];
+    let l0_error = |mode| {
+        let cfg = AgentConfig {
+            association: mode,
+            ..Default::default()
+        };
+        let (end, stopped, _, agent) = run(&w, text, start, cfg, DetectorMode::Oracle, 0);
+        let p = agent
+            .estimator()
+            .point(nlslam_solver::Key::landmark(0))
+            .unwrap();
+        (dist([p.x, p.y], ahead), dist(end, ahead), stopped)
+    };
+    let (joint_err, joint_end, joint_stopped) = l0_error(AssociationMode::Joint);
+    let (pair_err, _, _) = l0_error(AssociationMode::Pairwise);
+    eprintln!("inferred chair error: joint {joint_err:.2} m, pairwise {pair_err:.2} m");
+    assert!(joint_stopped);
+    assert!(
+        joint_err < 0.3,
+        "joint: inferred chair {joint_err} m from the right one"
+    );
+    assert!(
+        joint_end < 1.2,
+        "joint: stopped {joint_end} m from the right chair"
+    );
+    assert!(
+        pair_err > joint_err + 0.3,
+        "pairwise {pair_err} vs joint {joint_err}"
+    );
+}
+
+/// The waypoint posteriors shrink as their landmarks are observed.
+#[test]
+fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
+    let w = distinct_world();
+    let sc = sim_config(DetectorMode::Noisy);
+    let grid =
+        NavGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m).unwrap();
+    let text = "go forward to the red chair. turn left. stop at the blue sofa.";
+    let spec = nlslam_language::parse(text).unwrap().graph;
+    let start = [1.0, 2.0, 0.0];
+    let mut agent = NlSlamAgent::new(AgentConfig::default(), spec, start, &grid, 4, "cov")
+        .unwrap()
+        .with_trace();
+    let iso = nalgebra::Isometry2::new(nalgebra::Vector2::new(start[0], start[1]), start[2]);
+    let mut sim = Simulator::from_parts(
+        &w.scene,
+        w.landmarks.clone(),
+        Vocabulary::builtin(),
+        iso,
+        &sc,
+        4,
+        "cov",
+    )
+    .unwrap();
+    let prior: Vec<f64> = (0..4)
+        .map(|j| {
+            let c = agent.waypoint_belief(j).unwrap().cov_xy;
+            c[0][0] + c[1][1]
+        })
+        .collect();
+    run_episode(&mut sim, &mut agent, 500);
+    let trace = agent.take_trace().unwrap();
+    let tr = |s: &nlslam_agent::StepTrace, j: usize| {
+        let c = s.waypoints[j].cov_xy;
+        c[0][0] + c[1][1]
+    };
+    let last = trace.steps.last().unwrap();
+    assert_eq!(last.waypoints.len(), 4);
+    for j in 1..4 {
+        eprintln!("w{j}: tr Σ {:.3} -> {:.3} m²", prior[j], tr(last, j));
+        assert!(tr(last, j) < 0.5 * prior[j], "w{j} did not shrink");
+    }
+    // Right after the first association to the red chair, w1 is better known than its prior.
+    let k = trace
+        .steps
+        .iter()
+        .position(|s| {
+            s.associations.iter().any(|a| {
+                matches!(
+                    a.target,
+                    nlslam_agent::trace::AssociationTarget::Inferred { landmark: 0, .. }
+                )
+            })
+        })
+        .expect("the red chair is associated");
+    assert!(tr(&trace.steps[k], 1) < 0.5 * prior[1]);
+}
