@@ -10,8 +10,10 @@
 
 use crate::error::SolverError;
 use crate::graph::FactorGraph;
+use crate::key::Key;
 use crate::system::LinearSystem;
 use crate::values::{Values, Variable};
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 /// Stopping criteria shared by both optimisers (GTSAM's `NonlinearOptimizerParams`).
@@ -159,20 +161,73 @@ impl GaussNewton {
         graph: &FactorGraph,
         initial: &Values,
     ) -> Result<OptimizationResult, SolverError> {
+        self.optimize_impl(graph, initial, &[]).map(|r| r.0)
+    }
+
+    /// Optimises, then returns the marginal covariances of `keys` at the result (same as
+    /// [`crate::Marginals::new`] on the result, but reusing the ordering and symbolic analysis:
+    /// one structure build instead of two).
+    pub fn optimize_with_marginals(
+        &self,
+        graph: &FactorGraph,
+        initial: &Values,
+        keys: &[Key],
+    ) -> Result<(OptimizationResult, Vec<DMatrix<f64>>), SolverError> {
+        self.optimize_impl(graph, initial, keys)
+    }
+
+    fn optimize_impl(
+        &self,
+        graph: &FactorGraph,
+        initial: &Values,
+        keys: &[Key],
+    ) -> Result<(OptimizationResult, Vec<DMatrix<f64>>), SolverError> {
         let (mut sys, state) = prepare(graph, initial)?;
         let (state, stats) = gauss_newton_core(&mut sys, graph, state, &self.params.stopping)?;
+        let marg = if keys.is_empty() {
+            Vec::new()
+        } else {
+            marginals_on(&mut sys, graph, &state, keys)?
+        };
         let mut values = initial.clone();
         sys.scatter(&state, &mut values);
-        Ok(OptimizationResult {
-            values,
-            initial_error: stats.0,
-            final_error: stats.1,
-            iterations: stats.2,
-            linear_solves: stats.2,
-            lambda: 0.0,
-            termination: stats.3,
-        })
+        Ok((
+            OptimizationResult {
+                values,
+                initial_error: stats.0,
+                final_error: stats.1,
+                iterations: stats.2,
+                linear_solves: stats.2,
+                lambda: 0.0,
+                termination: stats.3,
+            },
+            marg,
+        ))
     }
+}
+
+/// Marginal covariances of `keys` at `state`, reusing `sys`'s structure (undamped H).
+fn marginals_on(
+    sys: &mut LinearSystem,
+    graph: &FactorGraph,
+    state: &[Variable],
+    keys: &[Key],
+) -> Result<Vec<DMatrix<f64>>, SolverError> {
+    let mut vars = Vec::with_capacity(keys.len());
+    for k in keys {
+        vars.push(*sys.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
+    }
+    sys.linearize(graph.factors(), state);
+    sys.factorize(0.0, false, 0.0, 0.0)?;
+    let joint = sys.covariance(&vars)?;
+    let mut out = Vec::with_capacity(vars.len());
+    let mut o = 0;
+    for &v in &vars {
+        let d = sys.dims[v];
+        out.push(joint.view((o, o), (d, d)).into_owned());
+        o += d;
+    }
+    Ok(out)
 }
 
 /// GN loop on a prepared system; returns (state, (initial error, final error, iterations,
@@ -233,6 +288,26 @@ impl LevenbergMarquardt {
         graph: &FactorGraph,
         initial: &Values,
     ) -> Result<OptimizationResult, SolverError> {
+        self.optimize_impl(graph, initial, &[]).map(|r| r.0)
+    }
+
+    /// Optimises, then returns the marginal covariances of `keys` at the result from the
+    /// undamped system (reusing the ordering and symbolic analysis).
+    pub fn optimize_with_marginals(
+        &self,
+        graph: &FactorGraph,
+        initial: &Values,
+        keys: &[Key],
+    ) -> Result<(OptimizationResult, Vec<DMatrix<f64>>), SolverError> {
+        self.optimize_impl(graph, initial, keys)
+    }
+
+    fn optimize_impl(
+        &self,
+        graph: &FactorGraph,
+        initial: &Values,
+        keys: &[Key],
+    ) -> Result<(OptimizationResult, Vec<DMatrix<f64>>), SolverError> {
         let (mut sys, state) = prepare(graph, initial)?;
         let p = &self.params;
         let factors = graph.factors();
@@ -300,17 +375,25 @@ impl LevenbergMarquardt {
                 term = Termination::Converged;
             }
         }
+        let marg = if keys.is_empty() {
+            Vec::new()
+        } else {
+            marginals_on(&mut sys, graph, &state, keys)?
+        };
         let mut values = initial.clone();
         sys.scatter(&state, &mut values);
-        Ok(OptimizationResult {
-            values,
-            initial_error: e0,
-            final_error: err,
-            iterations: it,
-            linear_solves: solves,
-            lambda,
-            termination: term,
-        })
+        Ok((
+            OptimizationResult {
+                values,
+                initial_error: e0,
+                final_error: err,
+                iterations: it,
+                linear_solves: solves,
+                lambda,
+                termination: term,
+            },
+            marg,
+        ))
     }
 }
 

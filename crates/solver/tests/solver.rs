@@ -224,6 +224,34 @@ fn marginals_agree_with_dense_inverse() {
 }
 
 #[test]
+fn optimize_with_marginals_matches_separate_marginals() {
+    let (g, v) = random_graph(5, 30, 4);
+    let keys = [Key::waypoint(0), Key::landmark(1), Key::pose(29)];
+    for lm in [true, false] {
+        let (r, m) = if lm {
+            LevenbergMarquardt::default()
+                .optimize_with_marginals(&g, &v, &keys)
+                .unwrap()
+        } else {
+            GaussNewton::default()
+                .optimize_with_marginals(&g, &v, &keys)
+                .unwrap()
+        };
+        let sep = Marginals::new(&g, &r.values)
+            .unwrap()
+            .marginal_covariances(&keys)
+            .unwrap();
+        for (a, b) in m.iter().zip(&sep) {
+            assert!((a - b).norm() <= 1e-9 * b.norm());
+        }
+    }
+    let e = GaussNewton::default()
+        .optimize_with_marginals(&g, &v, &[Key::pose(999)])
+        .unwrap_err();
+    assert!(matches!(e, SolverError::UnknownKey(_)));
+}
+
+#[test]
 fn marginal_of_single_prior_is_its_covariance() {
     let mut g = FactorGraph::new();
     let cov = DMatrix::from_row_slice(
