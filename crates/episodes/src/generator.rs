@@ -40,9 +40,9 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GeneratorConfig {
-    /// Shortest accepted geodesic route, metres (default 4.0).
+    /// Shortest accepted geodesic route, metres (default 5.0).
     pub min_path_m: f64,
-    /// Longest accepted geodesic route, metres (default 11.0; the paper's OC-VLN averages 7.3 m).
+    /// Longest accepted geodesic route, metres (default 12.0; the paper's OC-VLN averages 7.3 m).
     pub max_path_m: f64,
     /// Spacing of `reference_path`, metres (default 0.25, one VLN-CE forward step).
     pub spacing_m: f64,
@@ -65,7 +65,7 @@ pub struct GeneratorConfig {
     /// Probability of naming a landmark at a step that has a candidate (default 0.9).
     pub landmark_prob: f64,
     /// Candidates for "to the X" / "turn at the X": within this distance of the waypoint, metres
-    /// (default 2.0).
+    /// (default 2.5).
     pub at_range_m: f64,
     /// A waypoint is `at` a landmark when within this distance of its footprint edge, `near`
     /// beyond, metres (default 0.8).
@@ -74,12 +74,12 @@ pub struct GeneratorConfig {
     pub until_range_m: f64,
     /// ... and within this bearing of the heading, degrees (default 25).
     pub until_cone_deg: f64,
-    /// Candidates passed along a run: at most this far from the route, metres (default 1.5).
+    /// Candidates passed along a run: at most this far from the route, metres (default 1.8).
     pub pass_range_m: f64,
     /// Runs at least this long may get an intermediate "past the X" / "with the X on your left"
-    /// waypoint, metres (default 2.0).
+    /// waypoint, metres (default 1.5).
     pub split_min_m: f64,
-    /// Probability of adding such an intermediate waypoint when a candidate exists (default 0.8).
+    /// Probability of adding such an intermediate waypoint when a candidate exists (default 0.9).
     pub intermediate_prob: f64,
     /// Runs shorter than this before a turn get no forward clause, metres (default 0.75).
     pub min_run_m: f64,
@@ -102,8 +102,8 @@ pub struct GeneratorConfig {
 impl Default for GeneratorConfig {
     fn default() -> Self {
         GeneratorConfig {
-            min_path_m: 4.0,
-            max_path_m: 11.0,
+            min_path_m: 5.0,
+            max_path_m: 12.0,
             spacing_m: 0.25,
             max_attempts: 200,
             max_start_draws: 2000,
@@ -114,13 +114,13 @@ impl Default for GeneratorConfig {
             start_aligned_noise_deg: 20.0,
             max_landmarks: 8,
             landmark_prob: 0.9,
-            at_range_m: 2.0,
+            at_range_m: 2.5,
             at_relation_max_m: 0.8,
             until_range_m: 4.0,
             until_cone_deg: 25.0,
-            pass_range_m: 1.5,
-            split_min_m: 2.0,
-            intermediate_prob: 0.8,
+            pass_range_m: 1.8,
+            split_min_m: 1.5,
+            intermediate_prob: 0.9,
             min_run_m: 0.75,
             turn_at_prob: 0.4,
             stop_near_prob: 0.2,
@@ -653,35 +653,7 @@ pub fn generate_episode(
         );
         let start_pose = [choice.start[0], choice.start[1], theta];
         let out = render(&steps, start_pose, &mut rng);
-        let mut tags = BTreeSet::new();
-        for &oid in &out.landmark_objects {
-            let Some(o) = world.objects().iter().find(|o| o.id == oid) else {
-                continue;
-            };
-            let objects = world.objects();
-            if objects.iter().filter(|x| x.category == o.category).count() > 1 {
-                tags.insert("multi_instance");
-            }
-            if objects
-                .iter()
-                .any(|x| vocab.are_look_alikes(&o.category, &x.category))
-            {
-                tags.insert("lookalike");
-            }
-        }
-        for st in &steps {
-            let r = match &st.clause {
-                Clause::Forward(
-                    Forward::To(r, _) | Forward::Until(r) | Forward::Side(r, _) | Forward::Past(r),
-                ) => Some(r),
-                Clause::Turn(_, r) => r.as_ref(),
-                Clause::Door(r) | Clause::Stop { goal: r, .. } => Some(r),
-                _ => None,
-            };
-            if r.is_some_and(|r| r.ambiguous) {
-                tags.insert("ambiguous");
-            }
-        }
+        let tags = episode_tags(world.objects(), vocab, &steps);
         let reference_path = resample(route, cfg.spacing_m);
         let episode = round_for_file(Episode {
             id: id.to_string(),
@@ -692,7 +664,7 @@ pub fn generate_episode(
             reference_path,
             instruction: out.text,
             gold: out.gold,
-            tags: tags.into_iter().map(String::from).collect(),
+            tags,
             gold_waypoint_poses: out.waypoint_poses,
             gold_landmark_objects: out.landmark_objects,
         });
@@ -708,6 +680,61 @@ pub fn generate_episode(
         max_m: cfg.max_path_m,
         attempts: cfg.max_attempts,
     })
+}
+
+/// The failure-mode tags of an instruction, over the landmarks it names:
+/// `multi_instance` (a named non-door landmark's category has several instances in the world),
+/// `lookalike` (a look-alike category of a named non-door landmark is present), `ambiguous` (a
+/// non-door landmark's phrase matches several objects) and `ambiguous_door` (a door is named by a
+/// phrase that matches several doors). Doors are kept apart because nearly every world has several
+/// of them, which would make the other tags cover almost every episode. The same three tags
+/// prefixed `goal_` look at the goal object only (a sharper slice).
+pub fn episode_tags(objects: &[ObjectInfo], vocab: &Vocabulary, steps: &[Step]) -> Vec<String> {
+    let mut tags = BTreeSet::new();
+    for st in steps {
+        let r = match &st.clause {
+            Clause::Forward(
+                Forward::To(r, _) | Forward::Until(r) | Forward::Side(r, _) | Forward::Past(r),
+            ) => Some(r),
+            Clause::Turn(_, r) => r.as_ref(),
+            Clause::Door(r) | Clause::Stop { goal: r, .. } => Some(r),
+            _ => None,
+        };
+        let Some(r) = r else { continue };
+        if r.category == "door" {
+            if r.ambiguous {
+                tags.insert("ambiguous_door");
+            }
+            continue;
+        }
+        if objects.iter().filter(|x| x.category == r.category).count() > 1 {
+            tags.insert("multi_instance");
+        }
+        if objects
+            .iter()
+            .any(|x| vocab.are_look_alikes(&r.category, &x.category))
+        {
+            tags.insert("lookalike");
+        }
+        if r.ambiguous {
+            tags.insert("ambiguous");
+        }
+        if matches!(st.clause, Clause::Stop { .. }) {
+            if objects.iter().filter(|x| x.category == r.category).count() > 1 {
+                tags.insert("goal_multi_instance");
+            }
+            if objects
+                .iter()
+                .any(|x| vocab.are_look_alikes(&r.category, &x.category))
+            {
+                tags.insert("goal_lookalike");
+            }
+            if r.ambiguous {
+                tags.insert("goal_ambiguous");
+            }
+        }
+    }
+    tags.into_iter().map(String::from).collect()
 }
 
 /// Positions in episode files are rounded to this many decimals of a metre (0.1 mm).

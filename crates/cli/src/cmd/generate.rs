@@ -1,14 +1,77 @@
-//! `nlslam generate` (being built; see the open issues).
+//! `nlslam generate`: episodes (object-centric instructions from routes) over a folder of worlds,
+//! written as JSON Lines, with the paper's Table I statistics printed on stdout.
+
+use anyhow::Context;
+use nlslam_episodes::{
+    DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, write_jsonl,
+};
+use nlslam_world::GridConfig;
+use std::path::PathBuf;
 
 /// Arguments of `nlslam generate`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// Folder of world files (`*.json`, used in file-name order, round robin).
+    #[arg(long)]
+    pub worlds: PathBuf,
+    /// Number of episodes.
+    #[arg(long)]
+    pub episodes: usize,
+    /// Run seed (every episode draws from the stream keyed by this seed and its id).
+    #[arg(long)]
+    pub seed: u64,
+    /// Output JSON Lines file (written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Episode id prefix: ids are `PREFIX-00000`, `PREFIX-00001`, ...
+    #[arg(long, default_value = "oc2d")]
+    pub prefix: String,
+    /// Generator config file (JSON or TOML) overriding the defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one generator config key (`max_path_m=9`, `reference.ambiguous_share=0.3`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Also write the statistics table (markdown) to this file.
+    #[arg(long)]
+    pub stats_md: Option<PathBuf>,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam generate` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut cfg = GeneratorConfig::default();
+    if let Some(path) = &args.config {
+        cfg = nlslam_config::load_file(path, &cfg)?;
+    }
+    let sets = args
+        .set
+        .iter()
+        .map(|s| nlslam_config::Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    cfg = nlslam_config::apply(&cfg, &sets, &[])?;
+    cfg.validate()?;
+    if args.episodes == 0 {
+        anyhow::bail!("--episodes: must be at least 1");
+    }
+    let maps = WorldMap::load_dir(&args.worlds, &GridConfig::default())?;
+    let worlds: Vec<&dyn NavWorld> = maps.iter().map(|m| m as &dyn NavWorld).collect();
+    let episodes = generate_set(&worlds, args.episodes, args.seed, &args.prefix, &cfg)?;
+    write_jsonl(&args.out, &episodes)?;
+    let stats = DatasetStats::compute(&episodes, &cfg.actions);
+    let table = stats.table_markdown(&format!("{} (ours, seed {})", args.prefix, args.seed));
+    if let Some(md) = &args.stats_md {
+        let tmp = md.with_extension("md.tmp");
+        std::fs::write(&tmp, &table)
+            .and_then(|_| std::fs::rename(&tmp, md))
+            .with_context(|| md.display().to_string())?;
+    }
+    println!(
+        "wrote {} episodes to {}",
+        episodes.len(),
+        args.out.display()
+    );
+    println!("{}", stats.summary());
+    println!();
+    print!("{table}");
+    Ok(())
 }
