@@ -115,6 +115,38 @@ impl Localization {
     }
 }
 
+/// Which detected attributes take part in matching a detection against an instruction phrase.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AttributeMatch {
+    /// Only the attributes the instruction names (default): "the door" matches a detected
+    /// "wooden door" as well as a "glass door" (an open-vocabulary detector prompted with the
+    /// phrase, as VLFM's, does the same); "the blue chair" still needs "blue".
+    #[default]
+    Named,
+    /// Every detected attribute (the NL-SLAM agent's pairwise rule compares the full texts).
+    All,
+}
+
+/// The text of a detection (`label`, `attributes`) to compare with a phrase naming
+/// `named_attributes`: the kept attributes, then the label (`"blue chair"`).
+pub fn match_text(
+    mode: AttributeMatch,
+    named_attributes: &[String],
+    label: &str,
+    attributes: &[String],
+) -> String {
+    let mut t = String::new();
+    for a in attributes {
+        if mode == AttributeMatch::All || named_attributes.contains(a) {
+            t.push_str(a);
+            t.push(' ');
+        }
+    }
+    t.push_str(label);
+    t
+}
+
 /// World position `[x_m, y_m]` of a range/bearing detection seen from `pose`.
 pub fn detection_position(pose: [f64; 3], detection: &Detection) -> Option<[f64; 2]> {
     let (r, b) = (detection.range_m, detection.bearing_rad);
@@ -266,8 +298,10 @@ pub fn nearest_navigable_point(grid: &NavGrid, p: [f64; 2], max_radius_m: f64) -
 pub struct RememberedObject {
     /// Detected label.
     pub label: String,
-    /// The detection text compared with instruction phrases (`"blue chair"`).
+    /// The detection text, attributes then label (`"blue chair"`): the merge key.
     pub text: String,
+    /// Detected attributes.
+    pub attributes: Vec<String>,
     /// Mean estimated position, world frame, metres.
     pub position_m: [f64; 2],
     /// Number of detections merged into it.
@@ -317,6 +351,7 @@ impl ObjectMemory {
         } else {
             self.objects.push(RememberedObject {
                 label: detection.label.clone(),
+                attributes: detection.attributes.clone(),
                 text,
                 position_m: p,
                 count: 1,
@@ -412,6 +447,24 @@ mod tests {
         ] {
             eprintln!("sim({a:?}, {b:?}) = {:.3}", s.similarity(a, b));
         }
+    }
+
+    #[test]
+    fn match_text_keeps_named_attributes_only() {
+        let attrs = vec!["wooden".to_string(), "large".to_string()];
+        let named = vec!["large".to_string()];
+        assert_eq!(
+            match_text(AttributeMatch::Named, &[], "door", &attrs),
+            "door"
+        );
+        assert_eq!(
+            match_text(AttributeMatch::Named, &named, "door", &attrs),
+            "large door"
+        );
+        assert_eq!(
+            match_text(AttributeMatch::All, &[], "door", &attrs),
+            "wooden large door"
+        );
     }
 
     #[test]

@@ -30,8 +30,8 @@ pub mod oracle;
 pub mod planner;
 
 pub use common::{
-    BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory, TextSimilarity,
-    ViewConfig, WordOverlap,
+    AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
+    TextSimilarity, ViewConfig, WordOverlap,
 };
 pub use explore::{ExplorationMap, Frontier};
 pub use objectnav::{ObjectNavAgent, ObjectNavConfig};

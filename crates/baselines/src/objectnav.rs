@@ -16,13 +16,13 @@
 //! no frontier is left the target is skipped (or, for the last one, the agent stops).
 
 use crate::common::{
-    BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo, TextSimilarity,
-    ViewConfig, detection_text, nearest_navigable_point,
+    AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
+    TextSimilarity, ViewConfig, match_text, nearest_navigable_point,
 };
 use crate::explore::ExplorationMap;
 use nlslam_agent::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
-use nlslam_language::{InferredGraph, RelationKind};
+use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -53,6 +53,13 @@ pub struct ObjectNavConfig {
     pub merge_radius_m: f64,
     /// Initial scan in place before exploring, degrees (VLFM spins 360°). Default 360.
     pub initial_scan_deg: f64,
+    /// Cell size of the exploration map (seen cells, value map, frontiers), metres: the known
+    /// navigable grid is coarsened (conservatively) by the nearest integer factor. Default 0.1
+    /// (the navigator's planning resolution).
+    pub exploration_resolution_m: f64,
+    /// Which detected attributes are compared: `named` (default: only those the instruction
+    /// names) or `all`.
+    pub attribute_match: AttributeMatch,
     /// Pose source: `dead_reckoning` (default) or `true_pose` (oracle localization).
     pub localization: Localization,
     /// Decisions tried within one step before falling back to a turn (guards against loops).
@@ -73,6 +80,8 @@ impl Default for ObjectNavConfig {
             merge_radius_m: 1.0,
             initial_scan_deg: 360.0,
             max_decisions_per_step: 16,
+            exploration_resolution_m: 0.1,
+            attribute_match: AttributeMatch::Named,
             localization: Localization::DeadReckoning,
         }
     }
@@ -85,6 +94,7 @@ impl ObjectNavConfig {
             ("reach_m", self.reach_m),
             ("approach_radius_m", self.approach_radius_m),
             ("merge_radius_m", self.merge_radius_m),
+            ("exploration_resolution_m", self.exploration_resolution_m),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -121,12 +131,12 @@ fn bad(key: &str, reason: String) -> BaselineError {
     }
 }
 
-/// The target phrases in instruction order: landmarks sorted by the first waypoint they are
+/// The target landmarks in instruction order: landmarks sorted by the first waypoint they are
 /// related to (unrelated ones after), and on the final waypoint the `at` landmark last, so the
 /// search ends at the object the robot must stop at. Ties keep the landmark list order.
-pub fn ordered_targets(graph: &InferredGraph) -> Vec<String> {
+pub fn ordered_targets(graph: &InferredGraph) -> Vec<LandmarkSpec> {
     let last_wp = graph.waypoints.len().saturating_sub(1);
-    let mut keyed: Vec<((usize, bool), usize, String)> = graph
+    let mut keyed: Vec<((usize, bool), usize, LandmarkSpec)> = graph
         .landmarks
         .iter()
         .enumerate()
@@ -140,7 +150,7 @@ pub fn ordered_targets(graph: &InferredGraph) -> Vec<String> {
                     Some((w, w == last_wp && r.relation == RelationKind::At))
                 })
                 .min_by_key(|&(w, at)| (w, !at));
-            (first.unwrap_or((usize::MAX, false)), k, l.phrase.clone())
+            (first.unwrap_or((usize::MAX, false)), k, l.clone())
         })
         .collect();
     keyed.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
@@ -160,7 +170,8 @@ pub enum ObjectNavStop {
 /// The VLFM-like baseline agent for one episode.
 pub struct ObjectNavAgent {
     config: ObjectNavConfig,
-    targets: Vec<String>,
+    targets: Vec<LandmarkSpec>,
+    phrases: Vec<String>,
     current: usize,
     skipped: usize,
     dead_reckoning: DeadReckoning,
@@ -206,7 +217,17 @@ impl ObjectNavAgent {
                 pose: s,
             });
         }
+        let phrases = targets.iter().map(|t| t.similarity_phrase()).collect();
+        let factor = (config.exploration_resolution_m / grid.resolution_m())
+            .round()
+            .max(1.0) as usize;
+        let grid = if factor > 1 {
+            Arc::new(grid.coarsen(factor))
+        } else {
+            grid
+        };
         Ok(ObjectNavAgent {
+            phrases,
             memory: ObjectMemory::new(config.merge_radius_m),
             scanning: config.initial_scan_deg > 0.0,
             config,
@@ -228,9 +249,9 @@ impl ObjectNavAgent {
         })
     }
 
-    /// Target phrases, in search order.
+    /// Target phrases (attributes then category), in search order.
     pub fn targets(&self) -> &[String] {
-        &self.targets
+        &self.phrases
     }
     /// Index of the target being searched for.
     pub fn current_target(&self) -> usize {
@@ -258,13 +279,16 @@ impl ObjectNavAgent {
     }
 
     fn matched_target(&mut self, pose: [f64; 3]) -> Option<usize> {
-        let phrase = &self.targets[self.current];
+        let phrase = &self.phrases[self.current];
+        let named = &self.targets[self.current].attributes;
+        let mode = self.config.attribute_match;
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.memory.objects().iter().enumerate() {
             if self.banned_objects.contains(&k) {
                 continue;
             }
-            let s = self.similarity.get(phrase, &o.text);
+            let text = match_text(mode, named, &o.label, &o.attributes);
+            let s = self.similarity.get(phrase, &text);
             if !(s >= self.config.similarity_threshold) {
                 continue;
             }
@@ -394,11 +418,14 @@ impl Agent for ObjectNavAgent {
             self.scanned_rad += observation.odometry.dtheta_rad.abs();
         }
         self.steps_since_rank += 1;
-        let phrase = &self.targets[self.current];
+        let phrase = &self.phrases[self.current];
+        let named = &self.targets[self.current].attributes;
+        let mode = self.config.attribute_match;
         let mut score: f64 = 0.0;
         for d in &observation.detections {
             self.memory.add(pose, d);
-            let s = self.similarity.get(phrase, &detection_text(d));
+            let text = match_text(mode, named, &d.label, &d.attributes);
+            let s = self.similarity.get(phrase, &text);
             if s.is_finite() {
                 score = score.max(s.clamp(0.0, 1.0));
             }

@@ -3,15 +3,20 @@
 //! stops at the goal, so it must score SR = 1 on every valid episode; it is the runner's
 //! end-to-end test method.
 //!
-//! Control (pure pursuit on the reference polyline): the robot tracks its progress along the
-//! reference path (index of the farthest reference point it has come within
-//! [`OracleConfig::reached_m`] of, never going back), aims at the first later reference point at
-//! least [`OracleConfig::lookahead_m`] away, turns toward it when the heading error exceeds
-//! half of [`OracleConfig::turn_deg`], and goes forward otherwise. It stops as soon as it is
-//! within [`OracleConfig::stop_radius_m`] of the goal, having passed every reference point.
+//! Control: the robot tracks its progress along the reference path (index of the farthest
+//! reference point it has come within [`OracleConfig::reached_m`] of, never going back). With a
+//! geodesic [`Navigator`] (the runner always gives one) it navigates to the reference point
+//! [`OracleConfig::stride_points`]–`2·stride_points` points ahead of its progress (so targets
+//! change rarely and the navigator's distance fields are reused), around corners and door jambs
+//! that a straight line would cut. Without one it does pure pursuit: it aims at the first later
+//! reference point at least [`OracleConfig::lookahead_m`] away, turns toward it when the heading
+//! error exceeds half of [`OracleConfig::turn_deg`], and goes forward otherwise. Either way it
+//! stops as soon as it is within [`OracleConfig::stop_radius_m`] of the goal, having passed
+//! every reference point.
 //!
 //! Frames: world frame, metres, radians counter-clockwise from +x.
 
+use nlslam_agent::{NavDecision, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -30,6 +35,9 @@ pub struct OracleConfig {
     pub stop_radius_m: f64,
     /// The robot's turn step, degrees (the simulator's `sim.robot.turn_deg`). Default 15.
     pub turn_deg: f64,
+    /// Navigator targets are reference points on multiples of this index stride, 1–2 strides
+    /// ahead of the progress. Default 4 (1 m at the 0.25 m reference spacing).
+    pub stride_points: usize,
 }
 
 impl Default for OracleConfig {
@@ -39,6 +47,7 @@ impl Default for OracleConfig {
             reached_m: 0.3,
             stop_radius_m: 0.3,
             turn_deg: 15.0,
+            stride_points: 4,
         }
     }
 }
@@ -47,6 +56,7 @@ impl Default for OracleConfig {
 #[derive(Debug, Clone)]
 pub struct OracleAgent {
     config: OracleConfig,
+    navigator: Option<Navigator>,
     path: Vec<[f64; 2]>,
     goal: [f64; 2],
     /// Index of the farthest reference point reached so far.
@@ -72,10 +82,17 @@ impl OracleAgent {
         }
         OracleAgent {
             config,
+            navigator: None,
             path,
             goal,
             progress: 0,
         }
+    }
+
+    /// Navigate between reference points with a geodesic navigator (fed the true pose).
+    pub fn with_navigator(mut self, navigator: Navigator) -> Self {
+        self.navigator = Some(navigator);
+        self
     }
 
     /// Index of the farthest reference point reached so far.
@@ -83,8 +100,9 @@ impl OracleAgent {
         self.progress
     }
 
-    /// The decision at true pose `[x_m, y_m, theta_rad]`.
-    pub fn decide(&mut self, pose: [f64; 3]) -> Action {
+    /// The decision at true pose `[x_m, y_m, theta_rad]`; `collided` is the bump sensor of the
+    /// last action.
+    pub fn decide(&mut self, pose: [f64; 3], collided: bool) -> Action {
         let p = [pose[0], pose[1]];
         // Advance progress over every later point already within reach (the path may loop, so
         // only look a bounded window ahead: points within a lookahead of arc length).
@@ -92,7 +110,10 @@ impl OracleAgent {
         let mut i = self.progress;
         let mut j = self.progress;
         let mut arc = 0.0;
-        while j < last && arc <= self.config.lookahead_m + self.config.reached_m {
+        // The window reaches the navigator's current target as well.
+        let stride = self.config.stride_points.max(1);
+        let target_k = ((self.progress + stride) / stride + 1) * stride;
+        while j < last && (arc <= self.config.lookahead_m + self.config.reached_m || j < target_k) {
             arc += dist(self.path[j], self.path[j + 1]);
             j += 1;
             if dist(p, self.path[j]) <= self.config.reached_m {
@@ -102,6 +123,15 @@ impl OracleAgent {
         self.progress = i;
         if self.progress == last && dist(p, self.goal) <= self.config.stop_radius_m {
             return Action::Stop;
+        }
+        if let Some(nav) = self.navigator.as_mut() {
+            let k = ((self.progress + stride) / stride + 1) * stride;
+            match nav.step(pose, self.path[k.min(last)], collided) {
+                NavDecision::Act(a) => return a,
+                // Arrived (targets are a stride apart, so only when the path doubles back) or
+                // unreachable: pure pursuit for this step.
+                NavDecision::Arrived | NavDecision::Unreachable => {}
+            }
         }
         // Aim point: the first later point at least a lookahead away.
         let mut k = (self.progress + 1).min(last);
@@ -123,7 +153,7 @@ impl OracleAgent {
 
 impl Agent for OracleAgent {
     fn act(&mut self, observation: &Observation) -> Action {
-        self.decide(observation.true_pose)
+        self.decide(observation.true_pose, observation.collided)
     }
 }
 
@@ -139,7 +169,7 @@ mod tests {
     ) -> (Vec<[f64; 3]>, bool) {
         let mut poses = vec![pose];
         for _ in 0..max_steps {
-            match agent.decide(pose) {
+            match agent.decide(pose, false) {
                 Action::Stop => return (poses, true),
                 Action::Forward => {
                     pose[0] += 0.25 * pose[2].cos();

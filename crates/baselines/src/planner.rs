@@ -14,8 +14,8 @@
 //! After the last step the agent stops.
 
 use crate::common::{
-    BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo, TextSimilarity,
-    nearest_navigable_point,
+    AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
+    TextSimilarity, match_text, nearest_navigable_point,
 };
 use nlslam_agent::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
@@ -51,6 +51,9 @@ pub struct PlannerConfig {
     pub wall_margin_m: f64,
     /// Detections of the same text within this distance are one object, metres. Default 1.0.
     pub merge_radius_m: f64,
+    /// Which detected attributes are compared: `named` (default: only those the instruction
+    /// names) or `all`.
+    pub attribute_match: AttributeMatch,
     /// Pose source: `dead_reckoning` (default) or `true_pose` (oracle localization).
     pub localization: Localization,
     /// Actions tried within one step before falling back to a turn (guards against loops).
@@ -71,6 +74,7 @@ impl Default for PlannerConfig {
             wall_margin_m: 0.3,
             merge_radius_m: 1.0,
             max_decisions_per_step: 16,
+            attribute_match: AttributeMatch::Named,
             localization: Localization::DeadReckoning,
         }
     }
@@ -128,8 +132,10 @@ pub enum PlanStep {
     },
     /// Search for a landmark and approach it.
     Find {
-        /// The instruction's phrase for it (`"blue chair"`).
+        /// The landmark's phrase for similarity: attributes then category (`"blue chair"`).
         phrase: String,
+        /// The attributes the instruction names.
+        attributes: Vec<String>,
     },
 }
 
@@ -139,10 +145,10 @@ pub enum PlanStep {
 /// `go_through` / `pass` (and a `past` relation) find the landmark then move `past_m` on.
 /// Landmarks related to the start waypoint only are searched first.
 pub fn compile_plan(graph: &InferredGraph, config: &PlannerConfig) -> Vec<PlanStep> {
-    let landmark_of = |wp: &str| -> Option<(String, RelationKind)> {
+    let landmark_of = |wp: &str| -> Option<(String, Vec<String>, RelationKind)> {
         let r = graph.relations.iter().find(|r| r.waypoint == wp)?;
         let l = graph.landmarks.iter().find(|l| l.id == r.landmark)?;
-        Some((l.phrase.clone(), r.relation))
+        Some((l.similarity_phrase(), l.attributes.clone(), r.relation))
     };
     let mut steps = Vec::new();
     for pair in graph.waypoints.windows(2) {
@@ -163,8 +169,8 @@ pub fn compile_plan(graph: &InferredGraph, config: &PlannerConfig) -> Vec<PlanSt
             steps.push(PlanStep::Turn { angle_rad });
         }
         match landmark {
-            Some((phrase, relation)) => {
-                steps.push(PlanStep::Find { phrase });
+            Some((phrase, attributes, relation)) => {
+                steps.push(PlanStep::Find { phrase, attributes });
                 let past = matches!(action, Some(ActionKind::GoThrough | ActionKind::Pass))
                     || relation == RelationKind::Past;
                 if past && config.past_m > 0.0 {
@@ -183,7 +189,8 @@ pub fn compile_plan(graph: &InferredGraph, config: &PlannerConfig) -> Vec<PlanSt
         // No transitions: go to whatever landmarks are named, in list order.
         for l in &graph.landmarks {
             steps.push(PlanStep::Find {
-                phrase: l.phrase.clone(),
+                phrase: l.similarity_phrase(),
+                attributes: l.attributes.clone(),
             });
         }
     }
@@ -305,13 +312,15 @@ impl PlannerAgent {
         [pose[0] + reach * c, pose[1] + reach * s]
     }
 
-    fn matched(&mut self, phrase: &str, pose: [f64; 3]) -> Option<usize> {
+    fn matched(&mut self, phrase: &str, named: &[String], pose: [f64; 3]) -> Option<usize> {
+        let mode = self.config.attribute_match;
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.memory.objects().iter().enumerate() {
             if self.banned_objects.contains(&k) {
                 continue;
             }
-            let s = self.similarity.get(phrase, &o.text);
+            let text = match_text(mode, named, &o.label, &o.attributes);
+            let s = self.similarity.get(phrase, &text);
             if !(s >= self.config.similarity_threshold) {
                 continue;
             }
@@ -399,8 +408,8 @@ impl PlannerAgent {
                         Action::TurnRight
                     };
                 }
-                (PlanStep::Find { phrase }, phase) => {
-                    if let Some(k) = self.matched(&phrase, pose) {
+                (PlanStep::Find { phrase, attributes }, phase) => {
+                    if let Some(k) = self.matched(&phrase, &attributes, pose) {
                         let obj = self.memory.objects()[k].position_m;
                         if (obj[0] - pose[0]).hypot(obj[1] - pose[1]) <= self.config.reach_m {
                             self.stats.landmarks_reached += 1;

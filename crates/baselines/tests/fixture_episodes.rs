@@ -80,13 +80,15 @@ fn planner_compiles_and_follows_the_instruction() {
         plan,
         vec![
             PlanStep::Find {
-                phrase: "blue chair".into()
+                phrase: "blue chair".into(),
+                attributes: vec!["blue".into()],
             },
             PlanStep::Turn {
                 angle_rad: std::f64::consts::FRAC_PI_2
             },
             PlanStep::Find {
-                phrase: "wooden table".into()
+                phrase: "wooden table".into(),
+                attributes: vec!["wooden".into()],
             },
         ]
     );
