@@ -11,6 +11,7 @@
 use crate::error::EvalError;
 use crate::metrics::Point;
 use nalgebra::Point2;
+use nlslam_agent::NavGrid;
 use nlslam_sim::{Aabb, BoxScene, Geometry, Landmark};
 use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World};
 use std::path::{Path, PathBuf};
@@ -32,6 +33,8 @@ pub trait EnvWorld: Send + Sync {
     /// The geodesic distance to `goal` (metres, world frame), finite at every point the robot
     /// can reach. Errors when the goal is not reachable.
     fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, EvalError>;
+    /// The navigable grid (occupancy inflated by the robot radius) that agents plan on.
+    fn nav_grid(&self) -> &Arc<NavGrid>;
 }
 
 /// Where worlds come from, by name.
@@ -43,17 +46,44 @@ pub trait WorldSource: Sync {
 /// An empty rectangular room `[0, w] × [0, h]` with box objects: geodesic = Euclidean.
 pub struct RoomWorld {
     name: String,
+    size_m: [f64; 2],
     scene: BoxScene,
     landmarks: Vec<Landmark>,
+    grid_config: GridConfig,
+    nav: Arc<NavGrid>,
 }
 
 impl RoomWorld {
-    /// A room named `name`, `width_m × height_m`, walls 0.1 m thick outside it.
+    /// A room named `name`, `width_m × height_m`, walls 0.1 m thick outside it, with the
+    /// default grid (0.05 m cells, 0.18 m robot radius).
     pub fn new(name: &str, width_m: f64, height_m: f64) -> Self {
-        RoomWorld {
+        Self::with_grid(name, width_m, height_m, &GridConfig::default())
+    }
+
+    /// As [`RoomWorld::new`] with the navigable grid built by `grid`.
+    pub fn with_grid(name: &str, width_m: f64, height_m: f64, grid: &GridConfig) -> Self {
+        let mut w = RoomWorld {
             name: name.to_string(),
+            size_m: [width_m, height_m],
             scene: BoxScene::room(width_m, height_m, 0.1),
             landmarks: Vec::new(),
+            grid_config: grid.clone(),
+            nav: Arc::new(NavGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
+        };
+        w.rebuild_grid();
+        w
+    }
+
+    fn rebuild_grid(&mut self) {
+        // A room of positive size with a positive resolution always rasterises.
+        if let Ok(g) = NavGrid::from_geometry(
+            &self.scene,
+            [0.0, 0.0],
+            self.size_m,
+            self.grid_config.resolution_m,
+            self.grid_config.robot_radius_m,
+        ) {
+            self.nav = Arc::new(g);
         }
     }
 
@@ -75,6 +105,7 @@ impl RoomWorld {
             attributes: attributes.iter().map(|s| s.to_string()).collect(),
             position: centre,
         });
+        self.rebuild_grid();
         self
     }
 }
@@ -96,6 +127,9 @@ impl EnvWorld for RoomWorld {
         Ok(Box::new(move |p: Point| {
             (p[0] - goal[0]).hypot(p[1] - goal[1])
         }))
+    }
+    fn nav_grid(&self) -> &Arc<NavGrid> {
+        &self.nav
     }
 }
 
@@ -134,6 +168,7 @@ pub struct FileWorld {
     world: World,
     scene: SceneGeometry,
     grid: NavigableGrid,
+    nav: Arc<NavGrid>,
     landmarks: Vec<Landmark>,
 }
 
@@ -147,6 +182,7 @@ impl FileWorld {
         let world = World::load(path).map_err(|e| err(e.to_string()))?;
         let nav = NavigableGrid::from_world(&world, grid).map_err(|e| err(e.to_string()))?;
         let scene = SceneGeometry(Scene::new(&world));
+        let nav_grid = NavGrid::from_navigable(&nav).map_err(|e| err(e.to_string()))?;
         let landmarks = world
             .objects
             .iter()
@@ -162,6 +198,7 @@ impl FileWorld {
             world,
             scene,
             grid: nav,
+            nav: Arc::new(nav_grid),
             landmarks,
         })
     }
@@ -219,6 +256,9 @@ impl EnvWorld for FileWorld {
                 .unwrap_or(f64::INFINITY)
         }))
     }
+    fn nav_grid(&self) -> &Arc<NavGrid> {
+        &self.nav
+    }
 }
 
 /// Loads worlds by episode name: `room:WxH` → [`RoomWorld`], anything else → the file of that
@@ -233,7 +273,10 @@ pub struct FileWorlds {
 impl WorldSource for FileWorlds {
     fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
         if name.starts_with("room:") {
-            return crate::fixture::RoomWorlds.load(name);
+            return crate::fixture::RoomWorlds {
+                grid: self.grid.clone(),
+            }
+            .load(name);
         }
         let path = self.dir.join(name);
         Ok(Arc::new(FileWorld::load(name, &path, &self.grid)?))

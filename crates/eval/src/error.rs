@@ -53,6 +53,15 @@ pub enum EvalError {
         /// What went wrong.
         message: String,
     },
+    /// A method cannot build its agent for an episode (e.g. the instruction does not parse):
+    /// the runner records the episode as failed (`failure: agent_setup`) and goes on.
+    #[error("episode `{episode}`: agent set-up: {message}")]
+    AgentSetup {
+        /// Episode id.
+        episode: String,
+        /// What went wrong.
+        message: String,
+    },
     /// An existing run directory was made with another configuration.
     #[error(
         "{}: made by a different run ({field}: existing {existing}, requested {requested}); use another --out",

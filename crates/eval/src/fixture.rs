@@ -10,6 +10,7 @@ use crate::error::EvalError;
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, Transition};
 use nlslam_seed::{Purpose, Stream};
+use nlslam_world::GridConfig;
 use rand::RngExt;
 use std::sync::Arc;
 
@@ -79,7 +80,11 @@ pub fn room_episodes(width_m: f64, height_m: f64, n: usize, seed: u64) -> Vec<Ep
 }
 
 /// Resolves `room:WxH` world names to empty [`RoomWorld`]s.
-pub struct RoomWorlds;
+#[derive(Debug, Clone, Default)]
+pub struct RoomWorlds {
+    /// Grid of the rooms' navigable grids.
+    pub grid: GridConfig,
+}
 
 impl WorldSource for RoomWorlds {
     fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
@@ -87,6 +92,6 @@ impl WorldSource for RoomWorlds {
             world: name.to_string(),
             message: "not a room:WxH world".into(),
         })?;
-        Ok(Arc::new(RoomWorld::new(name, w, h)))
+        Ok(Arc::new(RoomWorld::with_grid(name, w, h, &self.grid)))
     }
 }

@@ -16,6 +16,9 @@ pub enum Failure {
     /// The agent came within the success distance at some step but stopped elsewhere (the
     /// SR–OSR gap of the paper).
     PassedGoal,
+    /// The method could not build its agent for the episode (e.g. the instruction did not
+    /// parse); the robot stayed at the start.
+    AgentSetup,
 }
 
 /// One line of `episodes.jsonl`: the outcome and metrics of one episode.

@@ -72,7 +72,12 @@ pub fn run_episode(
         config,
         run_seed,
     };
-    let mut agent = method.agent(&ctx)?;
+    let (mut agent, setup_failed): (Box<dyn nlslam_sim::Agent + '_>, bool) =
+        match method.agent(&ctx) {
+            Ok(a) => (a, false),
+            Err(EvalError::AgentSetup { .. }) => (Box::new(StopAgent), true),
+            Err(e) => return Err(e),
+        };
     let max_steps = config.eval.max_steps;
     let mut step_us = Vec::with_capacity(max_steps.min(1024));
     let mut obs = sim.observe();
@@ -105,7 +110,7 @@ pub fn run_episode(
         &config.eval.metrics,
     )
     .map_err(|e| ep_err(e.to_string()))?;
-    let record = EpisodeRecord::new(
+    let mut record = EpisodeRecord::new(
         index,
         &episode.id,
         &metrics,
@@ -114,6 +119,9 @@ pub fn run_episode(
         episode.reference_path.clone(),
         episode.goal,
     );
+    if setup_failed {
+        record.failure = Some(crate::record::Failure::AgentSetup);
+    }
     let timing = TimingRecord {
         index,
         id: episode.id.clone(),
@@ -121,6 +129,15 @@ pub fn run_episode(
         step_us,
     };
     Ok(EpisodeOutput { record, timing })
+}
+
+/// Stands in for an agent that could not be built: stops at once.
+struct StopAgent;
+
+impl nlslam_sim::Agent for StopAgent {
+    fn act(&mut self, _: &nlslam_sim::Observation) -> Action {
+        Action::Stop
+    }
 }
 
 /// What `nlslam eval` was asked to do.
@@ -241,6 +258,8 @@ pub fn evaluate(
         .collect();
     let skipped = selected.len() - todo.len();
 
+    // faer's own parallelism only slows factorisations down when episodes already use every core.
+    nlslam_solver::set_sequential();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.max(1))
         .build()

@@ -29,7 +29,7 @@ fn request(eps: &Path, out: &Path, threads: usize) -> RunRequest {
 fn run(req: &RunRequest) -> Result<nlslam_eval::RunReport, EvalError> {
     let cfg = RunConfig::default();
     let m = method_by_name(&req.method)?;
-    evaluate(req, &cfg, m.as_ref(), &RoomWorlds, &|_, _| {})
+    evaluate(req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
 }
 
 fn read(p: &Path) -> String {
@@ -82,7 +82,7 @@ fn metrics_recomputed_from_records_agree() {
         &request(&eps, &out, 2),
         &cfg,
         m.as_ref(),
-        &RoomWorlds,
+        &RoomWorlds::default(),
         &|_, _| {},
     )
     .unwrap();
@@ -237,7 +237,7 @@ fn mismatched_config_or_seed_is_refused() {
     req.seed = 3;
     let cfg = RunConfig::load(None, &[nlslam_config::Override::parse("fov=120").unwrap()]).unwrap();
     let m = method_by_name("oracle").unwrap();
-    let e = evaluate(&req, &cfg, m.as_ref(), &RoomWorlds, &|_, _| {})
+    let e = evaluate(&req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
         .unwrap_err()
         .to_string();
     assert!(e.contains("config fingerprint"), "{e}");
