@@ -180,7 +180,7 @@ fn sensor_step(c: &mut Criterion) {
         b.iter(|| {
             i += 1;
             // Mostly forward, with turns, so the robot keeps exploring and bumping.
-            let a = if i % 5 == 0 {
+            let a = if i.is_multiple_of(5) {
                 Action::TurnLeft
             } else {
                 Action::Forward

@@ -38,6 +38,58 @@ pub trait Geometry {
         }
         None
     }
+
+    /// Like [`Geometry::contact_normal`], knowing that a small move of the disc along
+    /// `towards` (any non-zero vector) collides: the blocked directions form an arc around
+    /// `towards`; its two edges are found by bisection on the angle (9 halvings each side, to
+    /// ≈ 0.35°), and the normal points away from the arc's middle. About 20 collision tests
+    /// instead of 32–96; falls back to [`Geometry::contact_normal`] when the move along
+    /// `towards` is free or the way back is blocked too (a narrow gap).
+    fn contact_normal_towards(
+        &self,
+        centre: [f64; 2],
+        radius_m: f64,
+        probe_m: f64,
+        towards: [f64; 2],
+    ) -> Option<[f64; 2]> {
+        const HALVINGS: usize = 9;
+        let len = towards[0].hypot(towards[1]);
+        if !(len > 0.0 && len.is_finite()) {
+            return self.contact_normal(centre, radius_m, probe_m);
+        }
+        let u0 = towards[0] / len;
+        let u1 = towards[1] / len;
+        let dir = |phi: f64| {
+            let (s, c) = phi.sin_cos();
+            [c * u0 - s * u1, s * u0 + c * u1]
+        };
+        let blocked = |phi: f64| {
+            let v = dir(phi);
+            self.disc_collides(
+                [centre[0] + probe_m * v[0], centre[1] + probe_m * v[1]],
+                radius_m,
+            )
+        };
+        let pi = std::f64::consts::PI;
+        if !blocked(0.0) || blocked(pi) {
+            return self.contact_normal(centre, radius_m, probe_m);
+        }
+        let mut edges = [0.0; 2];
+        for (k, side) in [1.0, -1.0].into_iter().enumerate() {
+            let (mut lo, mut hi) = (0.0, pi);
+            for _ in 0..HALVINGS {
+                let mid = 0.5 * (lo + hi);
+                if blocked(side * mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            edges[k] = side * 0.5 * (lo + hi);
+        }
+        let m = dir(0.5 * (edges[0] + edges[1]));
+        Some([-m[0], -m[1]])
+    }
 }
 
 /// Number of directions probed by the default [`Geometry::contact_normal`].
@@ -171,6 +223,39 @@ mod tests {
         assert!(!b.meets_segment([0.0, 2.0], [2.0, 2.0]));
         assert!(b.meets_segment([1.0, 0.0], [1.0, 2.0]));
         assert!(!b.meets_segment([0.0, 0.0], [0.4, 0.4]));
+    }
+
+    #[test]
+    fn bisected_normal_of_a_slanted_wall() {
+        // A wall whose surface normal is at 30°: approximate it by a rotated box through
+        // BoxScene's AABBs is not possible, so use a disc obstacle (normal = radial direction).
+        struct Pillar;
+        impl Geometry for Pillar {
+            fn disc_collides(&self, c: [f64; 2], r: f64) -> bool {
+                c[0].hypot(c[1]) <= r + 1.0
+            }
+            fn line_of_sight(&self, _: [f64; 2], _: u32, _: [f64; 2]) -> bool {
+                true
+            }
+        }
+        for deg in [0.0f64, 30.0, 100.0, -150.0] {
+            let a = deg.to_radians();
+            let (s, c) = a.sin_cos();
+            // Disc of radius 0.18 touching the unit pillar from direction `a`.
+            let centre = [1.181 * c, 1.181 * s];
+            // Moving towards the pillar, 40° off the radial direction.
+            let t = [-(a + 0.7).cos(), -(a + 0.7).sin()];
+            let n = Pillar
+                .contact_normal_towards(centre, 0.18, 0.004, t)
+                .unwrap();
+            let err = (n[1].atan2(n[0]) - a).abs();
+            assert!(err < 0.5f64.to_radians(), "{deg}: {n:?}");
+            let n = Pillar.contact_normal(centre, 0.18, 0.004).unwrap();
+            assert!(
+                (n[1].atan2(n[0]) - a).abs() < 6f64.to_radians(),
+                "{deg}: {n:?}"
+            );
+        }
     }
 
     #[test]

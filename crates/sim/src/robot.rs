@@ -130,7 +130,8 @@ impl Robot {
                     pos = at;
                     let left = 1.0 - fraction;
                     rest = [rest[0] * left, rest[1] * left];
-                    let Some(n) = geometry.contact_normal(pos, self.config.radius_m, 2.0 * tol)
+                    let Some(n) =
+                        geometry.contact_normal_towards(pos, self.config.radius_m, 2.0 * tol, rest)
                     else {
                         break;
                     };
