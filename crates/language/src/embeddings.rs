@@ -6,7 +6,7 @@
 //! norm), computed offline by `tools/embed_phrases.py` for every landmark, region and attribute
 //! word of the parser's lexicon, every world-vocabulary category alone and with each of its
 //! attributes (`"blue chair"`), and the Matterport3D top-200 categories: `data/text_embeddings.bin`,
-//! 1430 phrases, 2.2 MB, compiled in. A user's table (e.g. CLIP text features exported from Python)
+//! 1411 phrases, 2.2 MB, compiled in. A user's table (e.g. CLIP text features exported from Python)
 //! in the same format loads with [`TextEmbeddings::from_file`].
 //!
 //! # Phrases outside the table ([`TextEmbeddings::embed`])

@@ -472,7 +472,7 @@ fn is_door_like(category: &str) -> bool {
         category,
         "door"
             | "doorway"
-            | "double doors"
+            | "double door"
             | "archway"
             | "arch"
             | "opening"
