@@ -139,3 +139,46 @@ fn format_detection() {
         assert_eq!(io::detect_format(&p, &text), f, "{file}");
     }
 }
+
+#[test]
+fn g2o_writer_round_trips_poses_landmarks_and_noise() {
+    // cityTrees: between factors with sqrt-information and relative-position landmarks
+    let ds = io::read(&data().join("cityTrees10000.txt"), None).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("city_trees.g2o");
+    let skipped = io::write_g2o(&out, &ds.graph, &ds.initial).unwrap();
+    assert_eq!(skipped, 0);
+    let back = io::read(&out, None).unwrap();
+    assert_eq!(back.graph.len(), ds.graph.len());
+    assert_eq!(back.num_poses, ds.num_poses);
+    assert_eq!(back.num_landmarks, ds.num_landmarks);
+    let e0 = ds.graph.error(&ds.initial).unwrap();
+    let e1 = back.graph.error(&back.initial).unwrap();
+    assert!((e0 - e1).abs() <= 1e-9 * e0, "{e0} vs {e1}");
+    // no temporary file left behind
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn parse_errors_name_file_and_line() {
+    let e = io::parse(
+        "VERTEX_SE2 0 0 0 0\nEDGE_SE2 0 1 1 0 0 1 0 0 1 0\n",
+        Format::G2o,
+        "f.g2o",
+    )
+    .unwrap_err();
+    assert!(e.to_string().starts_with("f.g2o:2:"), "{e}");
+    let e = io::parse(
+        "ODOMETRY 0 1 1 0 0 1 2 3 4 5 6\n",
+        Format::GtsamText,
+        "v.txt",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("covariance layout"), "{e}");
+    let e = io::parse("LANDMARK 0 1 1 0 0 0 1\n", Format::IsamText, "c.txt").unwrap_err();
+    assert!(e.to_string().contains("c.txt:1"), "{e}");
+}
