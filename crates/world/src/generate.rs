@@ -14,7 +14,8 @@
 //! and look-alike pairs (television/fireplace first when the rooms allow it), the paper's two
 //! failure modes. Blocking objects keep `clearance_m` from walls and each other, stay out of
 //! doorways, and are rejected when they would split the navigable space (checked on the
-//! inflated grid), so every world stays one connected component.
+//! inflated grid, incrementally around each new object), so every world stays one connected
+//! component.
 //!
 //! Every draw comes from `nlslam_seed::Stream::new(seed, "world-gen/<kind>/<attempt>",
 //! Purpose::WorldGen)`: same seed and config ⇒ the same world, bit for bit.
@@ -173,9 +174,9 @@ pub struct FurnitureConfig {
     /// Random points tried per position attempt to find a reachable cell in the room.
     /// Default 20.
     pub point_attempts: usize,
-    /// Blocking objects placed before the navigable space is re-checked (a failed batch is
-    /// retried one by one). Default 6.
-    pub connectivity_batch: usize,
+    /// Half-size of the window around a new blocking object in which the cells it makes
+    /// non-navigable must leave their neighbours connected, metres. Default 3.
+    pub connectivity_window_m: f64,
     /// Grid used for the connectivity check (same as the worlds' default grid).
     pub grid: GridConfig,
 }
@@ -229,7 +230,7 @@ impl Default for FurnitureConfig {
             size_prob: 0.25,
             max_attempts: 60,
             point_attempts: 20,
-            connectivity_batch: 6,
+            connectivity_window_m: 3.0,
             grid: GridConfig::default(),
         }
     }
@@ -632,7 +633,12 @@ pub fn draw_attributes(cat: &Category, rng: &mut Rng, c: &FurnitureConfig) -> Ve
 struct Placer<'a> {
     cfg: &'a FurnitureConfig,
     occ: OccupancyGrid,
-    baseline_components: usize,
+    /// Navigable mask of `occ` inflated by the robot radius, kept up to date incrementally.
+    nav: Vec<bool>,
+    /// Component labels of the initial navigable grid.
+    labels: Vec<u32>,
+    /// Cell offsets within the inflation radius.
+    disc: Vec<(isize, isize)>,
     /// Cells of the largest navigable component before placement: where objects are sampled.
     reachable: Vec<bool>,
     /// Footprint bounds of placed non-blocking objects, per mount.
@@ -654,7 +660,6 @@ pub fn place_furniture(
     };
     let occ = OccupancyGrid::from_world(world, &grid_cfg)?;
     let nav = occ.inflate(cfg.grid.robot_radius_m);
-    let baseline_components = nav.num_components();
     let largest = nav.largest_component();
     // Sampling mask: free cells within reach of the largest navigable component (its cells,
     // plus cells closer than the robot radius + 2 cells to it, e.g. along walls).
@@ -671,10 +676,24 @@ pub fn place_furniture(
         .iter()
         .map(|&d| largest.is_some() && (d as f64) <= reach_cells * reach_cells)
         .collect();
+    // Same threshold as `OccupancyGrid::inflate`: a cell within `limit` cells of an occupied
+    // cell centre is not navigable.
+    let limit = cfg.grid.robot_radius_m / g.resolution_m + std::f64::consts::FRAC_1_SQRT_2;
+    let k = limit.ceil() as isize;
+    let mut disc = Vec::new();
+    for dy in -k..=k {
+        for dx in -k..=k {
+            if ((dx * dx + dy * dy) as f64) <= limit * limit {
+                disc.push((dx, dy));
+            }
+        }
+    }
     let mut placer = Placer {
         cfg,
         occ,
-        baseline_components,
+        nav: nav.mask().to_vec(),
+        labels: nav.labels().to_vec(),
+        disc,
         reachable,
         soft: Vec::new(),
         doors: world.doorways.iter().map(|d| d.center()).collect(),
@@ -780,74 +799,141 @@ pub fn place_furniture(
             plan.push((cats[rng.random_range(0..cats.len())].name.clone(), ri));
         }
     }
-    // Place, checking connectivity in batches of blocking objects.
+    // Place; blocking objects only when they keep the navigable space connected.
     let mut next_id = world.objects.iter().map(|o| o.id + 1).max().unwrap_or(0);
     let mut placed = 0;
-    let mut batch: Vec<WorldObject> = Vec::new();
-    let mut batch_start = placer.occ.occupied.clone();
     for (name, ri) in plan {
         let cat = voc.category(&name).unwrap();
         let room = &world.rooms[ri];
         let Some(mut obj) = placer.try_place(cat, room, rng) else {
             continue;
         };
+        if obj.blocking && !placer.add_blocking(&obj) {
+            continue;
+        }
         obj.id = next_id;
         obj.attributes = draw_attributes(cat, rng, cfg);
         next_id += 1;
-        if obj.blocking {
-            placer.occ.fill_polygon(&obj.footprint());
-            batch.push(obj);
-            if batch.len() >= cfg.connectivity_batch.max(1) {
-                placed += placer.commit(&mut batch, &mut batch_start, world);
-            }
-        } else {
-            world.objects.push(obj);
-            placed += 1;
-        }
+        world.objects.push(obj);
+        placed += 1;
     }
-    placed += placer.commit(&mut batch, &mut batch_start, world);
     world.objects.sort_by_key(|o| o.id);
     Ok(placed)
 }
 
 impl Placer<'_> {
-    fn connected(&self) -> bool {
-        self.occ
-            .inflate(self.cfg.grid.robot_radius_m)
-            .num_components()
-            <= self.baseline_components
-    }
-
-    /// Check the batch; on failure redo it one object at a time, keeping those that keep the
-    /// navigable space connected.
-    fn commit(
-        &mut self,
-        batch: &mut Vec<WorldObject>,
-        start: &mut Vec<bool>,
-        world: &mut World,
-    ) -> usize {
-        if batch.is_empty() {
-            return 0;
-        }
-        let mut n = 0;
-        if self.connected() {
-            n = batch.len();
-            world.objects.append(batch);
-        } else {
-            self.occ.occupied = start.clone();
-            for obj in batch.drain(..) {
-                let before = self.occ.occupied.clone();
-                self.occ.fill_polygon(&obj.footprint());
-                if self.connected() {
-                    world.objects.push(obj);
-                    n += 1;
-                } else {
-                    self.occ.occupied = before;
+    /// Add a blocking object if the cells it makes non-navigable leave the navigable cells
+    /// around them connected (within `connectivity_window_m`; sound: local connectivity of the
+    /// boundary implies the components are unchanged). Returns whether it was added.
+    fn add_blocking(&mut self, obj: &WorldObject) -> bool {
+        let g = self.occ.geometry;
+        let (w, h) = (g.width as isize, g.height as isize);
+        let fp = obj.footprint();
+        let mut probe = Vec::new();
+        if let Some((lo, hi)) = fp.bounds() {
+            let cx =
+                |x: f64| (((x - g.origin[0]) / g.resolution_m).floor() as isize).clamp(0, w - 1);
+            let cy =
+                |y: f64| (((y - g.origin[1]) / g.resolution_m).floor() as isize).clamp(0, h - 1);
+            for iy in cy(lo[1])..=cy(hi[1]) {
+                for ix in cx(lo[0])..=cx(hi[0]) {
+                    if crate::grid::convex_contains(&fp, g.center(ix as usize, iy as usize)) {
+                        probe.push((ix, iy));
+                    }
                 }
             }
         }
-        *start = self.occ.occupied.clone();
-        n
+        if let Some((ix, iy)) = g.cell_of(fp.centroid()) {
+            probe.push((ix as isize, iy as isize));
+        }
+        // Navigable cells lost to the new obstacle cells.
+        let mut removed = Vec::new();
+        for &(x, y) in &probe {
+            for &(dx, dy) in &self.disc {
+                let (nx, ny) = (x + dx, y + dy);
+                if nx >= 0 && ny >= 0 && nx < w && ny < h {
+                    let i = (ny * w + nx) as usize;
+                    if self.nav[i] {
+                        self.nav[i] = false;
+                        removed.push(i);
+                    }
+                }
+            }
+        }
+        if !removed.is_empty() && !self.boundary_connected(&removed) {
+            for &i in &removed {
+                self.nav[i] = true;
+            }
+            return false;
+        }
+        self.occ.fill_polygon(&fp);
+        true
+    }
+
+    /// Whether the navigable neighbours of `removed` that shared a component are still
+    /// connected to each other inside a window around `removed`.
+    fn boundary_connected(&self, removed: &[usize]) -> bool {
+        let g = self.occ.geometry;
+        let w = g.width;
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        for &i in removed {
+            let (x, y) = (i % w, i / w);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+        let pad = (self.cfg.connectivity_window_m / g.resolution_m).ceil() as usize;
+        let (wx0, wy0) = (x0.saturating_sub(pad + 1), y0.saturating_sub(pad + 1));
+        let (wx1, wy1) = (
+            (x1 + pad + 1).min(g.width - 1),
+            (y1 + pad + 1).min(g.height - 1),
+        );
+        let inside = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            x >= wx0 && x <= wx1 && y >= wy0 && y <= wy1
+        };
+        // Boundary: navigable cells next to a removed cell, grouped by original component.
+        let mut boundary: std::collections::BTreeMap<u32, Vec<usize>> =
+            std::collections::BTreeMap::new();
+        for &i in removed {
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            for dy in -1..=1isize {
+                for dx in -1..=1isize {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= g.width as isize || ny >= g.height as isize {
+                        continue;
+                    }
+                    let j = (ny as usize) * w + nx as usize;
+                    if self.nav[j] {
+                        boundary.entry(self.labels[j]).or_default().push(j);
+                    }
+                }
+            }
+        }
+        // Visited marks over the window only.
+        let ww = wx1 - wx0 + 1;
+        let local = |i: usize| (i / w - wy0) * ww + (i % w - wx0);
+        let mut seen = vec![false; ww * (wy1 - wy0 + 1)];
+        for (_, mut cells) in boundary {
+            cells.sort_unstable();
+            cells.dedup();
+            if cells.len() < 2 {
+                continue;
+            }
+            seen.iter_mut().for_each(|v| *v = false);
+            let mut stack = vec![cells[0]];
+            seen[local(cells[0])] = true;
+            while let Some(i) = stack.pop() {
+                crate::grid::for_each_move(w, &self.nav, i, |j, _| {
+                    if inside(j) && !seen[local(j)] {
+                        seen[local(j)] = true;
+                        stack.push(j);
+                    }
+                });
+            }
+            if !cells.iter().all(|&c| seen[local(c)]) {
+                return false;
+            }
+        }
+        true
     }
 
     fn random_free_point(&self, room: &Room, rng: &mut Rng) -> Option<Point2<f64>> {

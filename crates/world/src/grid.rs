@@ -390,7 +390,7 @@ const NEIGHBOURS: [(isize, isize); 8] = [
 /// Calls `f(neighbour index, step length in cells)` for every allowed move from cell `i` of a
 /// `w`-wide grid with mask `nav`. Diagonals need both orthogonal neighbours navigable.
 #[inline]
-fn for_each_move(w: usize, nav: &[bool], i: usize, mut f: impl FnMut(usize, f64)) {
+pub(crate) fn for_each_move(w: usize, nav: &[bool], i: usize, mut f: impl FnMut(usize, f64)) {
     let h = nav.len() / w;
     let (x, y) = (i % w, i / w);
     let left = x > 0 && nav[i - 1];
@@ -592,6 +592,11 @@ impl NavigableGrid {
     /// Navigable area, m².
     pub fn navigable_area_m2(&self) -> f64 {
         self.navigable_cells() as f64 * self.geometry.resolution_m * self.geometry.resolution_m
+    }
+
+    /// Component label of every cell, row-major (`u32::MAX` when not navigable).
+    pub fn labels(&self) -> &[u32] {
+        &self.component
     }
 
     /// Raw navigable mask, row-major.

@@ -27,3 +27,5 @@ pub use generate::{
 };
 pub mod render;
 pub use render::{RenderStyle, WorldSvg};
+pub mod ros;
+pub use ros::{ImportConfig, RosError, import as import_ros};

@@ -1,0 +1,576 @@
+//! Import of ROS `map_server` maps (YAML + PGM/PNG) as worlds.
+//!
+//! Semantics follow nav2's `map_io` (and ROS 1 `map_server`):
+//! * `occ = (255 − v)/255`, or `v/255` with `negate`; RGB pixels are the mean of R, G, B; with
+//!   alpha, trinary mode averages `255 − alpha` in as a fourth channel and scale mode makes any
+//!   non-opaque pixel unknown.
+//! * `trinary` (the default when `mode` is absent) and `scale`: `occ > occupied_thresh` ⇒
+//!   occupied, `occ < free_thresh` ⇒ free, otherwise unknown (scale's intermediate costs count
+//!   as occupied here: the robot treats them as lethal). `raw`: `v` itself, 0 free, 1–100 occupied
+//!   from 50 up, anything else unknown. Thresholds compared in f64, never rounded.
+//! * Image row 0 is the top (max y): grid cell `(x, y)` = pixel `(col x, row H−1−y)`.
+//! * `origin [x, y, yaw]` is the pose of the lower-left pixel's corner; yaw is applied.
+//!
+//! **Geometry.** Unknown cells are obstacles. Occupied + unknown cells are merged into
+//! axis-aligned rectangles (row runs merged downwards when they have the same extent), stored as
+//! ordinary convex obstacle polygons: one representation for every world, so `Scene`,
+//! `OccupancyGrid` and the renderer need no raster special case, and a re-rasterised import at
+//! the map's resolution reproduces the map cell for cell. Maps finer than
+//! [`ImportConfig::target_resolution_m`] (HouseExpo's 0.01 m) are first downsampled by an integer
+//! factor (a block is occupied if any pixel is, else free if free pixels are at least as many as
+//! unknown ones), so imports stay small and fast.
+//!
+//! **Objects.** The map is tiled into `area_tile_m` squares; each tile with enough free space
+//! reachable from the largest navigable component becomes a room of a random kind (at most
+//! `max_rooms`, a seeded subset), and
+//! [`place_furniture`] fills it, seeded by `(seed, "ros-import/<file name>", WorldGen)`.
+
+use crate::generate::{FurnitureConfig, place_furniture, round_geometry_mm};
+use crate::grid::{GridGeometry, NavigableGrid};
+use crate::model::{Generator, GeneratorKind, Polygon, Room, World};
+use crate::vocabulary::Vocabulary;
+use nalgebra::Point2;
+use nlslam_seed::{Purpose, Stream};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Version tag of the importer, written into `generator.version`.
+pub const IMPORTER_VERSION: &str = "nlslam-ros-import/1";
+
+/// How pixel values become cell states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapMode {
+    /// Free / occupied / unknown by the two thresholds.
+    Trinary,
+    /// Like trinary, intermediate values are costs (treated as occupied).
+    Scale,
+    /// Pixel values are occupancy values 0–100 directly.
+    Raw,
+}
+
+/// State of one map cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellState {
+    /// Known free.
+    Free,
+    /// Known occupied.
+    Occupied,
+    /// Unknown (treated as an obstacle).
+    Unknown,
+}
+
+/// The parsed YAML of a `map_server` map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapYaml {
+    /// Image path, resolved against the YAML's folder.
+    pub image: PathBuf,
+    /// Metres per pixel.
+    pub resolution: f64,
+    /// Pose `[x, y, yaw]` of the lower-left pixel (metres, radians).
+    pub origin: [f64; 3],
+    /// Whether black means free.
+    pub negate: bool,
+    /// Occupancy above this is occupied.
+    pub occupied_thresh: f64,
+    /// Occupancy below this is free.
+    pub free_thresh: f64,
+    /// Interpretation of pixel values.
+    pub mode: MapMode,
+}
+
+/// A loaded map: cells in the map frame (row 0 at the bottom).
+#[derive(Debug, Clone)]
+pub struct RosMap {
+    /// The YAML it came from.
+    pub yaml: MapYaml,
+    /// Cells along x.
+    pub width: usize,
+    /// Cells along y.
+    pub height: usize,
+    /// Metres per cell (after downsampling).
+    pub resolution_m: f64,
+    /// Cell states, row-major from the bottom row.
+    pub cells: Vec<CellState>,
+}
+
+/// Import parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImportConfig {
+    /// Maps finer than this are downsampled by an integer factor to about this, metres.
+    /// Default 0.05.
+    pub target_resolution_m: f64,
+    /// Side of the square tiles that become rooms, metres. Default 5.
+    pub area_tile_m: f64,
+    /// Least reachable free area for a tile to become a room, m². Default 2.
+    pub min_tile_free_m2: f64,
+    /// Most rooms (tiles) furnished; when more qualify, a seeded subset is kept, so large maps
+    /// stay quick to import. Default 16.
+    pub max_rooms: usize,
+    /// Furniture placement (its `grid` is also the grid of the reachability check).
+    pub furniture: FurnitureConfig,
+}
+
+impl Default for ImportConfig {
+    fn default() -> Self {
+        ImportConfig {
+            target_resolution_m: 0.05,
+            area_tile_m: 5.0,
+            min_tile_free_m2: 2.0,
+            max_rooms: 16,
+            furniture: FurnitureConfig::default(),
+        }
+    }
+}
+
+/// A problem importing a map; always names the file and, where it applies, the field.
+#[derive(Debug, thiserror::Error)]
+pub enum RosError {
+    /// The YAML could not be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A YAML field is missing or invalid.
+    #[error("{}: {field}: {problem}", path.display())]
+    Field {
+        /// The YAML file.
+        path: PathBuf,
+        /// The field.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The image could not be decoded.
+    #[error("{}: image {}: {problem}", yaml.display(), image.display())]
+    Image {
+        /// The YAML file.
+        yaml: PathBuf,
+        /// The image file.
+        image: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// Building the world failed.
+    #[error("{}: {problem}", path.display())]
+    World {
+        /// The YAML file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+fn num(v: &serde_yaml::Value) -> Option<f64> {
+    match v {
+        serde_yaml::Value::Number(n) => n.as_f64(),
+        serde_yaml::Value::String(s) => s.trim().parse().ok(),
+        _ => None,
+    }
+}
+
+/// Parse a `map_server` YAML (the image is not read).
+pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
+    let field = |field: &'static str, problem: String| RosError::Field {
+        path: path.to_path_buf(),
+        field,
+        problem,
+    };
+    let doc: serde_yaml::Value =
+        serde_yaml::from_str(text).map_err(|e| field("yaml", format!("malformed YAML: {e}")))?;
+    let map = doc
+        .as_mapping()
+        .ok_or_else(|| field("yaml", "not a mapping".into()))?;
+    let get = |k: &str| map.get(serde_yaml::Value::String(k.into()));
+    let image = match get("image") {
+        Some(serde_yaml::Value::String(s)) if !s.trim().is_empty() => s.trim().to_string(),
+        Some(_) => return Err(field("image", "must be a file name".into())),
+        None => return Err(field("image", "missing".into())),
+    };
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let image = if image.starts_with('/') {
+        PathBuf::from(image)
+    } else {
+        dir.join(image)
+    };
+    let resolution = get("resolution")
+        .and_then(num)
+        .ok_or_else(|| field("resolution", "missing or not a number".into()))?;
+    if !(resolution.is_finite() && resolution > 0.0) {
+        return Err(field(
+            "resolution",
+            format!("must be > 0, got {resolution}"),
+        ));
+    }
+    let origin = match get("origin") {
+        Some(serde_yaml::Value::Sequence(s)) if s.len() == 3 => {
+            let v: Vec<Option<f64>> = s.iter().map(num).collect();
+            match v[..] {
+                [Some(x), Some(y), Some(t)] if x.is_finite() && y.is_finite() && t.is_finite() => {
+                    [x, y, t]
+                }
+                _ => {
+                    return Err(field(
+                        "origin",
+                        "must be 3 finite numbers [x, y, yaw]".into(),
+                    ));
+                }
+            }
+        }
+        Some(_) => return Err(field("origin", "must be 3 numbers [x, y, yaw]".into())),
+        None => return Err(field("origin", "missing".into())),
+    };
+    let negate = match get("negate") {
+        None => false,
+        Some(serde_yaml::Value::Bool(b)) => *b,
+        Some(v) => match num(v) {
+            Some(x) if x == 0.0 => false,
+            Some(x) if x == 1.0 => true,
+            _ => return Err(field("negate", "must be 0, 1, true or false".into())),
+        },
+    };
+    let thresh = |k: &'static str| -> Result<f64, RosError> {
+        let v = get(k)
+            .and_then(num)
+            .ok_or_else(|| field(k, "missing or not a number".into()))?;
+        if !(0.0..=1.0).contains(&v) {
+            return Err(field(k, format!("must be in [0, 1], got {v}")));
+        }
+        Ok(v)
+    };
+    let occupied_thresh = thresh("occupied_thresh")?;
+    let free_thresh = thresh("free_thresh")?;
+    if free_thresh > occupied_thresh {
+        return Err(field(
+            "free_thresh",
+            format!("{free_thresh} exceeds occupied_thresh {occupied_thresh}"),
+        ));
+    }
+    let mode = match get("mode") {
+        None => MapMode::Trinary,
+        Some(serde_yaml::Value::String(s)) => match s.trim() {
+            "trinary" => MapMode::Trinary,
+            "scale" => MapMode::Scale,
+            "raw" => MapMode::Raw,
+            other => {
+                return Err(field(
+                    "mode",
+                    format!("unknown mode {other:?} (trinary, scale, raw)"),
+                ));
+            }
+        },
+        Some(_) => return Err(field("mode", "must be trinary, scale or raw".into())),
+    };
+    Ok(MapYaml {
+        image,
+        resolution,
+        origin,
+        negate,
+        occupied_thresh,
+        free_thresh,
+        mode,
+    })
+}
+
+/// Load a map (YAML + image), downsampled to about `target_resolution_m` when finer.
+pub fn load_map(yaml_path: &Path, target_resolution_m: f64) -> Result<RosMap, RosError> {
+    let text = std::fs::read_to_string(yaml_path).map_err(|source| RosError::Io {
+        path: yaml_path.to_path_buf(),
+        source,
+    })?;
+    let yaml = parse_yaml(yaml_path, &text)?;
+    let img_err = |problem: String| RosError::Image {
+        yaml: yaml_path.to_path_buf(),
+        image: yaml.image.clone(),
+        problem,
+    };
+    if !yaml.image.is_file() {
+        return Err(RosError::Field {
+            path: yaml_path.to_path_buf(),
+            field: "image",
+            problem: format!("{} does not exist", yaml.image.display()),
+        });
+    }
+    let reader = image::ImageReader::open(&yaml.image).map_err(|e| img_err(e.to_string()))?;
+    let reader = reader
+        .with_guessed_format()
+        .map_err(|e| img_err(e.to_string()))?;
+    let img = reader.decode().map_err(|e| img_err(e.to_string()))?;
+    let colour = img.color();
+    let (has_colour, has_alpha) = (colour.has_color(), colour.has_alpha());
+    let rgba = img.to_rgba8();
+    let (w, h) = (rgba.width() as usize, rgba.height() as usize);
+    if w == 0 || h == 0 {
+        return Err(img_err("empty image".into()));
+    }
+    let mut cells = vec![CellState::Unknown; w * h];
+    for (col, row, px) in rgba.enumerate_pixels() {
+        let [r, g, b, a] = px.0;
+        let state = classify(&yaml, [r, g, b, a], has_colour, has_alpha);
+        let (x, y) = (col as usize, h - 1 - row as usize);
+        cells[y * w + x] = state;
+    }
+    let mut map = RosMap {
+        resolution_m: yaml.resolution,
+        yaml,
+        width: w,
+        height: h,
+        cells,
+    };
+    let factor = (target_resolution_m / map.yaml.resolution).round() as usize;
+    if factor >= 2 {
+        map = downsample(&map, factor);
+    }
+    Ok(map)
+}
+
+fn classify(y: &MapYaml, [r, g, b, a]: [u8; 4], has_colour: bool, has_alpha: bool) -> CellState {
+    if y.mode == MapMode::Raw {
+        return match r {
+            0..=49 => CellState::Free,
+            50..=100 => CellState::Occupied,
+            _ => CellState::Unknown,
+        };
+    }
+    if y.mode == MapMode::Scale && has_alpha && a != 255 {
+        return CellState::Unknown;
+    }
+    let mut sum = if has_colour {
+        r as f64 + g as f64 + b as f64
+    } else {
+        r as f64
+    };
+    let mut n = if has_colour { 3.0 } else { 1.0 };
+    if has_alpha && y.mode == MapMode::Trinary {
+        sum += 255.0 - a as f64;
+        n += 1.0;
+    }
+    let shade = sum / n / 255.0;
+    let occ = if y.negate { shade } else { 1.0 - shade };
+    if occ > y.occupied_thresh {
+        CellState::Occupied
+    } else if occ < y.free_thresh {
+        CellState::Free
+    } else if y.mode == MapMode::Scale {
+        CellState::Occupied
+    } else {
+        CellState::Unknown
+    }
+}
+
+fn downsample(m: &RosMap, k: usize) -> RosMap {
+    let (w, h) = (m.width.div_ceil(k), m.height.div_ceil(k));
+    let mut cells = vec![CellState::Unknown; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let (mut occ, mut free, mut unk) = (0, 0, 0);
+            for yy in y * k..((y + 1) * k).min(m.height) {
+                for xx in x * k..((x + 1) * k).min(m.width) {
+                    match m.cells[yy * m.width + xx] {
+                        CellState::Occupied => occ += 1,
+                        CellState::Free => free += 1,
+                        CellState::Unknown => unk += 1,
+                    }
+                }
+            }
+            cells[y * w + x] = if occ > 0 {
+                CellState::Occupied
+            } else if free >= unk {
+                CellState::Free
+            } else {
+                CellState::Unknown
+            };
+        }
+    }
+    RosMap {
+        yaml: m.yaml.clone(),
+        width: w,
+        height: h,
+        resolution_m: m.resolution_m * k as f64,
+        cells,
+    }
+}
+
+impl RosMap {
+    /// World position of the map-frame point `(u, v)` metres from the lower-left corner.
+    pub fn to_world(&self, u: f64, v: f64) -> [f64; 2] {
+        let [ox, oy, yaw] = self.yaml.origin;
+        let (s, c) = yaw.sin_cos();
+        [ox + c * u - s * v, oy + s * u + c * v]
+    }
+
+    /// Obstacle (occupied or unknown) cells merged into rectangles `(x0, y0, x1, y1)` of cell
+    /// indices, `x1`/`y1` exclusive.
+    pub fn obstacle_rectangles(&self) -> Vec<(usize, usize, usize, usize)> {
+        let blocked = |x: usize, y: usize| self.cells[y * self.width + x] != CellState::Free;
+        let mut done = Vec::new();
+        // Open rectangles keyed by their run (x0, x1), extended row by row.
+        let mut open: std::collections::BTreeMap<(usize, usize), usize> =
+            std::collections::BTreeMap::new();
+        for y in 0..self.height {
+            let mut runs = Vec::new();
+            let mut x = 0;
+            while x < self.width {
+                if blocked(x, y) {
+                    let x0 = x;
+                    while x < self.width && blocked(x, y) {
+                        x += 1;
+                    }
+                    runs.push((x0, x));
+                } else {
+                    x += 1;
+                }
+            }
+            let mut next = std::collections::BTreeMap::new();
+            for r in runs {
+                let y0 = open.remove(&r).unwrap_or(y);
+                next.insert(r, y0);
+            }
+            for ((x0, x1), y0) in std::mem::replace(&mut open, next) {
+                done.push((x0, y0, x1, y));
+            }
+        }
+        for ((x0, x1), y0) in open {
+            done.push((x0, y0, x1, self.height));
+        }
+        done.sort_unstable();
+        done
+    }
+
+    /// Counts of (free, occupied, unknown) cells.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        self.cells.iter().fold((0, 0, 0), |(f, o, u), c| match c {
+            CellState::Free => (f + 1, o, u),
+            CellState::Occupied => (f, o + 1, u),
+            CellState::Unknown => (f, o, u + 1),
+        })
+    }
+
+    /// The geometry-only world (obstacles from cells, no rooms or objects).
+    pub fn to_world_geometry(&self, name: &str, source: &str, seed: u64) -> World {
+        let mut world = World::new(
+            name,
+            Generator {
+                kind: GeneratorKind::RosImport,
+                version: IMPORTER_VERSION.into(),
+                seed: Some(seed),
+                source: Some(source.into()),
+            },
+        );
+        let r = self.resolution_m;
+        for (x0, y0, x1, y1) in self.obstacle_rectangles() {
+            let (u0, v0, u1, v1) = (x0 as f64 * r, y0 as f64 * r, x1 as f64 * r, y1 as f64 * r);
+            world.obstacles.push(Polygon(vec![
+                self.to_world(u0, v0),
+                self.to_world(u1, v0),
+                self.to_world(u1, v1),
+                self.to_world(u0, v1),
+            ]));
+        }
+        world
+    }
+}
+
+/// Import the map at `yaml_path` as a world named after the YAML file, with objects placed by
+/// the generator's furniture placer from `seed`.
+pub fn import(yaml_path: &Path, seed: u64, config: &ImportConfig) -> Result<World, RosError> {
+    let map = load_map(yaml_path, config.target_resolution_m)?;
+    let werr = |problem: String| RosError::World {
+        path: yaml_path.to_path_buf(),
+        problem,
+    };
+    let stem = yaml_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "map".into());
+    let parent = yaml_path
+        .parent()
+        .and_then(|p| p.file_name())
+        .map(|s| s.to_string_lossy().to_string());
+    let name = match parent {
+        Some(p) if !p.is_empty() => format!("{p}_{stem}"),
+        _ => stem.clone(),
+    };
+    let mut world = map.to_world_geometry(&name, &yaml_path.display().to_string(), seed);
+    // Rooms: tiles of the map frame with enough reachable free space.
+    let nav = NavigableGrid::from_world(&world, &config.furniture.grid)
+        .map_err(|e| werr(e.to_string()))?;
+    let largest = nav.largest_component();
+    let voc = Vocabulary::builtin();
+    let mut rng = Stream::new(seed, &format!("ros-import/{name}"), Purpose::WorldGen);
+    let (mw, mh) = (
+        map.width as f64 * map.resolution_m,
+        map.height as f64 * map.resolution_m,
+    );
+    let tile = config.area_tile_m;
+    let (nx, ny) = ((mw / tile).ceil() as usize, (mh / tile).ceil() as usize);
+    let g: GridGeometry = nav.geometry;
+    let cell_area = g.resolution_m * g.resolution_m;
+    for ty in 0..ny {
+        for tx in 0..nx {
+            let (u0, v0) = (tx as f64 * tile, ty as f64 * tile);
+            let (u1, v1) = ((u0 + tile).min(mw), (v0 + tile).min(mh));
+            let poly = Polygon(vec![
+                map.to_world(u0, v0),
+                map.to_world(u1, v0),
+                map.to_world(u1, v1),
+                map.to_world(u0, v1),
+            ]);
+            // Reachable free area: sample the nav grid at its own resolution over the tile.
+            let (lo, hi) = poly.bounds().unwrap();
+            let mut free = 0usize;
+            let step = g.resolution_m;
+            let mut y = lo[1] + step / 2.0;
+            while y < hi[1] {
+                let mut x = lo[0] + step / 2.0;
+                while x < hi[0] {
+                    let p = Point2::new(x, y);
+                    if largest.is_some() && nav.component_of(p) == largest && poly.contains(p) {
+                        free += 1;
+                    }
+                    x += step;
+                }
+                y += step;
+            }
+            if (free as f64) * cell_area < config.min_tile_free_m2 {
+                continue;
+            }
+            let kind = voc.room_kinds[rng.random_range(0..voc.room_kinds.len())].clone();
+            world.rooms.push(Room {
+                name: format!("area_{tx}_{ty}"),
+                kind,
+                polygon: poly,
+            });
+        }
+    }
+    if world.rooms.is_empty() && largest.is_some() {
+        // A small map: one room over the whole map.
+        let poly = Polygon(vec![
+            map.to_world(0.0, 0.0),
+            map.to_world(mw, 0.0),
+            map.to_world(mw, mh),
+            map.to_world(0.0, mh),
+        ]);
+        let kind = voc.room_kinds[rng.random_range(0..voc.room_kinds.len())].clone();
+        world.rooms.push(Room {
+            name: "area_0_0".into(),
+            kind,
+            polygon: poly,
+        });
+    }
+    while world.rooms.len() > config.max_rooms {
+        let k = rng.random_range(0..world.rooms.len());
+        world.rooms.remove(k);
+    }
+    place_furniture(&mut world, &mut rng, &config.furniture).map_err(|e| werr(e.to_string()))?;
+    round_geometry_mm(&mut world);
+    world
+        .validate()
+        .map_err(|e| werr(format!("imported world is invalid: {e}")))?;
+    Ok(world)
+}
