@@ -253,7 +253,7 @@ pub struct DistanceField {
     dist_m: Vec<f64>,
 }
 
-#[derive(PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Entry(f64, usize);
 impl Eq for Entry {}
 impl PartialOrd for Entry {
@@ -379,6 +379,105 @@ impl DistanceField {
     }
 }
 
+/// A Dijkstra search from the target that is run only as far as needed: a query settles cells
+/// in order of distance until the queried cell is settled, and later queries resume the same
+/// search. A robot walking down the field only ever asks for cells nearer than where it
+/// started, so a field costs the area within the robot's geodesic distance, not the whole map.
+#[derive(Debug, Clone)]
+struct LazyField {
+    target: Cell,
+    dist_m: Vec<f64>,
+    done: Vec<bool>,
+    heap: BinaryHeap<Entry>,
+}
+
+impl LazyField {
+    fn new(grid: &NavGrid, target: Cell) -> LazyField {
+        let n = grid.width * grid.height;
+        let mut f = LazyField {
+            target,
+            dist_m: vec![f64::INFINITY; n],
+            done: vec![false; n],
+            heap: BinaryHeap::new(),
+        };
+        if grid.is_navigable(target) {
+            let t = grid.idx(target);
+            f.dist_m[t] = 0.0;
+            f.heap.push(Entry(0.0, t));
+        }
+        f
+    }
+
+    /// Settles cells until `c` is settled (or the search is exhausted); its distance (m).
+    fn distance_m(&mut self, grid: &NavGrid, c: Cell) -> f64 {
+        if c.0 >= grid.width || c.1 >= grid.height {
+            return f64::INFINITY;
+        }
+        let ci = grid.idx(c);
+        let (w, h) = (grid.width, grid.height);
+        let res = grid.resolution_m;
+        let diag = res * std::f64::consts::SQRT_2;
+        while !self.done[ci] {
+            let Some(Entry(d, u)) = self.heap.pop() else {
+                break;
+            };
+            if self.done[u] || d > self.dist_m[u] {
+                continue;
+            }
+            self.done[u] = true;
+            let (ui, uj) = ((u % w) as isize, (u / w) as isize);
+            for (di, dj) in NEIGHBOURS {
+                let (vi, vj) = (ui + di, uj + dj);
+                if vi < 0 || vj < 0 || vi >= w as isize || vj >= h as isize {
+                    continue;
+                }
+                let v = vj as usize * w + vi as usize;
+                if !grid.navigable[v] || self.done[v] {
+                    continue;
+                }
+                let step = if di != 0 && dj != 0 {
+                    let a = uj as usize * w + vi as usize;
+                    let b = vj as usize * w + ui as usize;
+                    if !grid.navigable[a] || !grid.navigable[b] {
+                        continue;
+                    }
+                    diag
+                } else {
+                    res
+                };
+                let nd = d + step;
+                if nd < self.dist_m[v] {
+                    self.dist_m[v] = nd;
+                    self.heap.push(Entry(nd, v));
+                }
+            }
+        }
+        if self.done[ci] {
+            self.dist_m[ci]
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The settled neighbour of (settled) `c` with the smallest distance below `c`'s. Every
+    /// cell nearer than a settled cell is settled, so this is exact.
+    fn descend(&self, grid: &NavGrid, c: Cell) -> Option<Cell> {
+        let mut best = (self.dist_m[grid.idx(c)], None);
+        for (di, dj) in NEIGHBOURS {
+            let (vi, vj) = (c.0 as isize + di, c.1 as isize + dj);
+            if vi < 0 || vj < 0 || vi >= grid.width as isize || vj >= grid.height as isize {
+                continue;
+            }
+            let v = (vi as usize, vj as usize);
+            let k = grid.idx(v);
+            if self.done[k] && self.dist_m[k] < best.0 {
+                best = (self.dist_m[k], Some(v));
+            }
+        }
+        best.1
+    }
+}
+
 /// Navigator parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -437,7 +536,7 @@ pub struct Navigator {
     grid: Arc<NavGrid>,
     config: NavigatorConfig,
     /// Most recently used last.
-    cache: Vec<Arc<DistanceField>>,
+    cache: Vec<LazyField>,
     recovery_left: usize,
     fields_computed: usize,
 }
@@ -469,40 +568,40 @@ impl Navigator {
     pub fn grid(&self) -> &NavGrid {
         &self.grid
     }
-    /// How many distance fields were computed so far (cache misses).
+    /// How many distance fields were started so far (cache misses).
     pub fn fields_computed(&self) -> usize {
         self.fields_computed
     }
-    /// The cached (or new) distance field to the navigable cell nearest `target`; `None` when
-    /// no navigable cell lies within the snap radius.
-    pub fn field_to(&mut self, target: [f64; 2]) -> Option<Arc<DistanceField>> {
+    /// Index in the cache of the (cached or new) field to the navigable cell nearest `target`
+    /// (moved to the most-recently-used end); `None` when no navigable cell lies within the
+    /// snap radius.
+    fn field_to(&mut self, target: [f64; 2]) -> Option<usize> {
         let cell = match self.grid.cell_of(target) {
             Some(c) if self.grid.is_navigable(c) => c,
             _ => self
                 .grid
                 .nearest_navigable(target, self.config.snap_radius_m)?,
         };
-        if let Some(pos) = self.cache.iter().position(|f| f.target() == cell) {
+        if let Some(pos) = self.cache.iter().position(|f| f.target == cell) {
             let f = self.cache.remove(pos);
-            self.cache.push(f.clone());
-            return Some(f);
+            self.cache.push(f);
+            return Some(self.cache.len() - 1);
         }
-        let f = Arc::new(DistanceField::compute(&self.grid, cell));
-        self.fields_computed += 1;
         if self.cache.len() >= self.config.cached_fields.max(1) {
             self.cache.remove(0);
         }
-        self.cache.push(f.clone());
-        Some(f)
+        self.cache.push(LazyField::new(&self.grid, cell));
+        self.fields_computed += 1;
+        Some(self.cache.len() - 1)
     }
     /// Geodesic distance (m) from a point to a target on the planning grid (both snapped to
     /// navigable cells); `INFINITY` when unreachable.
     pub fn geodesic_m(&mut self, from: [f64; 2], target: [f64; 2]) -> f64 {
-        let Some(field) = self.field_to(target) else {
+        let Some(fi) = self.field_to(target) else {
             return f64::INFINITY;
         };
         match self.start_cell(from) {
-            Some(c) => field.distance_m(c),
+            Some(c) => self.cache[fi].distance_m(&self.grid, c),
             None => f64::INFINITY,
         }
     }
@@ -515,22 +614,24 @@ impl Navigator {
     /// The point the controller steers toward: the first cell centre along the shortest path at
     /// least `lookahead_m` from `p` (the target cell's centre when the path is shorter).
     pub fn lookahead_point(&mut self, p: [f64; 2], target: [f64; 2]) -> Option<[f64; 2]> {
-        let field = self.field_to(target)?;
+        let fi = self.field_to(target)?;
         let mut cur = self.start_cell(p)?;
-        if !field.distance_m(cur).is_finite() {
+        let grid = self.grid.clone();
+        let field = &mut self.cache[fi];
+        if !field.distance_m(&grid, cur).is_finite() {
             return None;
         }
         let l2 = self.config.lookahead_m.powi(2);
         loop {
-            let c = self.grid.center(cur);
+            let c = grid.center(cur);
             if (c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2) >= l2 {
                 return Some(c);
             }
-            match field.descend(cur) {
+            match field.descend(&grid, cur) {
                 Some(n) => cur = n,
                 // At the target cell: steer to the exact target if it is navigable.
                 None => {
-                    return Some(if self.grid.is_navigable_point(target) {
+                    return Some(if grid.is_navigable_point(target) {
                         target
                     } else {
                         c
@@ -628,6 +729,25 @@ mod tests {
         assert!(path.iter().all(|c| g.is_navigable(*c)));
         assert_eq!(*path.last().unwrap(), f.target());
         assert!(path.iter().any(|c| g.center(*c)[1] > 2.2));
+    }
+
+    #[test]
+    fn lazy_field_matches_the_full_dijkstra() {
+        let g = room();
+        let target = g.cell_of([3.0, 0.5]).unwrap();
+        let full = DistanceField::compute(&g, target);
+        let mut lazy = LazyField::new(&g, target);
+        // Query near cells first (partial search), then far ones (resumed search).
+        for p in [[2.9, 0.6], [3.5, 2.0], [1.0, 0.5], [0.2, 2.9], [2.1, 1.0]] {
+            let c = g.cell_of(p).unwrap();
+            let (a, b) = (lazy.distance_m(&g, c), full.distance_m(c));
+            assert!(
+                a == b || (a.is_infinite() && b.is_infinite()),
+                "{p:?}: {a} vs {b}"
+            );
+        }
+        let c = g.cell_of([1.0, 0.5]).unwrap();
+        assert_eq!(lazy.descend(&g, c), full.descend(c));
     }
 
     #[test]
