@@ -7,4 +7,5 @@ mod parse;
 mod run;
 mod sim;
 mod solve;
+mod sweep;
 mod world;
