@@ -137,7 +137,7 @@ pub struct DetectorConfig {
     pub mode: DetectorMode,
     /// Horizontal field of view, degrees, centred on the robot's heading. Default 90.
     pub fov_deg: f64,
-    /// Maximum detection range, metres. Default 5.
+    /// Maximum detection range, metres (at least 0.01). Default 5.
     pub max_range_m: f64,
     /// Whether walls and other blocking objects hide objects behind them. Default true.
     pub occlusion: bool,
@@ -260,7 +260,7 @@ impl SimConfig {
                 10.0,
             ),
             ("sim.detector.fov_deg", d.fov_deg, 0.0, 360.0),
-            ("sim.detector.max_range_m", d.max_range_m, 0.0, 1e4),
+            ("sim.detector.max_range_m", d.max_range_m, 1e-2, 1e4),
             ("sim.detector.p_near", d.p_near, 0.0, 1.0),
             ("sim.detector.p_far", d.p_far, 0.0, 1.0),
             ("sim.detector.range_sigma_m", d.range_sigma_m, 0.0, 100.0),
