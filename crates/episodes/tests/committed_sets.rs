@@ -1,0 +1,54 @@
+//! The committed episode files match the committed worlds and the generator.
+
+use nlslam_episodes::{
+    DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, read_jsonl, validate_in_world,
+    write_jsonl,
+};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn worlds() -> Vec<WorldMap> {
+    WorldMap::load_dir(&root().join("worlds"), &Default::default()).unwrap()
+}
+
+#[test]
+fn smoke_set_is_reproduced_byte_for_byte() {
+    let maps = worlds();
+    let w: Vec<&dyn NavWorld> = maps.iter().map(|m| m as &dyn NavWorld).collect();
+    let eps = generate_set(&w, 20, 7, "smoke", &GeneratorConfig::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("smoke.jsonl");
+    write_jsonl(&out, &eps).unwrap();
+    let committed = std::fs::read(root().join("instructions/smoke.jsonl")).unwrap();
+    assert!(
+        std::fs::read(&out).unwrap() == committed,
+        "instructions/smoke.jsonl is stale: regenerate it with the command in instructions/README.md"
+    );
+}
+
+#[test]
+fn committed_episodes_are_valid_in_their_worlds() {
+    let maps = worlds();
+    let by_name: BTreeMap<&str, &WorldMap> = maps.iter().map(|m| (m.name(), m)).collect();
+    for (file, stride) in [("smoke.jsonl", 1), ("oc2d.jsonl", 7)] {
+        let eps = read_jsonl(root().join("instructions").join(file)).unwrap();
+        for e in eps.iter().step_by(stride) {
+            let w = by_name
+                .get(e.world.as_str())
+                .unwrap_or_else(|| panic!("{}: no world {}", e.id, e.world));
+            validate_in_world(e, *w, 0.3).unwrap_or_else(|err| panic!("{file}: {err}"));
+        }
+        if file == "oc2d.jsonl" {
+            assert!(eps.len() >= 1000);
+            let s = DatasetStats::compute(&eps, &Default::default());
+            assert!(s.worlds >= 12, "{}", s.summary());
+            // Close to the paper's OC-VLN statistics where 2D worlds allow.
+            assert!((5.5..9.0).contains(&s.path_length_m), "{}", s.summary());
+            assert!((24.0..36.0).contains(&s.words), "{}", s.summary());
+        }
+    }
+}
