@@ -303,12 +303,12 @@ impl IncrementalSolver {
     }
 
     fn ensure_system(&mut self, rep: &mut UpdateReport) -> Result<(), SolverError> {
-        if !self.structure_dirty {
-            if let Some(sys) = self.sys.as_mut() {
-                let have = sys.num_factors();
-                if have < self.graph.len() && !sys.try_extend(&self.graph.factors()[have..]) {
-                    self.structure_dirty = true;
-                }
+        if !self.structure_dirty
+            && let Some(sys) = self.sys.as_mut()
+        {
+            let have = sys.num_factors();
+            if have < self.graph.len() && !sys.try_extend(&self.graph.factors()[have..]) {
+                self.structure_dirty = true;
             }
         }
         if self.structure_dirty || self.sys.is_none() {
@@ -464,19 +464,21 @@ pub fn step_initial_values(step: &ReplayStep, estimate: &Values, fallback: &Valu
                     if let Some(p) = get(k[0], &nv) {
                         nv.set(k[1], Variable::Pose2(p.compose(&z)));
                     }
-                } else if known(&k[1], &nv) && !known(&k[0], &nv) {
-                    if let Some(p) = get(k[1], &nv) {
-                        nv.set(k[0], Variable::Pose2(p.compose(&z.inverse())));
-                    }
+                } else if known(&k[1], &nv)
+                    && !known(&k[0], &nv)
+                    && let Some(p) = get(k[1], &nv)
+                {
+                    nv.set(k[0], Variable::Pose2(p.compose(&z.inverse())));
                 }
             }
         }
     }
     for k in &step.new_keys {
-        if !nv.contains(*k) && k.symbol() == 'x' {
-            if let Some(v) = fallback.get(*k) {
-                nv.set(*k, *v);
-            }
+        if !nv.contains(*k)
+            && k.symbol() == 'x'
+            && let Some(v) = fallback.get(*k)
+        {
+            nv.set(*k, *v);
         }
     }
     for f in &step.factors {
@@ -501,10 +503,10 @@ pub fn step_initial_values(step: &ReplayStep, estimate: &Values, fallback: &Valu
         nv.set(k[1], Variable::Point2 { x: l.x, y: l.y });
     }
     for k in &step.new_keys {
-        if !nv.contains(*k) {
-            if let Some(v) = fallback.get(*k) {
-                nv.set(*k, *v);
-            }
+        if !nv.contains(*k)
+            && let Some(v) = fallback.get(*k)
+        {
+            nv.set(*k, *v);
         }
     }
     nv

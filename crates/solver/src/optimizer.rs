@@ -230,6 +230,9 @@ fn marginals_on(
     Ok(out)
 }
 
+/// (initial error, final error, iterations, termination) of a Gauss-Newton run.
+pub(crate) type GnStats = (f64, f64, usize, Termination);
+
 /// GN loop on a prepared system; returns (state, (initial error, final error, iterations,
 /// termination)).
 pub(crate) fn gauss_newton_core(
@@ -237,7 +240,7 @@ pub(crate) fn gauss_newton_core(
     graph: &FactorGraph,
     mut state: Vec<Variable>,
     stop: &StoppingCriteria,
-) -> Result<(Vec<Variable>, (f64, f64, usize, Termination)), SolverError> {
+) -> Result<(Vec<Variable>, GnStats), SolverError> {
     let factors = graph.factors();
     let e0 = sys.error(factors, &state);
     if !e0.is_finite() {

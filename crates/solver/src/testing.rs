@@ -38,8 +38,8 @@ pub fn jacobian_error(f: &Factor, a: &Variable, b: &Variable, h: f64) -> f64 {
     let lin = f.linearize(a, b);
     let num = numerical_jacobians(f, a, b, h);
     let mut worst: f64 = 0.0;
-    for s in 0..f.keys().len() {
-        for (x, y) in lin.j[s].iter().zip(num[s].iter()) {
+    for (ja, jn) in lin.j.iter().zip(num.iter()).take(f.keys().len()) {
+        for (x, y) in ja.iter().zip(jn.iter()) {
             worst = worst.max((x - y).abs() / x.abs().max(1.0));
         }
     }

@@ -60,10 +60,10 @@ fn every_factor_jacobian_matches_central_differences() {
                 a
             };
             // keep range-bearing away from the singular point q = 0
-            if let (Variable::Pose2(p), Variable::Point2 { x, y }) = (&a, &b) {
-                if (p.x - x).hypot(p.y - y) < 0.1 {
-                    continue;
-                }
+            if let (Variable::Pose2(p), Variable::Point2 { x, y }) = (&a, &b)
+                && (p.x - x).hypot(p.y - y) < 0.1
+            {
+                continue;
             }
             let e = jacobian_error(&f, &a, &b, STEP);
             assert!(
