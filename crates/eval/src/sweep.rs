@@ -525,8 +525,6 @@ pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
         let e = |e: DrawingAreaErrorKind<_>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let axis = BLACK.stroke_width(1);
-        root.draw(&PathElement::new(vec![(pl, pt), (pl, pb), (pr, pb)], axis))
-            .map_err(e)?;
         let text = |s: String, x: i32, y: i32, h: HPos, v: VPos| {
             Text::new(
                 s,
@@ -555,6 +553,9 @@ pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
             ))
             .map_err(e)?;
         }
+        // Axes over the grid lines.
+        root.draw(&PathElement::new(vec![(pl, pt), (pl, pb), (pr, pb)], axis))
+            .map_err(e)?;
         // x axis ticks at the swept values.
         for (p, &x) in points.iter().zip(&xs) {
             let xx = px(x);
