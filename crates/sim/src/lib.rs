@@ -12,6 +12,24 @@
 //! Frames: world frame in metres, headings in radians counter-clockwise from the world x axis;
 //! odometry is `T_prev_curr` in the previous robot frame; detections are range/bearing in the
 //! robot frame at the time of the observation (bearing counter-clockwise from forward).
+//!
+//! ```
+//! use nalgebra::{Isometry2, Vector2};
+//! use nlslam_sim::{parse_actions, BoxScene, Landmark, SimConfig, Simulator};
+//! # use nlslam_world::Vocabulary;
+//! let scene = BoxScene::room(6.0, 4.0, 0.1); // a closed 6 m × 4 m room
+//! let tv = Landmark { id: 1, category: "television".into(), attributes: vec![], position: [5.0, 2.0] };
+//! let start = Isometry2::new(Vector2::new(1.0, 2.0), 0.0);
+//! let mut sim = Simulator::from_parts(&scene, vec![tv], Vocabulary::builtin(), start,
+//!                                     &SimConfig::default(), 42, "ep-1").unwrap();
+//! let first = sim.observe();
+//! for a in parse_actions("forward forward turn_left").unwrap() {
+//!     let obs = sim.step(a);
+//!     assert_eq!(obs.step, sim.steps());
+//! }
+//! assert_eq!(sim.trajectory().len(), 4);
+//! # let _ = first;
+//! ```
 #![warn(missing_docs)]
 
 pub mod actions;
