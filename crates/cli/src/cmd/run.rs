@@ -11,6 +11,7 @@ use nlslam_eval::{EvalConfig, Trajectory, episode_metrics};
 use nlslam_sim::{Action, Agent, SimConfig, Simulator};
 use nlslam_world::{GeodesicField, NavigableGrid, Scene, World};
 use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `nlslam run`.
@@ -213,7 +214,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut lat = agent.latencies_us().to_vec();
     lat.sort_by(f64::total_cmp);
     let stats = agent.stats();
-    println!(
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
         "episode {} (world {}), seed {}: {} after {} steps ({})",
         episode.id,
         episode.world,
@@ -221,8 +224,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if called_stop { "stopped" } else { "step limit" },
         steps,
         if m.success { "success" } else { "failure" }
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "SR {:.0}  SPL {:.3}  OSR {:.0}  nDTW {:.3}  NE {:.2} m  TL {:.2} m  steps {}",
         f64::from(u8::from(m.success)),
         m.spl,
@@ -231,23 +235,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         m.ne_m,
         m.tl_m,
         m.steps
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "agent step latency: p50 {:.0} us, p99 {:.0} us, max {:.0} us, mean {:.0} us over {} steps",
         percentile(&lat, 0.5),
         percentile(&lat, 0.99),
         lat.last().copied().unwrap_or(f64::NAN),
         lat.iter().sum::<f64>() / lat.len().max(1) as f64,
         lat.len()
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "associations: {} to inferred landmarks, {} to SLAM landmarks; {} targets drawn, {} distance fields, {} solver failures",
         stats.inferred_matches,
         stats.slam_matches,
         stats.targets_drawn,
         stats.fields_computed,
         stats.solver_failures
-    );
+    )?;
     Ok(())
 }
 
