@@ -10,7 +10,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 fn real_lines() -> Vec<String> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/instructions_real");
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/instructions_real");
     let mut out = Vec::new();
     for f in ["R2R_val_seen.txt", "REVERIE_val_seen.txt"] {
         let text = std::fs::read_to_string(dir.join(f)).expect("real instructions");
@@ -20,7 +21,10 @@ fn real_lines() -> Vec<String> {
 }
 
 fn baseline_tokenise(s: &str) -> usize {
-    s.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).map(|w| w.to_lowercase().len()).sum()
+    s.split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(|w| w.to_lowercase().len())
+        .sum()
 }
 
 fn median_us(lines: &[String], f: impl Fn(&str)) -> f64 {
@@ -61,12 +65,23 @@ fn bench(c: &mut Criterion) {
         })
     });
     c.bench_function("parse_paper_example", |b| {
-        b.iter(|| parse(black_box("Go forward to the piano. Turn right. Stop at the table.")))
+        b.iter(|| {
+            parse(black_box(
+                "Go forward to the piano. Turn right. Stop at the table.",
+            ))
+        })
     });
     let emb = TextEmbeddings::builtin();
-    c.bench_function("similarity_exact", |b| b.iter(|| emb.similarity(black_box("blue chair"), black_box("armchair"))));
+    c.bench_function("similarity_exact", |b| {
+        b.iter(|| emb.similarity(black_box("blue chair"), black_box("armchair")))
+    });
     c.bench_function("similarity_composed", |b| {
-        b.iter(|| emb.similarity(black_box("small blue wooden chair"), black_box("large red armchair")))
+        b.iter(|| {
+            emb.similarity(
+                black_box("small blue wooden chair"),
+                black_box("large red armchair"),
+            )
+        })
     });
 }
 

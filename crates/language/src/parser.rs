@@ -559,6 +559,13 @@ fn is_subordinator_at(words: &[String], i: usize) -> bool {
             ))
 }
 
+/// Whether a multi-word noun starts at `i` ("water cooler": "water" is not the verb here).
+fn starts_multiword_noun(words: &[String], i: usize) -> bool {
+    let lex = Lexicon::builtin();
+    (2..=lex.max_words())
+        .any(|k| i + k <= words.len() && lex.noun_or_plural(&words[i..i + k].join(" ")).is_some())
+}
+
 fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
     let mut out: Vec<RawClause> = Vec::new();
     for seg in segments {
@@ -606,6 +613,7 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
                 split = true;
             } else if in_sub
                 && sub_np_seen
+                && !starts_multiword_noun(seg, i)
                 && (verb_class(w).is_some_and(|v| v != Verb::See && v != Verb::Reach)
                     || (sub_verb_seen && verb_class(w).is_some()))
             {
@@ -773,6 +781,13 @@ fn analyse(
                     continue;
                 }
             }
+        }
+        // "First, turn left", "next go straight": discourse adverbs before a verb
+        if matches!(word, "first" | "next" | "finally" | "lastly" | "now")
+            && w.get(i + 1).is_some_and(|n| verb_class(n).is_some())
+        {
+            i += 1;
+            continue;
         }
         // "turn around", "turn back": before "around" is read as a preposition
         if c.verb == Some(Verb::Turn) && c.turn.is_none() && matches!(word, "around" | "back") {
@@ -1294,11 +1309,14 @@ impl<'a> Builder<'a> {
         if !self.is_landmark(np) {
             return None;
         }
-        // Reuse the most recent landmark with the same phrase and ordinal when it was the last
-        // one mentioned ("walk to the table and stop at the table").
+        // Reuse the most recent landmark with the same phrase and ordinal when it is already
+        // related to the current waypoint ("walk to the table and stop at the table"); otherwise
+        // a repeated phrase is a new landmark ("with the painting on your left, walk to the painting").
         if let Some(last) = &self.last_landmark {
+            let wp = self.last_wp();
             if let Some(l) = self.graph.landmark(last) {
-                if l.phrase == np.phrase && l.ordinal == np.ordinal {
+                let related = self.graph.relations_of(&wp).any(|r| r.landmark == *last);
+                if related && l.phrase == np.phrase && l.ordinal == np.ordinal {
                     return Some(last.clone());
                 }
             }
