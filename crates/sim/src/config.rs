@@ -364,6 +364,16 @@ mod tests {
         assert!(e.contains("sim.robot.radius_m"), "{e}");
     }
 
+    /// Regression: a zero range made `detection_probability` 0/0 = NaN, and a NaN probability
+    /// detected everything.
+    #[test]
+    fn zero_max_range_is_rejected() {
+        let mut c = SimConfig::default();
+        c.detector.max_range_m = 0.0;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("sim.detector.max_range_m"), "{e}");
+    }
+
     #[test]
     fn noise_curves_interpolate() {
         let d = DetectorConfig::default();
