@@ -599,3 +599,53 @@ fn incremental_rejects_bad_updates_atomically() {
     assert!(r.leaf_shortcut);
     assert!((inc.estimate().pose(Key::pose(1)).unwrap().x - 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn incremental_invalidates_cached_structure_on_new_pairs_only() {
+    let (g, v) = random_graph(77, 20, 1);
+    let mut inc = IncrementalSolver::new(IncrementalParams {
+        max_iterations: 10,
+        ..Default::default()
+    });
+    inc.update(g.factors(), &v).unwrap();
+    // same pair again (a repeated odometry measurement): structure reused
+    let again = Factor::between_pose2(
+        Key::pose(3),
+        Key::pose(4),
+        Pose2::new(1.0, 0.0, 0.0),
+        sig3(),
+    );
+    let r = inc.update(&[again], &Values::new()).unwrap();
+    assert!(!r.rebuilt_structure);
+    // a new loop closure between existing poses: new pair, the structure must be rebuilt
+    let est = inc.estimate();
+    let z = est
+        .pose(Key::pose(0))
+        .unwrap()
+        .between(&est.pose(Key::pose(19)).unwrap());
+    let lc = Factor::between_pose2(
+        Key::pose(0),
+        Key::pose(19),
+        z.compose(&Pose2::new(0.2, -0.1, 0.05)),
+        sig3(),
+    );
+    let r = inc.update(&[lc], &Values::new()).unwrap();
+    assert!(r.rebuilt_structure);
+    // and the incremental estimate is the batch optimum of the whole graph
+    let mut all = g.clone();
+    all.add(again).unwrap();
+    all.add(lc).unwrap();
+    let batch = LevenbergMarquardt::default().optimize(&all, &v).unwrap();
+    let e = inc.error().unwrap();
+    assert!(
+        (e - batch.final_error).abs() <= 1e-6 * batch.final_error,
+        "{e} vs {}",
+        batch.final_error
+    );
+    let m_inc = inc.marginal_covariances(&[Key::pose(19)]).unwrap();
+    let m_b = Marginals::new(&all, &batch.values)
+        .unwrap()
+        .marginal_covariance(Key::pose(19))
+        .unwrap();
+    assert!((&m_inc[0] - &m_b).norm() <= 1e-5 * m_b.norm());
+}
