@@ -619,3 +619,35 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod schema_tests {
+    use super::*;
+
+    /// `data/inferred_graph.schema.json` lists exactly the actions and relations of the enums.
+    #[test]
+    fn schema_file_matches_the_enums() {
+        let schema: serde_json::Value =
+            serde_json::from_str(include_str!("../data/inferred_graph.schema.json")).unwrap();
+        let names = |ptr: &str| -> Vec<String> {
+            schema
+                .pointer(ptr)
+                .unwrap()
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_str().unwrap().to_string())
+                .collect()
+        };
+        let actions: Vec<String> = ActionKind::ALL.iter().map(|a| a.to_string()).collect();
+        let relations: Vec<String> = RelationKind::ALL.iter().map(|r| r.to_string()).collect();
+        assert_eq!(
+            names("/properties/transitions/items/properties/action/enum"),
+            actions
+        );
+        assert_eq!(
+            names("/properties/relations/items/properties/relation/enum"),
+            relations
+        );
+    }
+}
