@@ -256,12 +256,12 @@ pub struct World {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
     /// Reading or writing failed.
-    #[error("{path}: {source}")]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The JSON is malformed or does not match the format.
     #[error("{0}")]
@@ -275,12 +275,12 @@ pub enum WorldError {
         problem: String,
     },
     /// An error inside a named file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     InFile {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: Box<WorldError>,
+        error: Box<WorldError>,
     },
 }
 
@@ -360,13 +360,13 @@ impl World {
     /// Load and validate a world file; errors name the file.
     pub fn load(path: impl AsRef<Path>) -> Result<World, WorldError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| WorldError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| WorldError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         World::from_json_str(&text).map_err(|e| WorldError::InFile {
             path: path.to_path_buf(),
-            source: Box::new(e),
+            error: Box::new(e),
         })
     }
 
@@ -533,9 +533,9 @@ impl World {
 
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WorldError> {
-    let io = |source| WorldError::Io {
+    let io = |error| WorldError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),

@@ -129,12 +129,12 @@ impl Default for ImportConfig {
 #[derive(Debug, thiserror::Error)]
 pub enum RosError {
     /// The YAML could not be read.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A YAML field is missing or invalid.
     #[error("{}: {field}: {problem}", path.display())]
@@ -279,9 +279,9 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
 
 /// Load a map (YAML + image), downsampled to about `target_resolution_m` when finer.
 pub fn load_map(yaml_path: &Path, target_resolution_m: f64) -> Result<RosMap, RosError> {
-    let text = std::fs::read_to_string(yaml_path).map_err(|source| RosError::Io {
+    let text = std::fs::read_to_string(yaml_path).map_err(|error| RosError::Io {
         path: yaml_path.to_path_buf(),
-        source,
+        error,
     })?;
     let yaml = parse_yaml(yaml_path, &text)?;
     let img_err = |problem: String| RosError::Image {
