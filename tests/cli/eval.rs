@@ -175,3 +175,106 @@ fn bad_inputs_fail_on_one_line() {
     );
     assert!(!t.path().join("o/.metrics.json.tmp").exists());
 }
+
+#[test]
+fn report_writes_a_table_and_a_plot() {
+    let t = tempfile::tempdir().unwrap();
+    let eps = episodes(t.path(), 4);
+    for (out, steps) in [("a", "500"), ("b", "20")] {
+        ok(nlslam(
+            t.path(),
+            &[
+                "eval",
+                "--episodes",
+                &eps,
+                "--method",
+                "oracle",
+                "--threads",
+                "1",
+                "--out",
+                out,
+                "--set",
+                &format!("max_steps={steps}"),
+            ],
+        ));
+    }
+    let out = ok(nlslam(t.path(), &["report", "a", "b", "--out", "rep"]));
+    assert!(
+        out.contains("| oracle (a) | 4 |") && out.contains("| oracle (b) | 4 |"),
+        "{out}"
+    );
+    let md = read(&t.path().join("rep/README.md"));
+    assert!(md.contains("nlslam report a b --out rep") && md.contains("![metrics](metrics.svg)"));
+    let svg = read(&t.path().join("rep/metrics.svg"));
+    assert!(
+        svg.starts_with("<svg") && svg.contains("<rect") && svg.contains("nDTW"),
+        "{svg:.200}"
+    );
+    let e = bad_input(nlslam(t.path(), &["report", "nope", "--out", "rep2"]));
+    assert!(e.contains("nope"), "{e}");
+}
+
+#[test]
+fn render_draws_an_episode_of_a_real_world() {
+    let t = tempfile::tempdir().unwrap();
+    let worlds = crate::common::repo_root().join("worlds");
+    let w = worlds.to_str().unwrap();
+    ok(nlslam(
+        t.path(),
+        &[
+            "generate",
+            "--worlds",
+            w,
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+            "--out",
+            "e.jsonl",
+        ],
+    ));
+    ok(nlslam(
+        t.path(),
+        &[
+            "eval",
+            "--episodes",
+            "e.jsonl",
+            "--method",
+            "oracle",
+            "--worlds",
+            w,
+            "--threads",
+            "1",
+            "--out",
+            "r",
+        ],
+    ));
+    let id = read(&t.path().join("e.jsonl"))
+        .lines()
+        .next()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["id"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
+        .unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&read(&t.path().join("r/metrics.json"))).unwrap();
+    assert_eq!(m["SR"], 1.0, "oracle on real worlds");
+    ok(nlslam(
+        t.path(),
+        &[
+            "render", "--run", "r", "--id", &id, "--worlds", w, "--out", "p.svg",
+        ],
+    ));
+    let svg = read(&t.path().join("p.svg"));
+    assert!(svg.contains("<svg") && svg.contains("#1f77b4") && svg.contains("#2ca02c"));
+    let e = bad_input(nlslam(
+        t.path(),
+        &[
+            "render", "--run", "r", "--id", "nope", "--worlds", w, "--out", "p.svg",
+        ],
+    ));
+    assert!(e.contains("no episode `nope`"), "{e}");
+}

@@ -19,6 +19,7 @@ pub mod error;
 pub mod fixture;
 pub mod method;
 pub mod metrics;
+pub mod picture;
 pub mod record;
 pub mod report;
 pub mod rundir;

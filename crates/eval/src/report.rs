@@ -49,3 +49,200 @@ pub fn metrics_table(runs: &[(String, MetricsFile)]) -> String {
     }
     out
 }
+
+/// Metrics drawn by [`plot_methods`], all rates in [0, 1].
+pub const PLOTTED: [&str; 5] = ["SR", "SPL", "OSR", "nDTW", "SR@1m"];
+
+/// Plot size, pixels.
+const PLOT_W: u32 = 760;
+const PLOT_H: u32 = 360;
+const MARGIN_L: i32 = 50;
+const MARGIN_R: i32 = 20;
+const MARGIN_T: i32 = 40;
+const MARGIN_B: i32 = 60;
+/// Half-width of an interval whisker's cap, pixels.
+const CAP_PX: i32 = 3;
+
+/// A grouped bar chart (SVG) of [`PLOTTED`] per run, with bootstrap-interval whiskers. Text is
+/// SVG `<text>` with no font metrics, so no system font is needed.
+pub fn plot_methods(runs: &[(String, MetricsFile)]) -> Result<String, String> {
+    use plotters::prelude::*;
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (pl, pr) = (MARGIN_L, PLOT_W as i32 - MARGIN_R);
+    let (pt, pb) = (MARGIN_T, PLOT_H as i32 - MARGIN_B);
+    let py = |y: f64| pb - (y.clamp(0.0, 1.0) * (pb - pt) as f64).round() as i32;
+    let groups = PLOTTED.len() as i32;
+    let group_w = (pr - pl) / groups.max(1);
+    let n = runs.len().max(1) as i32;
+    let bar_w = ((group_w - 16) / n).max(2);
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+    ];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (PLOT_W, PLOT_H)).into_drawing_area();
+        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let text = |s: String, x: i32, y: i32, h: HPos, v: VPos| {
+            Text::new(
+                s,
+                (x, y),
+                ("sans-serif", 12)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(h, v)),
+            )
+        };
+        for k in 0..=5 {
+            let y = k as f64 / 5.0;
+            root.draw(&PathElement::new(
+                vec![(pl, py(y)), (pr, py(y))],
+                RGBColor(220, 220, 220).stroke_width(1),
+            ))
+            .map_err(e)?;
+            root.draw(&text(
+                format!("{y:.1}"),
+                pl - 6,
+                py(y),
+                HPos::Right,
+                VPos::Center,
+            ))
+            .map_err(e)?;
+        }
+        root.draw(&PathElement::new(
+            vec![(pl, pt), (pl, pb), (pr, pb)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(e)?;
+        for (g, metric) in PLOTTED.iter().enumerate() {
+            let gx = pl + g as i32 * group_w + 8;
+            root.draw(&text(
+                metric.to_string(),
+                gx + (bar_w * n) / 2,
+                pb + 8,
+                HPos::Center,
+                VPos::Top,
+            ))
+            .map_err(e)?;
+            for (r, (_, m)) in runs.iter().enumerate() {
+                let colour = colours[r % colours.len()];
+                let x0 = gx + r as i32 * bar_w;
+                let v = m.means.get(*metric).copied().unwrap_or(f64::NAN);
+                if v.is_finite() {
+                    root.draw(&Rectangle::new(
+                        [(x0, py(v)), (x0 + bar_w - 1, pb)],
+                        colour.filled(),
+                    ))
+                    .map_err(e)?;
+                }
+                if let Some([lo, hi]) = m.ci95.get(*metric) {
+                    let xc = x0 + bar_w / 2;
+                    for seg in [
+                        vec![(xc, py(*lo)), (xc, py(*hi))],
+                        vec![(xc - CAP_PX, py(*lo)), (xc + CAP_PX, py(*lo))],
+                        vec![(xc - CAP_PX, py(*hi)), (xc + CAP_PX, py(*hi))],
+                    ] {
+                        root.draw(&PathElement::new(seg, BLACK.stroke_width(1)))
+                            .map_err(e)?;
+                    }
+                }
+            }
+        }
+        // Legend along the bottom.
+        let mut lx = pl;
+        for (r, (name, _)) in runs.iter().enumerate() {
+            let colour = colours[r % colours.len()];
+            let ly = PLOT_H as i32 - 18;
+            root.draw(&Rectangle::new(
+                [(lx, ly - 5), (lx + 10, ly + 5)],
+                colour.filled(),
+            ))
+            .map_err(e)?;
+            root.draw(&text(name.clone(), lx + 14, ly, HPos::Left, VPos::Center))
+                .map_err(e)?;
+            lx += 24 + 8 * name.chars().count() as i32;
+        }
+        root.draw(&text(
+            "mean per method, whiskers: 95% bootstrap interval".into(),
+            (pl + pr) / 2,
+            16,
+            HPos::Center,
+            VPos::Center,
+        ))
+        .map_err(e)?;
+        root.present().map_err(e)?;
+    }
+    Ok(svg)
+}
+
+/// Labels for runs: the method name, or `method (dir name)` when several runs share a method.
+pub fn labels(runs: &[(std::path::PathBuf, MetricsFile)]) -> Vec<String> {
+    runs.iter()
+        .map(|(dir, m)| {
+            let dup = runs.iter().filter(|(_, o)| o.method == m.method).count() > 1;
+            if dup {
+                let d = dir
+                    .file_name()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                format!("{} ({d})", m.method)
+            } else {
+                m.method.clone()
+            }
+        })
+        .collect()
+}
+
+/// Write `out/README.md` (the table, the runs it came from, the command that made it) and
+/// `out/metrics.svg` from the run directories `dirs`.
+pub fn write_report(
+    dirs: &[std::path::PathBuf],
+    out: &std::path::Path,
+    command: &str,
+) -> Result<String, crate::EvalError> {
+    let mut runs = Vec::new();
+    for d in dirs {
+        runs.push((d.clone(), crate::runner::read_metrics(d)?));
+    }
+    let named: Vec<(String, MetricsFile)> = labels(&runs)
+        .into_iter()
+        .zip(runs.iter().map(|(_, m)| m.clone()))
+        .collect();
+    let table = metrics_table(&named);
+    std::fs::create_dir_all(out).map_err(|e| crate::EvalError::io(out, e))?;
+    let mut md = String::from("# Results\n\n");
+    md.push_str(&format!("Made by:\n\n```sh\n{command}\n```\n\n"));
+    md.push_str(
+        "Means over episodes with 95% percentile-bootstrap intervals (seeded by the run seed). ",
+    );
+    md.push_str(
+        "SR/SPL/OSR at 3.0 m (VLN-CE), SR@1m/SPL@1m at 1.0 m; NE geodesic, TL Euclidean.\n\n",
+    );
+    md.push_str(&table);
+    md.push_str("\n![metrics](metrics.svg)\n\n| run | method | seed | episodes | config fingerprint |\n|---|---|---:|---:|---|\n");
+    for (d, m) in &runs {
+        md.push_str(&format!(
+            "| `{}` | {} | {} | {} | `{}` |\n",
+            d.display(),
+            m.method,
+            m.seed,
+            m.episodes,
+            crate::config::RunConfig::fingerprint(&m.config)
+        ));
+    }
+    crate::rundir::write_atomic(&out.join("README.md"), md.as_bytes())?;
+    let svg = plot_methods(&named).map_err(|message| crate::EvalError::Malformed {
+        path: out.join("metrics.svg"),
+        line: 0,
+        message,
+    })?;
+    crate::rundir::write_atomic(&out.join("metrics.svg"), svg.as_bytes())?;
+    Ok(table)
+}

@@ -1,14 +1,116 @@
-//! `nlslam benchmark` (being built; see the open issues).
+//! `nlslam benchmark`: the main job. Runs every method on the standard episode set, resumably,
+//! and prints the metrics table (also written with a plot to `--report`).
+
+use nlslam_eval::env::FileWorlds;
+use nlslam_eval::report::write_report;
+use nlslam_eval::{METHODS, RunConfig, RunRequest, evaluate, method_by_name};
+use std::path::PathBuf;
 
 /// Arguments of `nlslam benchmark`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// The standard episode set.
+    #[arg(long, default_value = "instructions/oc2d.jsonl")]
+    pub episodes: PathBuf,
+    /// Methods, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Vec<String>,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Only the first N episodes (0: all). The default keeps the run to a few minutes on two
+    /// cores; the generator interleaves worlds, so the first episodes cover every world.
+    #[arg(long, default_value_t = 250)]
+    pub limit: usize,
+    /// Where the run directories go (resumable: a rerun skips finished episodes).
+    #[arg(long, default_value = "target/nlslam-benchmark")]
+    pub runs: PathBuf,
+    /// Where the table (README.md) and plot (metrics.svg) go.
+    #[arg(long, default_value = "results/benchmark")]
+    pub report: PathBuf,
+    /// Folder of world files (default: `worlds/` beside the episode file's folder).
+    #[arg(long)]
+    pub worlds: Option<PathBuf>,
+    /// Override a config key for every method (see `nlslam eval --set`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam benchmark` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !args.episodes.exists() {
+        anyhow::bail!(
+            "{}: not found (run from the repository root, or pass --episodes)",
+            args.episodes.display()
+        );
+    }
+    let config = RunConfig::load(None, &super::eval::overrides(&args.set)?)?;
+    let methods: Vec<String> = if args.methods.is_empty() {
+        METHODS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.methods.clone()
+    };
+    let worlds = FileWorlds {
+        dir: args
+            .worlds
+            .clone()
+            .unwrap_or_else(|| super::eval::default_worlds(&args.episodes)),
+        grid: config.eval.grid.clone(),
+    };
+    let mut dirs = Vec::new();
+    for name in &methods {
+        let method = method_by_name(name)?;
+        let out = args.runs.join(name);
+        let req = RunRequest {
+            episodes_file: args.episodes.clone(),
+            method: name.clone(),
+            seed: args.seed,
+            threads: args.threads.max(1),
+            out: out.clone(),
+            shard: None,
+            limit: (args.limit > 0).then_some(args.limit),
+        };
+        let bar = nlslam_eval::indicatif::ProgressBar::new(0);
+        bar.set_style(
+            nlslam_eval::indicatif::ProgressStyle::with_template(&format!(
+                "{name:>10} {{pos}}/{{len}} [{{elapsed_precise}}, eta {{eta}}]"
+            ))
+            .unwrap_or_else(|_| nlslam_eval::indicatif::ProgressStyle::default_bar()),
+        );
+        let r = evaluate(&req, &config, method.as_ref(), &worlds, &|d, t| {
+            bar.set_length(t as u64);
+            bar.set_position(d as u64);
+        })?;
+        bar.finish_and_clear();
+        eprintln!(
+            "{name}: {} episodes ({} run now, {:.1} episodes/s) -> {}",
+            r.metrics.episodes,
+            r.ran,
+            r.metrics.episodes_per_s,
+            out.display()
+        );
+        dirs.push(out);
+    }
+    let command = std::iter::once("nlslam".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let table = write_report(&dirs, &args.report, &command)?;
+    println!(
+        "oc2d benchmark: {} (seed {}, {} threads{})\n",
+        args.episodes.display(),
+        args.seed,
+        args.threads,
+        if args.limit > 0 {
+            format!(", first {} episodes; --limit 0 for all", args.limit)
+        } else {
+            String::new()
+        }
+    );
+    print!("{table}");
+    println!("\nreport: {}/README.md", args.report.display());
+    Ok(())
 }

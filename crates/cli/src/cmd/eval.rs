@@ -37,9 +37,10 @@ pub struct Args {
     /// Only the first N episodes of the file (before sharding).
     #[arg(long)]
     pub limit: Option<usize>,
-    /// Folder of the world files named by the episodes.
-    #[arg(long, default_value = "worlds")]
-    pub worlds: PathBuf,
+    /// Folder of the world files named by the episodes (default: `worlds/` beside the episode
+    /// file's folder, e.g. `instructions/../worlds`).
+    #[arg(long)]
+    pub worlds: Option<PathBuf>,
 }
 
 /// Parse `--set` values.
@@ -48,6 +49,14 @@ pub fn overrides(set: &[String]) -> anyhow::Result<Vec<Override>> {
         .iter()
         .map(|s| Override::parse(s))
         .collect::<Result<_, _>>()?)
+}
+
+/// Default worlds folder of an episode file: `<its folder>/../worlds`.
+pub fn default_worlds(episodes: &std::path::Path) -> PathBuf {
+    episodes
+        .parent()
+        .map(|p| p.join("..").join("worlds"))
+        .unwrap_or_else(|| PathBuf::from("worlds"))
 }
 
 /// Default thread count: the machine's parallelism.
@@ -73,7 +82,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         limit: args.limit,
     };
     let worlds = FileWorlds {
-        dir: args.worlds.clone(),
+        dir: args
+            .worlds
+            .clone()
+            .unwrap_or_else(|| default_worlds(&args.episodes)),
         grid: config.eval.grid.clone(),
     };
     let bar = nlslam_eval::indicatif::ProgressBar::new(0);

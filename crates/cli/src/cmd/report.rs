@@ -1,14 +1,27 @@
-//! `nlslam report` (being built; see the open issues).
+//! `nlslam report`: markdown tables and plots from one or more run directories.
+
+use nlslam_eval::report::write_report;
+use std::path::PathBuf;
 
 /// Arguments of `nlslam report`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Arguments (not yet defined).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// Run directories (outputs of `nlslam eval` or `nlslam merge`).
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Output folder: gets README.md (table, runs, command) and metrics.svg.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`nlslam report` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let command = std::iter::once("nlslam".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let table = write_report(&args.runs, &args.out, &command)?;
+    print!("{table}");
+    println!("{}: README.md, metrics.svg", args.out.display());
+    Ok(())
 }
