@@ -377,7 +377,7 @@ impl ObjectMemory {
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.objects.iter().enumerate() {
             let s = similarity.similarity(phrase, &o.text);
-            if !(s >= threshold) {
+            if s.is_nan() || s < threshold {
                 continue;
             }
             let d = (o.position_m[0] - from_m[0]).hypot(o.position_m[1] - from_m[1]);

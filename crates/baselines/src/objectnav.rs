@@ -153,7 +153,7 @@ pub fn ordered_targets(graph: &InferredGraph) -> Vec<LandmarkSpec> {
             (first.unwrap_or((usize::MAX, false)), k, l.clone())
         })
         .collect();
-    keyed.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    keyed.sort_by_key(|k| (k.0, k.1));
     keyed.into_iter().map(|(_, _, p)| p).collect()
 }
 
@@ -289,7 +289,7 @@ impl ObjectNavAgent {
             }
             let text = match_text(mode, named, &o.label, &o.attributes);
             let s = self.similarity.get(phrase, &text);
-            if !(s >= self.config.similarity_threshold) {
+            if s.is_nan() || s < self.config.similarity_threshold {
                 continue;
             }
             let d = dist(o.position_m, [pose[0], pose[1]]);

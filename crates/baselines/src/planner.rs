@@ -321,7 +321,7 @@ impl PlannerAgent {
             }
             let text = match_text(mode, named, &o.label, &o.attributes);
             let s = self.similarity.get(phrase, &text);
-            if !(s >= self.config.similarity_threshold) {
+            if s.is_nan() || s < self.config.similarity_threshold {
                 continue;
             }
             let d = (o.position_m[0] - pose[0]).hypot(o.position_m[1] - pose[1]);
