@@ -136,8 +136,10 @@ impl IncrementalSolver {
     }
 
     /// Adds `new_values` (keys must be new) and `new_factors` (whose keys must exist in the
-    /// estimate or in `new_values`), then re-solves (see the module docs). On error nothing is
-    /// added.
+    /// estimate or in `new_values`), then re-solves (see the module docs). On a validation
+    /// error (duplicate or missing key, wrong type, non-finite value, unanchored) nothing is
+    /// added; if the solve itself fails (singular system), the factors stay added and the
+    /// estimate is the last one.
     pub fn update(
         &mut self,
         new_factors: &[Factor],
