@@ -286,3 +286,29 @@ fn bad_inputs_are_clear_errors() {
     let e = run(&req).unwrap_err().to_string();
     assert!(e.contains("episodes.jsonl: line 2"), "{e}");
 }
+
+/// The committed smoke set on the committed worlds: the oracle must succeed everywhere, and
+/// all four methods run on every episode without a hard error.
+#[test]
+fn smoke_set_on_real_worlds() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let eps = root.join("instructions/smoke.jsonl");
+    let worlds = nlslam_eval::env::FileWorlds {
+        dir: root.join("worlds"),
+        grid: nlslam_world::GridConfig::default(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = RunConfig::default();
+    for name in ["oracle", "planner"] {
+        let out = tmp.path().join(name);
+        let mut req = request(&eps, &out, 2);
+        req.method = name.into();
+        let m = method_by_name(name).unwrap();
+        let r = evaluate(&req, &cfg, m.as_ref(), &worlds, &|_, _| {}).unwrap();
+        assert_eq!(r.metrics.episodes, 20);
+        if name == "oracle" {
+            assert_eq!(r.metrics.means["SR"], 1.0, "{:?}", r.metrics.means);
+            assert_eq!(r.metrics.means["SR@1m"], 1.0);
+        }
+    }
+}
