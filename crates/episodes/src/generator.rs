@@ -77,7 +77,7 @@ pub struct GeneratorConfig {
     /// Candidates passed along a run: at most this far from the route, metres (default 1.8).
     pub pass_range_m: f64,
     /// Runs at least this long may get an intermediate "past the X" / "with the X on your left"
-    /// waypoint, metres (default 1.5).
+    /// waypoint, metres (default 1.25).
     pub split_min_m: f64,
     /// Probability of adding such an intermediate waypoint when a candidate exists (default 0.9).
     pub intermediate_prob: f64,
@@ -86,6 +86,9 @@ pub struct GeneratorConfig {
     /// Probability that a landmark at a turn is named in the turn clause ("turn left at the X")
     /// rather than in the run before it ("walk to the X, turn left") (default 0.4).
     pub turn_at_prob: f64,
+    /// Probability of also naming a second landmark in the turn clause when the run before the
+    /// turn already named one ("walk to the sofa and turn left at the lamp") (default 0.5).
+    pub turn_second_prob: f64,
     /// Probability that a stop clause uses `near` ("stop next to the X") (default 0.2).
     pub stop_near_prob: f64,
     /// Slack of the route-length check of [`crate::validate_in_world`] applied to every
@@ -119,10 +122,11 @@ impl Default for GeneratorConfig {
             until_range_m: 4.0,
             until_cone_deg: 25.0,
             pass_range_m: 1.8,
-            split_min_m: 1.5,
+            split_min_m: 1.25,
             intermediate_prob: 0.9,
             min_run_m: 0.75,
             turn_at_prob: 0.4,
+            turn_second_prob: 0.5,
             stop_near_prob: 0.2,
             validation_slack_m: 0.3,
             reference: ReferenceConfig::default(),
@@ -198,6 +202,7 @@ impl GeneratorConfig {
             ("landmark_prob", self.landmark_prob),
             ("intermediate_prob", self.intermediate_prob),
             ("turn_at_prob", self.turn_at_prob),
+            ("turn_second_prob", self.turn_second_prob),
             ("stop_near_prob", self.stop_near_prob),
             ("reference.ambiguous_share", self.reference.ambiguous_share),
             ("reference.lookalike_keep", self.reference.lookalike_keep),
@@ -279,6 +284,8 @@ struct Planner<'a> {
     cfg: &'a GeneratorConfig,
     route: &'a [Point],
     used: BTreeSet<u32>,
+    /// Phrases already used in this instruction: two objects are never named alike.
+    phrases: BTreeSet<String>,
     budget: usize,
 }
 
@@ -289,8 +296,11 @@ impl<'a> Planner<'a> {
             return None;
         }
         for o in cands {
-            if let Some(r) = refer(o, self.objects, self.vocab, &self.cfg.reference, false, rng) {
+            if let Some(r) = refer(o, self.objects, self.vocab, &self.cfg.reference, false, rng)
+                && !self.phrases.contains(&r.phrase)
+            {
                 self.used.insert(o.id);
+                self.phrases.insert(r.phrase.clone());
                 self.budget -= 1;
                 return Some(r);
             }
@@ -461,6 +471,7 @@ fn plan(
         cfg,
         route,
         used: BTreeSet::from([goal.object_id]),
+        phrases: BTreeSet::from([goal.phrase.clone()]),
         budget: cfg.max_landmarks.saturating_sub(1),
     };
     let mut steps = Vec::new();
@@ -520,6 +531,11 @@ fn plan(
                             Forward::To(r, k)
                         })
                     });
+                    // "walk to the sofa and turn left at the lamp": a second landmark at the turn.
+                    if fwd.is_some() && rng.random::<f64>() < cfg.turn_second_prob {
+                        let near = pl.near(e.position, cfg.at_range_m);
+                        turn_ref = pl.name_first(&near, rng);
+                    }
                     steps.push(Step {
                         clause: Clause::Forward(fwd.unwrap_or(Forward::Plain)),
                         pose: pl.pose(e.s_m, s_before),

@@ -91,11 +91,11 @@ fn assert_floors(r: &Recovery) {
     let n = r.episodes as f64;
     assert_eq!(r.parse_errors, 0);
     assert!(
-        r.categories_found as f64 / r.categories_gold as f64 >= 0.95,
+        r.categories_found as f64 / r.categories_gold as f64 >= 0.98,
         "{r:?}"
     );
-    assert!(r.categories_exact as f64 / n >= 0.85, "{r:?}");
-    assert!(r.turns_exact as f64 / n >= 0.80, "{r:?}");
+    assert!(r.categories_exact as f64 / n >= 0.95, "{r:?}");
+    assert!(r.turns_exact as f64 / n >= 0.95, "{r:?}");
 }
 
 #[test]
