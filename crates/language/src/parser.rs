@@ -559,6 +559,20 @@ fn is_subordinator_at(words: &[String], i: usize) -> bool {
             ))
 }
 
+/// "you [will|should|can|ll] VERB" starting at `i`.
+fn you_verb(words: &[String], i: usize) -> bool {
+    let mut j = i + 1;
+    while words.get(j).is_some_and(|w| {
+        matches!(
+            w.as_str(),
+            "will" | "should" | "can" | "ll" | "must" | "then" | "now"
+        )
+    }) {
+        j += 1;
+    }
+    words.get(j).is_some_and(|w| verb_class(w).is_some())
+}
+
 /// Whether a multi-word noun starts at `i` ("water cooler": "water" is not the verb here).
 fn starts_multiword_noun(words: &[String], i: usize) -> bool {
     let lex = Lexicon::builtin();
@@ -609,6 +623,13 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
                 if next == Some("then") {
                     skip = 2;
                 }
+            } else if w == "you"
+                && !in_sub
+                && current.iter().any(|c| verb_class(c).is_some())
+                && you_verb(seg, i)
+            {
+                // "turn left you face a chandelier": a new clause with its own subject
+                split = true;
             } else if is_subordinator_at(seg, i) && !current.is_empty() {
                 split = true;
             } else if in_sub
@@ -760,11 +781,17 @@ fn analyse(
                     end += 1;
                 }
                 if w.get(end) != Some(&"of") {
-                    let prev_is_np = c
-                        .mentions
-                        .last()
-                        .is_some_and(|m| m.side.is_none() && !m.behind);
-                    if prev_is_np {
+                    let prev_is_np = c.mentions.last().is_some_and(|m| {
+                        m.side.is_none() && !m.behind && m.np.kind != NounKind::Location
+                    });
+                    if c.verb == Some(Verb::Turn) && c.turn.is_none() {
+                        // "turn ninety degrees to the right", "turn to your left"
+                        c.turn = Some(if s == Side::Left {
+                            Turn::Left
+                        } else {
+                            Turn::Right
+                        });
+                    } else if prev_is_np {
                         if let Some(m) = c.mentions.last_mut() {
                             m.side = Some(s);
                         }
