@@ -2,13 +2,14 @@
 //! the middle of an episode in a 10 m × 8 m room with three objects, against a step without
 //! detections (odometry composition + policy + navigator only) as the in-run baseline.
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use nlslam_agent::{AgentConfig, AssociationMode, NavGrid, NlSlamAgent};
 use nlslam_sim::{
     Aabb, Agent, BoxScene, DetectorMode, Landmark, Observation, SimConfig, Simulator,
 };
 use nlslam_world::Vocabulary;
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 fn setup(association: AssociationMode) -> (NlSlamAgent, Observation) {
     let mut scene = BoxScene::room(10.0, 8.0, 0.2);
@@ -59,31 +60,39 @@ fn setup(association: AssociationMode) -> (NlSlamAgent, Observation) {
     (agent, obs)
 }
 
+/// Time of `act` on a fresh mid-episode agent, summed over `iters` (set-up not timed: the
+/// agent holds the solver's incremental state, which is not `Clone`).
+fn timed(mode: AssociationMode, blind: bool, iters: u64) -> Duration {
+    let mut total = Duration::ZERO;
+    for _ in 0..iters {
+        let (mut agent, mut obs) = setup(mode);
+        if blind {
+            obs.detections.clear();
+        }
+        let t = Instant::now();
+        black_box(agent.act(black_box(&obs)));
+        total += t.elapsed();
+    }
+    total
+}
+
 fn bench(c: &mut Criterion) {
     nlslam_solver::set_sequential();
+    let mut g = c.benchmark_group("agent_step");
+    g.sample_size(20);
     for (name, mode) in [
         ("pairwise", AssociationMode::Pairwise),
         ("joint", AssociationMode::Joint),
     ] {
-        let (agent, obs) = setup(mode);
-        assert!(!obs.detections.is_empty());
-        let mut blind = obs.clone();
-        blind.detections.clear();
-        c.bench_function(&format!("agent_step/full/{name}"), |b| {
-            b.iter_batched(
-                || agent.clone(),
-                |mut a| black_box(a.act(black_box(&obs))),
-                BatchSize::SmallInput,
-            )
+        assert!(!setup(mode).1.detections.is_empty());
+        g.bench_function(format!("full/{name}"), |b| {
+            b.iter_custom(|iters| timed(mode, false, iters))
         });
-        c.bench_function(&format!("agent_step/no_detections/{name}"), |b| {
-            b.iter_batched(
-                || agent.clone(),
-                |mut a| black_box(a.act(black_box(&blind))),
-                BatchSize::SmallInput,
-            )
+        g.bench_function(format!("no_detections/{name}"), |b| {
+            b.iter_custom(|iters| timed(mode, true, iters))
         });
     }
+    g.finish();
 }
 
 criterion_group!(benches, bench);

@@ -67,7 +67,6 @@ pub struct AgentStats {
 }
 
 /// The NL-SLAM agent of one episode.
-#[derive(Clone)]
 pub struct NlSlamAgent {
     config: AgentConfig,
     spec: InferredGraph,
@@ -390,7 +389,7 @@ impl NlSlamAgent {
                 target,
             });
         }
-        if let Err(e) = self.estimator.solve(self.config.solver_iterations) {
+        if let Err(e) = self.estimator.solve() {
             self.stats.solver_failures += 1;
             self.last_error = Some(e.to_string());
         }

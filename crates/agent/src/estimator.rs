@@ -23,8 +23,8 @@ use nlslam_language::factors::FactorTable;
 use nlslam_language::{InferredGraph, RelationKind};
 use nlslam_sim::Odometry;
 use nlslam_solver::{
-    Factor, FactorGraph, GaussNewton, GaussNewtonParams, Gaussian, Key, Marginals, Point2, Pose2,
-    RobustKernel, SolverError, StoppingCriteria, Values,
+    Factor, FactorGraph, Gaussian, IncrementalParams, IncrementalSolver, Key, Point2, Pose2,
+    RobustKernel, SolverError, Values,
 };
 use std::collections::BTreeMap;
 
@@ -47,11 +47,14 @@ pub fn slam_key(i: usize) -> Key {
     Key::new('s', i as u64)
 }
 
-/// The factor graph, its current estimate and the cached marginals.
-#[derive(Debug, Clone)]
+/// The factor graph (held by the solver's [`IncrementalSolver`]), the factors and values added
+/// since the last solve, and the cached marginals.
 pub struct Estimator {
-    graph: FactorGraph,
-    values: Values,
+    solver: IncrementalSolver,
+    /// Factors added since the last solve.
+    pending: Vec<Factor>,
+    /// New variables since the last solve (initial values).
+    pending_values: Values,
     keyframes: usize,
     /// Odometry composed since the last keyframe, `T_kf_now`.
     since_kf: Pose2,
@@ -214,8 +217,12 @@ impl Estimator {
                 .map(|(i, _)| Key::landmark(i as u64)),
         );
         let mut e = Estimator {
-            graph,
-            values,
+            solver: IncrementalSolver::new(IncrementalParams {
+                max_iterations: config.solver_iterations,
+                ..Default::default()
+            }),
+            pending: graph.factors().to_vec(),
+            pending_values: values,
             keyframes: 1,
             since_kf: Pose2::identity(),
             since_kf_cov: Matrix3::zeros(),
@@ -227,7 +234,7 @@ impl Estimator {
             solves: 0,
             iterations: 0,
         };
-        e.solve(1)?;
+        e.solve()?;
         Ok(e)
     }
 
@@ -255,8 +262,7 @@ impl Estimator {
 
     /// The current pose estimate `T_world_robot` (last keyframe ⊕ composed odometry).
     pub fn current_pose(&self) -> Pose2 {
-        self.values
-            .pose(self.last_keyframe())
+        self.pose_value(self.last_keyframe())
             .unwrap_or_default()
             .compose(&self.since_kf)
     }
@@ -287,13 +293,19 @@ impl Estimator {
         };
         let cov = self.since_kf_cov + Matrix3::from_diagonal(&Vector3::new(1e-10, 1e-10, 1e-10));
         let noise = Gaussian::from_covariance(&DMatrix::from_fn(3, 3, |i, j| cov[(i, j)]))?;
-        self.graph
-            .add(Factor::between_pose2(prev, key, self.since_kf, noise))?;
-        if let Some((p, sigma)) = true_pose {
-            self.graph
-                .add(Factor::prior_pose2(key, pose_of(p), gaussian(sigma)?))?;
-        }
-        self.values.insert_pose(key, init)?;
+        let odo = Factor::between_pose2(prev, key, self.since_kf, noise);
+        odo.validate(self.pending.len())?;
+        let prior = match true_pose {
+            Some((p, sigma)) => {
+                let f = Factor::prior_pose2(key, pose_of(p), gaussian(sigma)?);
+                f.validate(self.pending.len())?;
+                Some(f)
+            }
+            None => None,
+        };
+        self.pending_values.insert_pose(key, init)?;
+        self.pending.push(odo);
+        self.pending.extend(prior);
         self.keyframes += 1;
         self.since_kf = Pose2::identity();
         self.since_kf_cov = Matrix3::zeros();
@@ -323,38 +335,53 @@ impl Estimator {
             gaussian(&[sigma_bearing_rad, sigma_range_m])?,
         )
         .with_robust(robust);
-        self.graph.add(f)?;
-        if !self.values.contains(landmark) {
-            self.values
+        f.validate(self.pending.len())?;
+        if !self.solver.estimate().contains(landmark) && !self.pending_values.contains(landmark) {
+            self.pending_values
                 .insert_point(landmark, Point2::new(init[0], init[1]))?;
         }
+        self.pending.push(f);
         Ok(())
     }
 
-    /// Gauss-Newton from the current estimate (at most `iterations`), then marginals of every
-    /// waypoint, inferred landmark and the last keyframe.
-    pub fn solve(&mut self, iterations: usize) -> Result<(), EstimatorError> {
-        let gn = GaussNewton::new(GaussNewtonParams {
-            stopping: StoppingCriteria {
-                max_iterations: iterations,
-                ..Default::default()
-            },
-        });
-        let res = gn.optimize(&self.graph, &self.values)?;
-        self.iterations += res.iterations;
-        self.solves += 1;
-        self.values = res.values;
-        let m = Marginals::new(&self.graph, &self.values)?;
+    /// Hands the pending factors and values to the incremental solver (warm-started
+    /// Gauss-Newton, at most `solver_iterations` steps; new leaf variables are placed without a
+    /// solve), then refreshes the marginals of every waypoint, inferred landmark and the last
+    /// keyframe. On a solver error the pending factors are dropped (the solver adds nothing on
+    /// error) and the keyframe counter is rolled back to the last solved keyframe.
+    pub fn solve(&mut self) -> Result<(), EstimatorError> {
+        let factors = std::mem::take(&mut self.pending);
+        let values = std::mem::take(&mut self.pending_values);
+        match self.solver.update(&factors, &values) {
+            Ok(rep) => {
+                self.iterations += rep.iterations;
+                self.solves += 1;
+            }
+            Err(e) => {
+                // Roll back keyframes that never reached the solver; keep the composed odometry
+                // so the running pose stays right.
+                while self.keyframes > 1 && !self.solver.estimate().contains(self.last_keyframe()) {
+                    self.keyframes -= 1;
+                }
+                return Err(e.into());
+            }
+        }
         let mut keys = self.marginal_keys.clone();
         keys.push(self.last_keyframe());
-        let covs = m.marginal_covariances(&keys)?;
+        let covs = self.solver.marginal_covariances(&keys)?;
         self.marginals = keys.into_iter().zip(covs).collect();
         Ok(())
     }
 
+    fn pose_value(&self, key: Key) -> Option<Pose2> {
+        self.pending_values
+            .pose(key)
+            .or_else(|| self.solver.estimate().pose(key))
+    }
+
     /// The estimate of waypoint `j` (world frame).
     pub fn waypoint(&self, j: usize) -> Option<Pose2> {
-        self.values.pose(Key::waypoint(j as u64))
+        self.pose_value(Key::waypoint(j as u64))
     }
 
     /// World-frame covariance (m²) of waypoint `j`'s position: the body-tangent marginal's
@@ -374,7 +401,9 @@ impl Estimator {
 
     /// The estimate of a point variable (inferred or SLAM landmark), world frame.
     pub fn point(&self, key: Key) -> Option<Vector2<f64>> {
-        self.values.point(key)
+        self.pending_values
+            .point(key)
+            .or_else(|| self.solver.estimate().point(key))
     }
 
     /// The marginal covariance (m², world frame) of an inferred landmark from the last solve.
@@ -392,19 +421,19 @@ impl Estimator {
     pub fn stats(&self) -> (usize, usize, usize, usize) {
         (
             self.keyframes,
-            self.graph.len(),
+            self.solver.graph().len(),
             self.solves,
             self.iterations,
         )
     }
 
-    /// The graph (for diagnostics).
+    /// The solved graph (for diagnostics).
     pub fn graph(&self) -> &FactorGraph {
-        &self.graph
+        self.solver.graph()
     }
 
-    /// The current values (for diagnostics).
+    /// The current estimate (for diagnostics).
     pub fn values(&self) -> &Values {
-        &self.values
+        self.solver.estimate()
     }
 }
