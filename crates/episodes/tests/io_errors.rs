@@ -78,7 +78,8 @@ fn invalid_utf8_names_line() {
 #[test]
 fn inconsistent_episodes_name_the_field() {
     let good = one();
-    let cases: Vec<(Box<dyn Fn(&mut Episode)>, &str)> = vec![
+    type Mutation = Box<dyn Fn(&mut Episode)>;
+    let cases: Vec<(Mutation, &str)> = vec![
         (
             Box::new(|e| e.reference_path[0][0] += 0.5),
             "reference_path[0]",
