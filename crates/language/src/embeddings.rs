@@ -130,14 +130,12 @@ impl TextEmbeddings {
             return Err(err(format!("dim: {dim} out of range 1..=65536")));
         }
         let body = &bytes[24..];
-        let expected = phrase_bytes
-            .checked_add(
-                count
-                    .checked_mul(dim)
-                    .and_then(|n| n.checked_mul(4))
-                    .unwrap_or(usize::MAX),
-            )
-            .unwrap_or(usize::MAX);
+        let expected = phrase_bytes.saturating_add(
+            count
+                .checked_mul(dim)
+                .and_then(|n| n.checked_mul(4))
+                .unwrap_or(usize::MAX),
+        );
         if body.len() != expected {
             return Err(err(format!(
                 "size: {} bytes after the header, expected {expected} (phrase_bytes {phrase_bytes} + {count} x {dim} f32)",
@@ -283,15 +281,13 @@ impl TextEmbeddings {
             .filter(|w| !w.is_empty())
             .map(str::to_string)
             .collect();
-        if let Some(last) = words.last_mut() {
-            if self.get(last).is_none() {
-                if let Some(s) = crate::lexicon::singular_candidates(last)
-                    .into_iter()
-                    .find(|s| self.get(s).is_some())
-                {
-                    *last = s;
-                }
-            }
+        if let Some(last) = words.last_mut()
+            && self.get(last).is_none()
+            && let Some(s) = crate::lexicon::singular_candidates(last)
+                .into_iter()
+                .find(|s| self.get(s).is_some())
+        {
+            *last = s;
         }
         // Longest suffix in the table is the head.
         for start in 0..words.len() {

@@ -240,10 +240,11 @@ pub fn singular_candidates(word: &str) -> Vec<String> {
     if let Some(s) = word.strip_suffix("es") {
         out.push(s.to_string());
     }
-    if let Some(s) = word.strip_suffix('s') {
-        if !s.ends_with('s') && !s.is_empty() {
-            out.push(s.to_string());
-        }
+    if let Some(s) = word.strip_suffix('s')
+        && !s.ends_with('s')
+        && !s.is_empty()
+    {
+        out.push(s.to_string());
     }
     out
 }

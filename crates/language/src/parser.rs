@@ -594,12 +594,10 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
                 || matches!(w.as_str(), "straight" | "forward" | "ahead")
         });
         let mut current: Vec<String> = Vec::new();
-        if !has_head {
-            if let Some(prev) = out.last_mut() {
-                prev.words.push("and".into());
-                prev.words.extend(seg.iter().cloned());
-                continue;
-            }
+        if !has_head && let Some(prev) = out.last_mut() {
+            prev.words.push("and".into());
+            prev.words.extend(seg.iter().cloned());
+            continue;
         }
         let mut in_sub = false;
         let mut sub_verb_seen = false;
@@ -913,11 +911,12 @@ fn analyse(
             let mut other = None;
             let mut end = end;
             let p = prep.unwrap_or(Prep::Direct);
-            if p == Prep::Between && w.get(end) == Some(&"and") {
-                if let Some((np2, e2)) = parse_np(&w, end + 1, lex, cfg, warnings) {
-                    other = Some(np2);
-                    end = e2;
-                }
+            if p == Prep::Between
+                && w.get(end) == Some(&"and")
+                && let Some((np2, e2)) = parse_np(&w, end + 1, lex, cfg, warnings)
+            {
+                other = Some(np2);
+                end = e2;
             }
             if let Some(Some(s)) = np_side(&w, i, end) {
                 side = side.or(Some(s));
@@ -1111,14 +1110,14 @@ fn parse_np(
         if !word.chars().all(char::is_alphabetic) {
             break;
         }
-        if cfg.correct_typos {
-            if let Some(fixed) = lex.correct_typo(word) {
-                let kind = lex.noun(fixed).unwrap_or(NounKind::Landmark);
-                warnings.push(format!("typo \"{word}\" read as \"{fixed}\""));
-                items.push((Item::Noun(fixed.to_string(), kind), j, j + 1));
-                j += 1;
-                continue;
-            }
+        if cfg.correct_typos
+            && let Some(fixed) = lex.correct_typo(word)
+        {
+            let kind = lex.noun(fixed).unwrap_or(NounKind::Landmark);
+            warnings.push(format!("typo \"{word}\" read as \"{fixed}\""));
+            items.push((Item::Noun(fixed.to_string(), kind), j, j + 1));
+            j += 1;
+            continue;
         }
         items.push((Item::Unknown(word.to_string()), j, j + 1));
         j += 1;
@@ -1129,14 +1128,14 @@ fn parse_np(
         .iter()
         .rposition(|(it, _, _)| matches!(it, Item::Noun(..)));
     // "the table top": a location after a real noun, with no "of" complement, defers to it
-    if let Some(h) = head_pos {
-        if matches!(items[h].0, Item::Noun(_, NounKind::Location)) && w.get(end) != Some(&"of") {
-            if let Some(e) = items[..h].iter().rposition(|(it, _, _)| {
-                matches!(it, Item::Noun(_, NounKind::Landmark | NounKind::Region))
-            }) {
-                head_pos = Some(e);
-            }
-        }
+    if let Some(h) = head_pos
+        && matches!(items[h].0, Item::Noun(_, NounKind::Location))
+        && w.get(end) != Some(&"of")
+        && let Some(e) = items[..h].iter().rposition(|(it, _, _)| {
+            matches!(it, Item::Noun(_, NounKind::Landmark | NounKind::Region))
+        })
+    {
+        head_pos = Some(e);
     }
     let (category, kind, head_end) = match head_pos {
         Some(h) => match &items[h].0 {
@@ -1180,10 +1179,10 @@ fn parse_np(
             if *e > head_end {
                 break;
             }
-            if let Item::Attr(x) = it {
-                if !a.contains(x) {
-                    a.push(x.clone());
-                }
+            if let Item::Attr(x) = it
+                && !a.contains(x)
+            {
+                a.push(x.clone());
             }
         }
         a

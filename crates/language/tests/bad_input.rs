@@ -22,7 +22,7 @@ fn too_long_is_an_error_naming_the_limit() {
         ..Default::default()
     };
     let out = parse_with(&big, &cfg).unwrap();
-    assert!(out.graph.landmarks.len() >= 1);
+    assert!(!out.graph.landmarks.is_empty());
     out.graph.validate().unwrap();
 }
 

@@ -76,10 +76,10 @@ fn hand_written_instructions_give_the_expected_graphs() {
                 c.relations
             ));
         }
-        if let Some(w) = &c.warnings {
-            if &out.warnings != w {
-                diff.push(format!("  warnings:  got {:?}, want {w:?}", out.warnings));
-            }
+        if let Some(w) = &c.warnings
+            && &out.warnings != w
+        {
+            diff.push(format!("  warnings:  got {:?}, want {w:?}", out.warnings));
         }
         // waypoints are w0..wn, one more than the transitions
         assert_eq!(g.waypoints.len(), g.transitions.len() + 1, "{}", c.text);
