@@ -1,0 +1,479 @@
+#!/usr/bin/env bash
+# The studies of issue 7: every figure committed in results/ (except solver.md and dataset.md) is
+# written by one function of this script, from `nlslam eval` / `nlslam sweep` runs.
+#
+# Usage (from anywhere):
+#   tools/studies.sh [table2|table3|alpha|noise|failure_modes|index|all]...
+# Environment (defaults in brackets):
+#   NLSLAM     the nlslam binary                        [<repo>/target/release/nlslam]
+#   DATA_ROOT  where instructions/ and worlds/ are read [<repo>]
+#   RESULTS    where the markdown and plots go          [<repo>/results]
+#   RUNS       run directories (not committed)          [<repo>/target/studies]
+#   SEED [0], THREADS [2]
+#   N_TABLE2 [1000], N_TABLE3 [400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
+#              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
+#   BIN_COMMIT the commit the binary was built from     [git HEAD of <repo>]
+# Needs bash, jq and python3 (standard library only).
+#
+# Runs are resumable (`nlslam eval` skips finished episodes of an existing --out with the same
+# config); remove $RUNS to start afresh.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+NLSLAM=${NLSLAM:-$ROOT/target/release/nlslam}
+DATA_ROOT=${DATA_ROOT:-$ROOT}
+RESULTS=${RESULTS:-$ROOT/results}
+RUNS=${RUNS:-$ROOT/target/studies}
+SEED=${SEED:-0}
+THREADS=${THREADS:-2}
+N_TABLE2=${N_TABLE2:-1000}
+N_TABLE3=${N_TABLE3:-400}
+N_ALPHA=${N_ALPHA:-250}
+N_NOISE=${N_NOISE:-200}
+N_FAIL=${N_FAIL:-150}
+BIN_COMMIT=${BIN_COMMIT:-$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
+EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
+WORLDS=$DATA_ROOT/worlds
+LOG=$RUNS/log
+mkdir -p "$RUNS" "$LOG" "$RESULTS"
+
+say() { echo "[studies $(date -u +%H:%M:%S)] $*" >&2; }
+
+# The provenance block every results file starts with: $1 = the study name, $2 = its sizes.
+provenance() {
+    cat <<EOF
+Made by \`$2 tools/studies.sh $1\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
+(\`cargo build --release --bin nlslam\`) from commit \`$BIN_COMMIT\`, on $(date -u '+%Y-%m-%d %H:%M UTC'),
+on the shared 2-core machine. Episodes: \`instructions/oc2d.jsonl\` of that commit.
+EOF
+}
+
+# eval METHOD FILE OUT [--set k=v ...]: one `nlslam eval` run (resumable), progress to the log.
+run_eval() {
+    local method=$1 file=$2 out=$3
+    shift 3
+    say "eval $method $(wc -l <"$file") episodes -> $out $*"
+    "$NLSLAM" eval --episodes "$file" --worlds "$WORLDS" --method "$method" --seed "$SEED" \
+        --threads "$THREADS" --out "$out" "$@" >"$LOG/$(basename "$out").out" 2>"$LOG/$(basename "$out").err"
+}
+
+# screen METHOD IN OUT_FILE [--set ...]: copy IN to OUT_FILE without the episodes in which METHOD
+# calls `stop` before its first move. Such a one-point path makes `nlslam eval` panic at
+# crates/eval/src/metrics.rs (`path[1..len-1]` with len 1) at bf55bc0; a one-step run
+# (`max_steps=1`) finds them cheaply. Writes the excluded ids to OUT_FILE.excluded (one a line).
+screen() {
+    local method=$1 in=$2 outf=$3
+    shift 3
+    local work=$RUNS/screen/$(basename "$outf" .jsonl)
+    rm -rf "$work" && mkdir -p "$work"
+    cp "$in" "$outf"
+    : >"$outf.excluded"
+    local round=0
+    while ! "$NLSLAM" eval --episodes "$outf" --worlds "$WORLDS" --method "$method" --seed "$SEED" \
+        --threads "$THREADS" --out "$work/r$round" --set max_steps=1 "$@" >/dev/null 2>"$work/r$round.err"; do
+        grep -q "panicked" "$work/r$round.err" || { cat "$work/r$round.err" >&2; return 1; }
+        # The episodes not finished when the run died: test each alone.
+        local missing
+        missing=$(python3 - "$outf" "$work/r$round/episodes.jsonl" <<'EOF'
+import json, sys
+done = set()
+try:
+    for line in open(sys.argv[2]):
+        try:
+            done.add(json.loads(line)["id"])
+        except Exception:
+            pass
+except FileNotFoundError:
+    pass
+for line in open(sys.argv[1]):
+    e = json.loads(line)
+    if e["id"] not in done:
+        print(e["id"])
+EOF
+        )
+        local found=0 id
+        for id in $missing; do
+            jq -c --arg id "$id" 'select(.id == $id)' "$outf" >"$work/one.jsonl"
+            rm -rf "$work/one"
+            if ! "$NLSLAM" eval --episodes "$work/one.jsonl" --worlds "$WORLDS" --method "$method" \
+                --seed "$SEED" --threads 1 --out "$work/one" --set max_steps=1 "$@" >/dev/null 2>&1; then
+                echo "$id" >>"$outf.excluded"
+                found=1
+            fi
+        done
+        [ "$found" = 1 ] || { say "screen: a crash with no culprit"; return 1; }
+        jq -c --rawfile ex "$outf.excluded" 'select(.id as $i | ($ex | split("\n") | index($i)) | not)' \
+            "$in" >"$outf.tmp" && mv "$outf.tmp" "$outf"
+        round=$((round + 1))
+    done
+    say "screen $method: $(wc -l <"$outf.excluded") excluded of $(wc -l <"$in")"
+}
+
+# table LABEL::DIR ...: a markdown table of SR/SPL/OSR/nDTW (the runner's 95 % bootstrap
+# intervals) and the OSR−SR gap (paired percentile bootstrap over episodes, 1000 replicates,
+# Python random seeded 0), one row per run.
+table() {
+    python3 - "$@" <<'EOF'
+import json, random, sys
+rows = [a.split("::", 1) for a in sys.argv[1:]]
+print("| run | episodes | SR | SPL | OSR | nDTW | OSR − SR gap |")
+print("|---|---:|---|---|---|---|---|")
+for label, d in rows:
+    m = json.load(open(f"{d}/metrics.json"))
+    eps = [json.loads(l) for l in open(f"{d}/episodes.jsonl")]
+    gaps = [float(e["oracle_success"]) - float(e["success"]) for e in eps]
+    rng = random.Random(0)
+    n = len(gaps)
+    reps = sorted(sum(rng.choice(gaps) for _ in range(n)) / n for _ in range(1000))
+    gap = sum(gaps) / n
+    def f(k):
+        lo, hi = m["ci95"][k]
+        return f"{m[k]:.3f} [{lo:.3f}, {hi:.3f}]"
+    print(f"| {label} | {m['episodes']} | {f('SR')} | {f('SPL')} | {f('OSR')} | {f('nDTW')} "
+          f"| {gap:.3f} [{reps[24]:.3f}, {reps[974]:.3f}] |")
+EOF
+}
+
+# paired A_DIR B_DIR: SR and SPL differences A − B on the episodes both ran (paired bootstrap).
+paired() {
+    python3 - "$1" "$2" <<'EOF'
+import json, random, sys
+def load(d):
+    return {e["id"]: e for e in map(json.loads, open(f"{d}/episodes.jsonl"))}
+a, b = load(sys.argv[1]), load(sys.argv[2])
+ids = sorted(set(a) & set(b))
+out = []
+for key in ("success", "spl", "ndtw"):
+    diff = [float(a[i][key]) - float(b[i][key]) for i in ids]
+    rng = random.Random(0)
+    n = len(diff)
+    reps = sorted(sum(rng.choice(diff) for _ in range(n)) / n for _ in range(1000))
+    name = {"success": "SR", "spl": "SPL", "ndtw": "nDTW"}[key]
+    out.append(f"{name} {sum(diff)/n:+.3f} [{reps[24]:+.3f}, {reps[974]:+.3f}]")
+print(f"{len(ids)} episodes: " + ", ".join(out))
+EOF
+}
+
+# write FILE: stdin to FILE through a temp file in the same folder (never half-written).
+write() {
+    local tmp
+    tmp=$(mktemp "$1.XXXXXX")
+    cat >"$tmp"
+    mv "$tmp" "$1"
+    say "wrote $1"
+}
+
+# reading FILE: the hand-written "## Reading" section of an existing FILE (kept across reruns:
+# the numbers above it are regenerated, the interpretation is the author's), or a stub.
+reading() {
+    echo
+    if [ -f "$1" ] && grep -q '^## Reading' "$1"; then
+        sed -n '/^## Reading/,$p' "$1"
+    else
+        printf '## Reading\n\n(to be written from the numbers above)\n'
+    fi
+}
+
+first() { head -n "$1" "$EPISODES" >"$2"; }
+
+# ---------------------------------------------------------------------------------------------
+study_table2() {
+    local d=$RUNS/table2
+    mkdir -p "$d"
+    first "$N_TABLE2" "$d/all.jsonl"
+    screen objectnav "$d/all.jsonl" "$d/episodes.jsonl"
+    local m
+    for m in nlslam objectnav planner oracle; do
+        run_eval "$m" "$d/episodes.jsonl" "$d/$m"
+    done
+    mkdir -p "$RESULTS/table2"
+    "$NLSLAM" report "$d/nlslam" "$d/objectnav" "$d/planner" "$d/oracle" --out "$RESULTS/table2" \
+        >"$LOG/table2_report.out" 2>&1
+    local k
+    k=$(wc -l <"$d/episodes.jsonl.excluded")
+    {
+        echo "# Table II analog: methods on oc2d"
+        echo
+        provenance table2 "N_TABLE2=$N_TABLE2"
+        echo
+        echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds), minus $k in"
+        echo "which \`objectnav\` calls \`stop\` before moving (listed below): \`nlslam eval\` at this commit"
+        echo "panics on a one-point path (\`crates/eval/src/metrics.rs\`, \`path[1..len-1]\`), so every"
+        echo "method runs on the same $(wc -l <"$d/episodes.jsonl") episodes. Default config of each method; 95 % intervals."
+        echo
+        echo "## Ours"
+        echo
+        table nlslam::"$d/nlslam" objectnav::"$d/objectnav" planner::"$d/planner" oracle::"$d/oracle"
+        echo
+        echo "Paired differences on the same episodes (bootstrap over episodes, 95 %):"
+        echo
+        local b
+        for b in objectnav planner; do
+            echo "- nlslam − $b: $(paired "$d/nlslam" "$d/$b")"
+        done
+        echo "- planner − objectnav: $(paired "$d/planner" "$d/objectnav")"
+        echo
+        echo "## The paper (Table II, 2 scenes of real-world-like episodes)"
+        echo
+        echo "| method | SR | SPL | OSR | nDTW | OSR − SR gap |"
+        echo "|---|---|---|---|---|---|"
+        echo "| VLFM (→ objectnav) | 0.33 | 0.24 | 0.75 | 0.33 | 0.42 |"
+        echo "| InstructNav (→ planner) | 0.24 | 0.07 | 0.67 | 0.33 | 0.43 |"
+        echo "| NL-SLAM | 0.58 | 0.40 | 0.78 | 0.48 | 0.20 |"
+        echo
+        echo "Failure reasons (\`failure\` field of episodes.jsonl):"
+        echo
+        echo "| method | success | step_limit | stopped_far | passed_goal | other |"
+        echo "|---|---:|---:|---:|---:|---:|"
+        for m in nlslam objectnav planner oracle; do
+            jq -r '.failure // "success"' "$d/$m/episodes.jsonl" | sort | uniq -c |
+                awk -v m="$m" '{c[$2]=$1} END {o=0; for (k in c) if (k!="success"&&k!="step_limit"&&k!="stopped_far"&&k!="passed_goal") o+=c[k];
+                printf "| %s | %d | %d | %d | %d | %d |\n", m, c["success"], c["step_limit"], c["stopped_far"], c["passed_goal"], o}'
+        done
+        echo
+        if [ "$k" -gt 0 ]; then
+            echo "Excluded (objectnav stops at step 0): $(tr '\n' ' ' <"$d/episodes.jsonl.excluded")."
+            echo "Counting them as objectnav failures would scale its SR and SPL by"
+            echo "$(wc -l <"$d/episodes.jsonl")/$N_TABLE2."
+            echo
+        fi
+        echo "Plot: [table2/metrics.svg](table2/metrics.svg); the runner's own table: [table2/README.md](table2/README.md)."
+        reading "$RESULTS/table2.md"
+    } | write "$RESULTS/table2.md"
+}
+
+study_table3() {
+    local d=$RUNS/table3
+    mkdir -p "$d"
+    first "$N_TABLE3" "$d/all.jsonl"
+    screen nlslam "$d/all.jsonl" "$d/episodes.jsonl"
+    say "sweep table3"
+    "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
+        --grid detector=oracle,noisy --grid navigator=oracle,planner --seeds 1 --seed "$SEED" \
+        --threads "$THREADS" --out "$d/sweep" >"$LOG/table3.out" 2>"$LOG/table3.err"
+    mkdir -p "$RESULTS/table3"
+    cp "$d/sweep/"*.svg "$d/sweep/"*.csv "$RESULTS/table3/"
+    local c="$d/sweep/cells"
+    {
+        echo "# Table III analog: detector × navigator ablation of nlslam"
+        echo
+        provenance table3 "N_TABLE3=$N_TABLE3"
+        echo
+        echo "First $N_TABLE3 episodes of \`oc2d.jsonl\` ($(wc -l <"$d/episodes.jsonl.excluded") excluded: nlslam stops at step 0)."
+        echo "\`detector\`: \`noisy\` (the default sensor model) or \`oracle\` (every visible object, exact range,"
+        echo "bearing and label); \`navigator\`: \`planner\` (geodesic planner from the *estimated* pose, the"
+        echo "default, our PointNav analog) or \`oracle\` (true pose, exact shortest path, keyframes anchored at the"
+        echo "true pose). Other keys default. 95 % intervals."
+        echo
+        echo "## Ours"
+        echo
+        table "oracle detector, oracle navigator::$c/detector=oracle__navigator=oracle__seed=$SEED" \
+            "noisy detector, oracle navigator::$c/detector=noisy__navigator=oracle__seed=$SEED" \
+            "oracle detector, planner navigator::$c/detector=oracle__navigator=planner__seed=$SEED" \
+            "noisy detector, planner navigator (default)::$c/detector=noisy__navigator=planner__seed=$SEED"
+        echo
+        echo "Paired differences (same episodes):"
+        echo
+        echo "- oracle navigator − planner (noisy detector): $(paired "$c/detector=noisy__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
+        echo "- oracle detector − noisy (planner navigator): $(paired "$c/detector=oracle__navigator=planner__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
+        echo "- both oracles − default: $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
+        echo
+        echo "## The paper (Table III)"
+        echo
+        echo "| detector | navigator | SR | SPL | OSR | nDTW |"
+        echo "|---|---|---|---|---|---|"
+        echo "| Oracle | Oracle | 0.70 | 0.53 | 0.80 | 0.58 |"
+        echo "| RAM+GDino+SAM | Oracle | 0.67 | 0.48 | 0.80 | 0.53 |"
+        echo "| RAM+GDino+SAM | PointNav | 0.58 | 0.40 | 0.78 | 0.48 |"
+        echo
+        echo "Pooled plots: [detector](table3/sweep_detector.svg), [navigator](table3/sweep_navigator.svg); CSVs in [table3/](table3/)."
+        reading "$RESULTS/table3.md"
+    } | write "$RESULTS/table3.md"
+}
+
+study_alpha() {
+    local d=$RUNS/alpha
+    mkdir -p "$d"
+    first "$N_ALPHA" "$d/all.jsonl"
+    screen nlslam "$d/all.jsonl" "$d/episodes.jsonl"
+    say "sweep alpha"
+    "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
+        --grid alpha=0,0.25,0.5,1,2,4 --grid uncertainty=information,covariance --seeds 1 --seed "$SEED" \
+        --threads "$THREADS" --out "$d/sweep" >"$LOG/alpha.out" 2>"$LOG/alpha.err"
+    mkdir -p "$RESULTS/alpha"
+    cp "$d/sweep/"*.svg "$d/sweep/"*.csv "$RESULTS/alpha/"
+    local c="$d/sweep/cells" args=() a u
+    for u in information covariance; do
+        for a in 0 0.25 0.5 1 2 4; do
+            args+=("α = $a, u = $u::$c/alpha=${a}__uncertainty=${u}__seed=$SEED")
+        done
+    done
+    {
+        echo "# α and the uncertainty term u of the waypoint selection"
+        echo
+        provenance alpha "N_ALPHA=$N_ALPHA"
+        echo
+        echo "\`w* = argmin_j ‖w_j ⊖ x_i‖² + α·u(w_j)\` with u = tr(Σ_xy⁻¹) (\`information\`, the paper's tr Λ as"
+        echo "written) or tr(Σ_xy) (\`covariance\`), on the 2×2 position block of the waypoint marginal; α in m²"
+        echo "per unit of u. First $N_ALPHA episodes of \`oc2d.jsonl\` ($(wc -l <"$d/episodes.jsonl.excluded") excluded: nlslam"
+        echo "stops at step 0), same episodes and seed in every cell (differences are paired). Other keys default."
+        echo
+        table "${args[@]}"
+        echo
+        echo "Paired SR/SPL/nDTW differences against α = 0 (the distance-only rule; u does not matter there):"
+        echo
+        for u in information covariance; do
+            for a in 0.5 1 4; do
+                echo "- α = $a, $u − α = 0: $(paired "$c/alpha=${a}__uncertainty=${u}__seed=$SEED" "$c/alpha=0__uncertainty=${u}__seed=$SEED")"
+            done
+        done
+        echo "- α = 1: information − covariance: $(paired "$c/alpha=1__uncertainty=information__seed=$SEED" "$c/alpha=1__uncertainty=covariance__seed=$SEED")"
+        echo "- α = 4: information − covariance: $(paired "$c/alpha=4__uncertainty=information__seed=$SEED" "$c/alpha=4__uncertainty=covariance__seed=$SEED")"
+        echo
+        echo "Plots (pooled over the other key): [SR/SPL/nDTW against α](alpha/sweep_alpha.svg),"
+        echo "[against u](alpha/sweep_uncertainty.svg); per-cell CSV: [alpha/sweep.csv](alpha/sweep.csv)."
+        reading "$RESULTS/alpha.md"
+    } | write "$RESULTS/alpha.md"
+}
+
+# The defaults of the noise keys, read from a one-step run's recorded config.
+noise_defaults() {
+    local d=$RUNS/noise/defaults
+    rm -rf "$d"
+    head -n 1 "$EPISODES" >"$RUNS/noise/one.jsonl"
+    "$NLSLAM" eval --episodes "$RUNS/noise/one.jsonl" --worlds "$WORLDS" --method planner --seed "$SEED" \
+        --threads 1 --out "$d" --set max_steps=1 >/dev/null 2>&1
+    jq -c '.config.sim | {a1: .odometry.alpha1, a2: .odometry.alpha2, a3: .odometry.alpha3, a4: .odometry.alpha4,
+        r: .detector.range_sigma_m, rp: .detector.range_sigma_per_m, b: .detector.bearing_sigma_deg,
+        bp: .detector.bearing_sigma_deg_per_m}' "$d/run.json"
+}
+
+study_noise() {
+    local d=$RUNS/noise
+    mkdir -p "$d"
+    first "$N_NOISE" "$d/all.jsonl"
+    local def
+    def=$(noise_defaults)
+    # Noise σ scaled by s ∈ {0.5, 1, 2}: the odometry α1..α4 are variance coefficients (× s²), the
+    # detector's range/bearing σ terms are standard deviations (× s).
+    set_odo() { jq -r --argjson s "$1" '"--set odometry_alpha1=\(.a1*$s*$s) --set odometry_alpha2=\(.a2*$s*$s) --set odometry_alpha3=\(.a3*$s*$s) --set odometry_alpha4=\(.a4*$s*$s)"' <<<"$def"; }
+    set_det() { jq -r --argjson s "$1" '"--set sim.detector.range_sigma_m=\(.r*$s) --set sim.detector.range_sigma_per_m=\(.rp*$s) --set sim.detector.bearing_sigma_deg=\(.b*$s) --set sim.detector.bearing_sigma_deg_per_m=\(.bp*$s)"' <<<"$def"; }
+    local m s kind rows=() f
+    for m in nlslam objectnav planner; do
+        for kind in odometry detector; do
+            for s in 0.5 1 2; do
+                [ "$kind" = detector ] && [ "$s" = 1 ] && continue # the same run as odometry ×1
+                local sets
+                if [ "$kind" = odometry ]; then sets=$(set_odo "$s"); else sets=$(set_det "$s"); fi
+                [ "$s" = 1 ] && sets=""
+                f=$d/${m}_${kind}_${s}.jsonl
+                # shellcheck disable=SC2086
+                screen "$m" "$d/all.jsonl" "$f" $sets
+                # shellcheck disable=SC2086
+                run_eval "$m" "$f" "$d/${m}_${kind}_x$s" $sets
+            done
+        done
+    done
+    {
+        echo "# Degradation with odometry and detector noise"
+        echo
+        provenance noise "N_NOISE=$N_NOISE"
+        echo
+        echo "First $N_NOISE episodes of \`oc2d.jsonl\`; each method at its default config except the simulator's"
+        echo "noise, with the noise standard deviations scaled by s ∈ {0.5, 1, 2}:"
+        echo "- odometry: \`sim.odometry.alpha1..alpha4\` (Thrun's model; variance coefficients) × s²;"
+        echo "- detector: \`sim.detector.range_sigma_m\`, \`range_sigma_per_m\`, \`bearing_sigma_deg\`,"
+        echo "  \`bearing_sigma_deg_per_m\` × s (misses, false positives and misclassification unchanged)."
+        echo
+        echo "Defaults at this commit: \`$def\`. The agent's *assumed* noise (\`agent.odometry_noise\`,"
+        echo "\`agent.landmark_noise\`) is left at its default, as a deployed robot would not know its sensors degraded."
+        echo "Episodes in which a method stops at step 0 are dropped for that row (count in the table)."
+        echo
+        for kind in odometry detector; do
+            echo "## $kind noise"
+            echo
+            rows=()
+            for m in nlslam objectnav planner; do
+                for s in 0.5 1 2; do
+                    local dir=$d/${m}_odometry_x1
+                    [ "$s" != 1 ] && dir=$d/${m}_${kind}_x$s
+                    rows+=("$m, σ × $s::$dir")
+                done
+            done
+            table "${rows[@]}"
+            echo
+            for m in nlslam objectnav planner; do
+                echo "- $m, σ × 2 − σ × 0.5: $(paired "$d/${m}_${kind}_x2" "$d/${m}_${kind}_x0.5")"
+            done
+            echo
+        done
+        echo "Dropped (stop at step 0) per run: $(for f in "$d"/*.jsonl.excluded; do printf '%s %s; ' "$(basename "$f" .jsonl.excluded)" "$(wc -l <"$f")"; done)"
+        reading "$RESULTS/noise.md"
+    } | write "$RESULTS/noise.md"
+}
+
+study_failure_modes() {
+    local d=$RUNS/failure_modes fm=$RESULTS/failure_modes
+    mkdir -p "$d" "$fm"
+    # Slices by the goal object's tags (the sharper ones: most instructions name several landmarks,
+    # so nearly every episode carries multi_instance/lookalike somewhere).
+    local -A sel=(
+        [goal_multi_instance]='(.tags | index("goal_multi_instance")) and ((.tags | index("goal_lookalike")) | not)'
+        [goal_lookalike]='(.tags | index("goal_lookalike")) and ((.tags | index("goal_multi_instance")) | not)'
+        [goal_both]='(.tags | index("goal_multi_instance")) and (.tags | index("goal_lookalike"))'
+        [goal_neither]='((.tags | index("goal_multi_instance")) | not) and ((.tags | index("goal_lookalike")) | not)'
+    )
+    local s
+    for s in goal_multi_instance goal_lookalike goal_both goal_neither; do
+        jq -c -n "[inputs | select(${sel[$s]})] | .[:$N_FAIL][]" "$EPISODES" | write "$fm/$s.jsonl"
+        screen nlslam "$fm/$s.jsonl" "$d/$s.jsonl"
+        say "sweep failure_modes $s"
+        "$NLSLAM" sweep --episodes "$d/$s.jsonl" --worlds "$WORLDS" --method nlslam \
+            --grid association=pairwise,joint --seeds 1 --seed "$SEED" --threads "$THREADS" \
+            --out "$d/$s" >"$LOG/fm_$s.out" 2>"$LOG/fm_$s.err"
+    done
+    {
+        echo "# Failure modes: several instances of a category, look-alike misclassification"
+        echo
+        provenance failure_modes "N_FAIL=$N_FAIL"
+        echo
+        echo "Slices of \`oc2d.jsonl\` by the tags of the *goal* object (the generator's \`goal_multi_instance\`:"
+        echo "other objects of the goal's category in the world; \`goal_lookalike\`: objects the noisy detector"
+        echo "can confuse with it), first $N_FAIL episodes of each, in [failure_modes/](failure_modes/)"
+        echo "(\`jq -c 'select(...)' instructions/oc2d.jsonl | head -n $N_FAIL\`, the selects are in"
+        echo "\`tools/studies.sh\`). Nearly every episode is tagged \`multi_instance\`/\`lookalike\` for *some*"
+        echo "landmark (1217 and 1214 of 1400), so the goal tags are the sharper slice. nlslam, default"
+        echo "config, \`association\` = \`pairwise\` (the paper: best text match above the threshold) or"
+        echo "\`joint\` (ours: text + Mahalanobis gate on the spatial prior, one-to-one, Huber). 95 % intervals."
+        echo
+        local rows=()
+        for s in goal_multi_instance goal_lookalike goal_both goal_neither; do
+            rows+=("$s, pairwise::$d/$s/cells/association=pairwise__seed=$SEED" "$s, joint::$d/$s/cells/association=joint__seed=$SEED")
+        done
+        table "${rows[@]}"
+        echo
+        echo "Paired joint − pairwise on each slice:"
+        echo
+        for s in goal_multi_instance goal_lookalike goal_both goal_neither; do
+            echo "- $s: $(paired "$d/$s/cells/association=joint__seed=$SEED" "$d/$s/cells/association=pairwise__seed=$SEED")"
+        done
+        echo
+        echo "Excluded (nlslam stops at step 0): $(for s in goal_multi_instance goal_lookalike goal_both goal_neither; do printf '%s %s; ' "$s" "$(wc -l <"$d/$s.jsonl.excluded")"; done)"
+        reading "$RESULTS/failure_modes.md"
+    } | write "$RESULTS/failure_modes.md"
+}
+
+main() {
+    [ -x "$NLSLAM" ] || { echo "no nlslam binary at $NLSLAM (set NLSLAM=...)" >&2; exit 2; }
+    local s
+    [ $# -gt 0 ] || set -- all
+    for s in "$@"; do
+        case $s in
+        table2 | table3 | alpha | noise | failure_modes) "study_$s" ;;
+        all) for t in table2 table3 alpha failure_modes noise; do "study_$t"; done ;;
+        *) echo "unknown study $s (table2 table3 alpha noise failure_modes all)" >&2; exit 2 ;;
+        esac
+    done
+}
+
+main "$@"
