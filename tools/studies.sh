@@ -12,7 +12,7 @@
 #   SEED [0], THREADS [2]
 #   N_TABLE2 [1000], N_TABLE3 [400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
-#   BIN_COMMIT the commit the binary was built from     [git HEAD of <repo>]
+#   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
 # Needs bash, jq and python3 (standard library only).
 #
 # Runs are resumable (`nlslam eval` skips finished episodes of an existing --out with the same
@@ -31,7 +31,7 @@ N_TABLE3=${N_TABLE3:-400}
 N_ALPHA=${N_ALPHA:-250}
 N_NOISE=${N_NOISE:-200}
 N_FAIL=${N_FAIL:-150}
-BIN_COMMIT=${BIN_COMMIT:-$(git -C "$ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
+BIN_COMMIT=${BIN_COMMIT:-$(git -C "$DATA_ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
 EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
 WORLDS=$DATA_ROOT/worlds
 LOG=$RUNS/log
@@ -44,7 +44,7 @@ provenance() {
     cat <<EOF
 Made by \`$2 tools/studies.sh $1\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
 (\`cargo build --release --bin nlslam\`) from commit \`$BIN_COMMIT\`, on $(date -u '+%Y-%m-%d %H:%M UTC'),
-on the shared 2-core machine. Episodes: \`instructions/oc2d.jsonl\` of that commit.
+on the shared 2-core machine, in $(($(date +%s) - STUDY_T0)) s of runs. Episodes: \`instructions/oc2d.jsonl\` of that commit.
 EOF
 }
 
@@ -469,8 +469,8 @@ main() {
     [ $# -gt 0 ] || set -- all
     for s in "$@"; do
         case $s in
-        table2 | table3 | alpha | noise | failure_modes) "study_$s" ;;
-        all) for t in table2 table3 alpha failure_modes noise; do "study_$t"; done ;;
+        table2 | table3 | alpha | noise | failure_modes) STUDY_T0=$(date +%s) && "study_$s" ;;
+        all) for t in table2 table3 alpha failure_modes noise; do STUDY_T0=$(date +%s) && "study_$t"; done ;;
         *) echo "unknown study $s (table2 table3 alpha noise failure_modes all)" >&2; exit 2 ;;
         esac
     done
