@@ -213,7 +213,7 @@ study_table2() {
         done
         echo "- planner − objectnav: $(paired "$d/planner" "$d/objectnav")"
         echo
-        echo "## The paper (Table II, 2 scenes of real-world-like episodes)"
+        echo "## The paper (Table II: Habitat, HM3DSem scenes, GPT-4 instructions; no intervals given)"
         echo
         echo "| method | SR | SPL | OSR | nDTW | OSR − SR gap |"
         echo "|---|---|---|---|---|---|"
