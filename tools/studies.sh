@@ -159,6 +159,7 @@ write() {
     local tmp
     tmp=$(mktemp "$1.XXXXXX")
     cat >"$tmp"
+    chmod 644 "$tmp"
     mv "$tmp" "$1"
     say "wrote $1"
 }
