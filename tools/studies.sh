@@ -197,10 +197,15 @@ study_table2() {
         echo
         provenance table2 "N_TABLE2=$N_TABLE2"
         echo
-        echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds), minus $k in"
-        echo "which \`objectnav\` calls \`stop\` before moving (listed below): \`nlslam eval\` at this commit"
-        echo "panics on a one-point path (\`crates/eval/src/metrics.rs\`, \`path[1..len-1]\`), so every"
-        echo "method runs on the same $(wc -l <"$d/episodes.jsonl") episodes. Default config of each method; 95 % intervals."
+        if [ "$k" -gt 0 ]; then
+            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds), minus $k in"
+            echo "which \`objectnav\` calls \`stop\` before moving (listed below): \`nlslam eval\` at this commit"
+            echo "panics on a one-point path (\`crates/eval/src/metrics.rs\`, \`path[1..len-1]\`), so every"
+            echo "method runs on the same $(wc -l <"$d/episodes.jsonl") episodes. Default config of each method; 95 % intervals."
+        else
+            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds; none dropped by the"
+            echo "step-0 screen). Default config of each method; 95 % intervals."
+        fi
         echo
         echo "## Ours"
         echo
