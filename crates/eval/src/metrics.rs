@@ -248,7 +248,8 @@ pub fn episode_metrics(
     let d0 = geo(path[0])?;
     let ne = geo(path[path.len() - 1])?;
     let mut min_d = d0.min(ne);
-    for p in &path[1..path.len() - 1] {
+    // Interior points (none when the path is a single position: an immediate stop).
+    for p in path.iter().skip(1).take(path.len().saturating_sub(2)) {
         min_d = min_d.min(geo(*p)?);
     }
     let tl = path_length(path);
@@ -458,6 +459,40 @@ mod tests {
         )
         .unwrap();
         assert!(m.oracle_success && !m.success);
+    }
+
+    /// Regression: an agent that stops at once has a one-point path (no interior points).
+    #[test]
+    fn immediate_stop_single_point_path() {
+        let reference = line(0.0, 10.0, 0.25);
+        let m = episode_metrics(
+            Trajectory {
+                path: &[[0.0, 0.0]],
+                called_stop: true,
+                steps: 1,
+            },
+            &reference,
+            &corridor,
+            &MetricsConfig::default(),
+        )
+        .unwrap();
+        assert!(!m.success && !m.oracle_success);
+        assert_eq!((m.tl_m, m.ne_m, m.steps), (0.0, 10.0, 1));
+        let m = episode_metrics(
+            Trajectory {
+                path: &[[9.0, 0.0]],
+                called_stop: true,
+                steps: 1,
+            },
+            &reference,
+            &corridor,
+            &MetricsConfig::default(),
+        )
+        .unwrap();
+        assert!(
+            m.success && m.spl == 1.0,
+            "starting at the goal and stopping succeeds"
+        );
     }
 
     #[test]

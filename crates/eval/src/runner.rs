@@ -279,7 +279,21 @@ pub fn evaluate(
         todo.par_iter().try_for_each(|&i| {
             let ep = &episodes[i];
             let world = &world_of[ep.world.as_str()];
-            let out = run_episode(i, ep, world.as_ref(), method, config, req.seed)?;
+            // A panic in a method's code becomes this episode's error, not a torn-down pool.
+            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_episode(i, ep, world.as_ref(), method, config, req.seed)
+            }))
+            .unwrap_or_else(|p| {
+                let msg = p
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_else(|| "unknown panic".into());
+                Err(EvalError::Episode {
+                    episode: ep.id.clone(),
+                    message: format!("{} panicked: {msg}", method.name()),
+                })
+            })?;
             appender
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
