@@ -21,9 +21,9 @@ pub struct Args {
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
-    /// Only the first N episodes (0: all). The default keeps the run to a few minutes on two
-    /// cores; the generator interleaves worlds, so the first episodes cover every world.
-    #[arg(long, default_value_t = 250)]
+    /// Only the first N episodes (0, the default: all). The generator interleaves worlds, so
+    /// any prefix covers every world. All 1,400 episodes × 4 methods take about 2 min on 2 cores.
+    #[arg(long, default_value_t = 0)]
     pub limit: usize,
     /// Where the run directories go (resumable: a rerun skips finished episodes).
     #[arg(long, default_value = "target/nlslam-benchmark")]
