@@ -489,6 +489,22 @@ impl NlSlamAgent {
             let t = self.target.expect("drawn above").point;
             match self.navigator.step(pose, t, obs.collided) {
                 NavDecision::Act(a) => return (a, Some(j)),
+                NavDecision::Arrived
+                    if self.config.arrival_reaches_waypoint
+                        && (j + 1 < n
+                            || w.cov_xy[0][0] + w.cov_xy[1][1]
+                                <= self.config.stop_arrival_max_trace_m2) =>
+                {
+                    // The drawn target stands for the waypoint: reached. The stop waypoint
+                    // only once its posterior is tight (its landmark has been observed).
+                    if j + 1 >= n {
+                        return (Action::Stop, Some(j));
+                    }
+                    self.next = self.next.max(j + 1);
+                    self.target = None;
+                    self.chosen = None;
+                    return self.decide(obs);
+                }
                 NavDecision::Arrived | NavDecision::Unreachable if attempt == 0 => {
                     self.target = Some(self.draw_target(&w));
                 }

@@ -177,6 +177,20 @@ pub struct AgentConfig {
     /// A waypoint is reached when the *estimated* pose is within this distance (m) of its
     /// estimated position. Default 0.5 m (the paper).
     pub waypoint_reached_m: f64,
+    /// Also count the chosen *intermediate* waypoint as reached when the navigator arrives at the navigation
+    /// target drawn from its posterior (the draw *is* the agent's realisation of the
+    /// waypoint). Without this, a waypoint whose posterior stays broad (its landmark never
+    /// seen) is chased target after target until the step limit. The last (stop) waypoint
+    /// counts only when the trace of its position covariance is at most
+    /// `stop_arrival_max_trace_m2`. Default `false`: the strict reading of the paper (only the
+    /// 0.5 m test against the estimate). Measured on the first 100 oc2d episodes (seed 1):
+    /// with `true` and `stop_arrival_max_trace_m2=1e9` SR rose 0.26 → 0.34 (SPL 0.17 → 0.29,
+    /// nDTW 0.42 → 0.54), but it stops early in a hand-checked episode, so it is not the default.
+    pub arrival_reaches_waypoint: bool,
+    /// See `arrival_reaches_waypoint`: the largest trace of the stop waypoint's position
+    /// covariance (m²) at which arriving at its drawn target stops the episode. Default
+    /// 0.25 m² (σ ≈ 0.35 m per axis).
+    pub stop_arrival_max_trace_m2: f64,
     /// The agent stops by itself after this many steps (VLN-CE's limit). Default 500.
     pub max_steps: usize,
     /// Prior σ on the start pose `[x_m, y_m, θ_rad]` (the start pose is given). Default
@@ -220,6 +234,8 @@ impl Default for AgentConfig {
             association: AssociationMode::Pairwise,
             navigator: NavigatorKind::Planner,
             waypoint_reached_m: 0.5,
+            arrival_reaches_waypoint: false,
+            stop_arrival_max_trace_m2: 0.25,
             max_steps: 500,
             start_sigma: [0.01, 0.01, 0.01],
             start_waypoint_sigma: [0.05, 0.05, 0.05],
