@@ -237,6 +237,24 @@ study_table2() {
                 printf "| %s | %d | %d | %d | %d | %d |\n", m, c["success"], c["step_limit"], c["stopped_far"], c["passed_goal"], o}'
         done
         echo
+        echo "Of the \`step_limit\` failures, those whose true position stayed within a 0.3 m box over the last"
+        echo "200 steps (stuck: turning in place or pressing on an obstacle, rather than still searching):"
+        echo
+        python3 - "$d" <<'PY'
+import json, sys
+for m in ("nlslam", "objectnav", "planner"):
+    lim = stuck = 0
+    for line in open(f"{sys.argv[1]}/{m}/episodes.jsonl"):
+        e = json.loads(line)
+        if e["failure"] != "step_limit":
+            continue
+        lim += 1
+        p = e["path"][-200:]
+        xs, ys = [q[0] for q in p], [q[1] for q in p]
+        stuck += max(xs) - min(xs) < 0.3 and max(ys) - min(ys) < 0.3
+    print(f"- {m}: {stuck} of {lim}")
+PY
+        echo
         if [ "$k" -gt 0 ]; then
             echo "Excluded (objectnav stops at step 0): $(tr '\n' ' ' <"$d/episodes.jsonl.excluded")."
             echo "Counting them as objectnav failures would scale its SR and SPL by"
