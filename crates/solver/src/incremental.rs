@@ -1,25 +1,36 @@
-//! Incremental solving for the per-step loop: add variables and factors, re-solve warm-started.
+//! Incremental solving for the per-step loop: iSAM2 on a Bayes tree ([`crate::isam2`]).
 //!
 //! Each [`IncrementalSolver::update`] appends new values and factors, then:
 //! * if the new factors only attach new *leaf* variables (each new variable is reached by one new
 //!   factor from an existing variable, e.g. plain odometry), the new variables are set where
 //!   their factor's residual is zero. The optimum of the other variables is unchanged, so no solve
-//!   is needed (exact when the previous estimate was the optimum);
-//! * otherwise it runs warm-started Gauss-Newton steps (up to `max_iterations`, GTSAM-style
-//!   stopping). The structure (ordering, CSC pattern, symbolic Cholesky) is rebuilt only when
-//!   variables or variable pairs were added; otherwise the cached symbolic analysis is reused.
-//!   If a Gauss-Newton step would raise the error, it falls back to Levenberg-Marquardt.
+//!   is needed (exact when the previous estimate was the optimum); the factors are handed to the
+//!   Bayes tree with the next non-leaf update (or marginal query);
+//! * otherwise it runs one iSAM2 step: fluid relinearisation (every `relinearize_skip` updates,
+//!   variables whose `max |δ|` exceeds `relinearize_threshold` move their linearisation point),
+//!   then the cliques on the paths from the touched variables to the root are removed and
+//!   re-eliminated (re-ordered by AMD with the new factors' variables last when the update adds
+//!   variables or variable pairs), the untouched subtrees contributing their cached factors,
+//!   and wildfire back-substitution updates the estimate where it moved. The cost follows the
+//!   size of the removed top of the tree, not the size of the graph.
+//! * `max_iterations > 1` adds Gauss-Newton iterations: each relinearises every variable with
+//!   `max |δ| > iteration_relinearize_threshold` (default 0: all that moved) and re-solves,
+//!   GTSAM-style stopping; if one would raise the error, Levenberg-Marquardt runs instead.
 //!
 //! [`IncrementalSolver::marginal_covariances`] returns covariance blocks of the requested keys
-//! from the undamped system linearised at the current estimate.
+//! from the Bayes tree (the system linearised at the linearisation points θ, which differ from
+//! the estimate θ ⊕ δ by less than the relinearisation threshold; at the estimate after
+//! [`IncrementalSolver::relinearize_all`], and with `max_iterations > 1`, where the query first
+//! relinearises as an extra iteration does): a top-down pass over the cliques on each key's path
+//! to the root, with no sparse solve over the whole graph.
 
 use crate::error::SolverError;
 use crate::factor::{Factor, Measurement};
 use crate::geometry::Point2;
 use crate::graph::{FactorGraph, UnionFind};
+use crate::isam2::{BayesTree, Stats};
 use crate::key::Key;
 use crate::optimizer::{LevenbergMarquardt, LevenbergMarquardtParams, StoppingCriteria};
-use crate::system::LinearSystem;
 use crate::values::{Values, Variable};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -29,14 +40,32 @@ use std::collections::{BTreeMap, BTreeSet};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct IncrementalParams {
-    /// Gauss-Newton steps per update at most (default 1, as iSAM2); stopping as GTSAM's.
+    /// iSAM2 step plus Gauss-Newton iterations per update at most (default 1: the iSAM2 step
+    /// only, as GTSAM's `ISAM2::update`).
     pub max_iterations: usize,
-    /// Convergence test between steps (GTSAM defaults; its `max_iterations` is unused).
+    /// Convergence test between the extra iterations (GTSAM defaults; its `max_iterations` is
+    /// unused).
     pub stopping: StoppingCriteria,
     /// Place new leaf variables analytically and skip the solve (default true).
     pub leaf_shortcut: bool,
-    /// LM parameters for the fallback when a Gauss-Newton step raises the error.
+    /// LM parameters for the fallback (singular front, or an extra iteration raising the error)
+    /// and for [`IncrementalSolver::relinearize_all`].
     pub fallback: LevenbergMarquardtParams,
+    /// Fluid relinearisation threshold on `max |δ|` of a variable, tangent units (m, rad)
+    /// (default 0.1, GTSAM's `relinearizeThreshold`).
+    pub relinearize_threshold: f64,
+    /// Check for relinearisation every this many tree updates (default 10, GTSAM's
+    /// `relinearizeSkip`; 0 never).
+    pub relinearize_skip: usize,
+    /// Wildfire threshold: back-substitution stops below a clique whose separator moved by at
+    /// most this (`max |Δδ|`, tangent units; default 0.001, GTSAM's `wildfireThreshold`).
+    pub wildfire_threshold: f64,
+    /// Extra iterations (`max_iterations > 1`) relinearise variables with `max |δ|` above this
+    /// (tangent units; default 0: every variable that moved, a full Gauss-Newton step).
+    pub iteration_relinearize_threshold: f64,
+    /// Fill [`UpdateReport::error_before`] / `error_after` (an O(graph) evaluation each;
+    /// default false, they are then NaN unless `max_iterations > 1`).
+    pub report_errors: bool,
 }
 
 impl Default for IncrementalParams {
@@ -46,6 +75,11 @@ impl Default for IncrementalParams {
             stopping: StoppingCriteria::default(),
             leaf_shortcut: true,
             fallback: LevenbergMarquardtParams::default(),
+            relinearize_threshold: 0.1,
+            relinearize_skip: 10,
+            wildfire_threshold: 0.001,
+            iteration_relinearize_threshold: 0.0,
+            report_errors: false,
         }
     }
 }
@@ -53,18 +87,27 @@ impl Default for IncrementalParams {
 /// What one update did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct UpdateReport {
-    /// Error of the whole graph before the solve (new variables at their initial values).
+    /// Error of the whole graph before the solve (new variables at their initial values); NaN
+    /// when not computed (see [`IncrementalParams::report_errors`]), 0 for the leaf shortcut.
     pub error_before: f64,
-    /// Error after.
+    /// Error after (NaN when not computed, 0 for the leaf shortcut).
     pub error_after: f64,
-    /// Gauss-Newton steps taken (0 for the leaf shortcut).
+    /// Tree updates taken: the iSAM2 step plus extra Gauss-Newton iterations (0 for the leaf
+    /// shortcut).
     pub iterations: usize,
-    /// True when the ordering and symbolic analysis were rebuilt.
+    /// True when the removed part of the Bayes tree was re-ordered (the update brought new
+    /// variables or variable pairs, or the tree was rebuilt).
     pub rebuilt_structure: bool,
     /// True when new leaves were placed analytically without a solve.
     pub leaf_shortcut: bool,
     /// True when the LM fallback ran.
     pub fallback: bool,
+    /// Variables re-eliminated in the iSAM2 step.
+    pub reeliminated: usize,
+    /// Variables relinearised in the iSAM2 step.
+    pub relinearized: usize,
+    /// Cliques re-solved by back-substitution in the iSAM2 step.
+    pub solved_cliques: usize,
 }
 
 /// An incremental factor-graph solver (see the module docs).
@@ -77,10 +120,17 @@ pub struct IncrementalSolver {
     uf: UnionFind,
     anchored: Vec<bool>,
     pairs: BTreeSet<(Key, Key)>,
-    sys: Option<LinearSystem>,
-    structure_dirty: bool,
-    /// The system holds a factorisation of the undamped H at the current estimate.
-    factorized_current: bool,
+    tree: BayesTree,
+    /// False after a failure or [`IncrementalSolver::relinearize_all`]: the next tree update
+    /// rebuilds it from the estimate.
+    tree_valid: bool,
+    /// Factors `graph[..flushed]` are in the tree.
+    flushed: usize,
+    /// The unflushed factors bring new variables or pairs.
+    structure_new: bool,
+    tree_updates: usize,
+    /// Extra iterations ran: marginals relinearise first so they are at the estimate.
+    marginals_at_estimate: bool,
 }
 
 impl IncrementalSolver {
@@ -94,9 +144,12 @@ impl IncrementalSolver {
             uf: UnionFind::new(0),
             anchored: Vec::new(),
             pairs: BTreeSet::new(),
-            sys: None,
-            structure_dirty: true,
-            factorized_current: false,
+            tree: BayesTree::new(),
+            tree_valid: true,
+            flushed: 0,
+            structure_new: false,
+            tree_updates: 0,
+            marginals_at_estimate: false,
         }
     }
 
@@ -205,6 +258,12 @@ impl IncrementalSolver {
             (self.ids, self.uf, self.anchored) = saved;
             return Err(SolverError::Unanchored { key });
         }
+        for (k, v) in new_values.iter() {
+            if !v.is_finite() {
+                (self.ids, self.uf, self.anchored) = saved;
+                return Err(SolverError::NonFiniteValue(k));
+            }
+        }
         // commit
         let leaf = if self.params.leaf_shortcut {
             self.leaf_extension(new_factors, new_values)
@@ -219,15 +278,11 @@ impl IncrementalSolver {
             if k.len() == 2 {
                 let p = (k[0].min(k[1]), k[0].max(k[1]));
                 if self.pairs.insert(p) {
-                    self.structure_dirty = true;
+                    self.structure_new = true;
                 }
             }
             self.graph.add(*f)?;
         }
-        if !new_values.is_empty() {
-            self.structure_dirty = true;
-        }
-        self.factorized_current = false;
         let mut rep = UpdateReport::default();
         if let Some(new_ends) = leaf {
             for (f, k) in new_factors.iter().zip(new_ends) {
@@ -304,68 +359,176 @@ impl IncrementalSolver {
         }
     }
 
-    fn ensure_system(&mut self, rep: &mut UpdateReport) -> Result<(), SolverError> {
-        if !self.structure_dirty
-            && let Some(sys) = self.sys.as_mut()
-        {
-            let have = sys.num_factors();
-            if have < self.graph.len() && !sys.try_extend(&self.graph.factors()[have..]) {
-                self.structure_dirty = true;
+    /// Hands the unflushed factors (and their new variables) to the tree, or rebuilds it.
+    /// Returns (marked variables, constrained variables, reorder).
+    fn flush(&mut self) -> (Vec<u32>, Vec<u32>, bool) {
+        if !self.tree_valid {
+            let mut tree = BayesTree::new();
+            for f in self.graph.factors() {
+                for k in f.keys() {
+                    if !tree.index.contains_key(k)
+                        && let Some(v) = self.values.get(*k)
+                    {
+                        tree.add_variable(*k, *v);
+                    }
+                }
+            }
+            for f in self.graph.factors() {
+                tree.add_factor(*f);
+            }
+            self.tree = tree;
+            self.tree_valid = true;
+            self.flushed = self.graph.len();
+            self.structure_new = false;
+            return (self.tree.all_vars(), Vec::new(), true);
+        }
+        let mut marked = Vec::new();
+        let mut new_vars = false;
+        for fi in self.flushed..self.graph.len() {
+            let f = self.graph.factors()[fi];
+            for k in f.keys() {
+                if !self.tree.index.contains_key(k)
+                    && let Some(v) = self.values.get(*k)
+                {
+                    self.tree.add_variable(*k, *v);
+                    new_vars = true;
+                }
+            }
+            let [a, b] = self.tree.add_factor(f);
+            marked.push(a);
+            if b != u32::MAX {
+                marked.push(b);
             }
         }
-        if self.structure_dirty || self.sys.is_none() {
-            self.sys = Some(LinearSystem::new(self.graph.factors(), &self.values)?);
-            self.structure_dirty = false;
-            rep.rebuilt_structure = true;
+        marked.sort_unstable();
+        marked.dedup();
+        self.flushed = self.graph.len();
+        let reorder = new_vars || self.structure_new;
+        self.structure_new = false;
+        (marked.clone(), marked, reorder)
+    }
+
+    /// Writes `θ ⊕ δ` of the given tree variables into the estimate.
+    fn publish(&mut self, vars: &[u32]) {
+        for &v in vars {
+            let k = self.tree.keys[v as usize];
+            self.values.set(k, self.tree.estimate(v));
         }
+    }
+
+    /// One iSAM2 step on the unflushed factors (plus fluid relinearisation).
+    fn isam2_step(&mut self, rep: &mut UpdateReport) -> Result<(), SolverError> {
+        let (mut marked, constrained, reorder) = self.flush();
+        self.tree_updates += 1;
+        let skip = self.params.relinearize_skip;
+        if skip > 0
+            && self.tree_updates.is_multiple_of(skip)
+            && !reorder_is_full(&marked, &self.tree)
+        {
+            let (m, n) = self.tree.relinearize(self.params.relinearize_threshold);
+            rep.relinearized = n;
+            marked.extend(m);
+            marked.sort_unstable();
+            marked.dedup();
+        }
+        rep.rebuilt_structure = reorder;
+        let mut stats = Stats::default();
+        let res = self.tree.update(
+            &marked,
+            &constrained,
+            reorder,
+            self.params.wildfire_threshold,
+            &mut stats,
+        );
+        rep.reeliminated = stats.removed_vars;
+        rep.solved_cliques = stats.solved_cliques;
+        match res {
+            Ok(updated) => {
+                self.publish(&updated);
+                Ok(())
+            }
+            Err(e) => {
+                self.tree_valid = false;
+                Err(e)
+            }
+        }
+    }
+
+    fn lm_fallback(&mut self, rep: &mut UpdateReport) -> Result<(), SolverError> {
+        let r =
+            LevenbergMarquardt::new(self.params.fallback).optimize(&self.graph, &self.values)?;
+        self.values = r.values;
+        self.tree_valid = false;
+        rep.fallback = true;
+        rep.error_after = r.final_error;
         Ok(())
     }
 
     fn solve(&mut self, rep: &mut UpdateReport) -> Result<(), SolverError> {
-        self.ensure_system(rep)?;
-        let Some(sys) = self.sys.as_mut() else {
+        let extra = self.params.max_iterations > 1;
+        let errors = self.params.report_errors || extra;
+        rep.error_before = if errors { self.error()? } else { f64::NAN };
+        rep.error_after = f64::NAN;
+        if self.params.max_iterations == 0 {
+            // hand the factors to the tree without solving: nothing to do until the next update
             return Ok(());
-        };
-        let factors = self.graph.factors();
-        let mut state = sys.gather(&self.values);
-        let mut err = sys.error(factors, &state);
-        rep.error_before = err;
-        let mut fallback = false;
-        for _ in 0..self.params.max_iterations {
-            sys.linearize(factors, &state);
-            if sys.factorize(0.0, false, 0.0, 0.0).is_err() {
-                fallback = true;
+        }
+        match self.isam2_step(rep) {
+            Ok(()) => rep.iterations += 1,
+            Err(SolverError::Singular { .. }) => {
+                return self.lm_fallback(rep);
+            }
+            Err(e) => return Err(e),
+        }
+        if !errors {
+            return Ok(());
+        }
+        let mut err = self.error()?;
+        rep.error_after = err;
+        self.marginals_at_estimate = extra;
+        for _ in 1..self.params.max_iterations {
+            let (marked, _) = self
+                .tree
+                .relinearize(self.params.iteration_relinearize_threshold);
+            if marked.is_empty() {
                 break;
             }
-            let d = sys.solve();
-            let cand = sys.retract(&state, &d);
-            let e = sys.error(factors, &cand);
+            let mut stats = Stats::default();
+            match self.tree.update(
+                &marked,
+                &[],
+                false,
+                self.params.wildfire_threshold,
+                &mut stats,
+            ) {
+                Ok(updated) => self.publish(&updated),
+                Err(SolverError::Singular { .. }) => {
+                    self.tree_valid = false;
+                    return self.lm_fallback(rep);
+                }
+                Err(e) => {
+                    self.tree_valid = false;
+                    return Err(e);
+                }
+            }
             rep.iterations += 1;
+            let e = self.error()?;
             if !(e.is_finite() && e <= err) {
-                fallback = true;
-                break;
+                return self.lm_fallback(rep);
             }
             let conv = self.params.stopping.converged(err, e);
-            state = cand;
             err = e;
+            rep.error_after = err;
             if conv {
                 break;
             }
         }
-        sys.scatter(&state, &mut self.values);
-        if fallback {
-            let r = LevenbergMarquardt::new(self.params.fallback)
-                .optimize(&self.graph, &self.values)?;
-            self.values = r.values;
-            err = r.final_error;
-            rep.fallback = true;
-        }
-        rep.error_after = err;
         Ok(())
     }
 
     /// Runs Gauss-Newton / LM to convergence from the current estimate (e.g. at the end of an
-    /// episode, or after many leaf shortcuts).
+    /// episode, or after many leaf shortcuts); the Bayes tree is rebuilt at the result on the
+    /// next update or marginal query.
     pub fn relinearize_all(&mut self) -> Result<UpdateReport, SolverError> {
         let mut rep = UpdateReport::default();
         let r =
@@ -374,40 +537,51 @@ impl IncrementalSolver {
         rep.error_after = r.final_error;
         rep.iterations = r.iterations;
         self.values = r.values;
-        self.factorized_current = false;
+        self.tree_valid = false;
         Ok(rep)
     }
 
-    /// Marginal covariances of `keys` (in the order given) from the undamped system at the
-    /// current estimate; see [`crate::Marginals`] for the tangent coordinates.
+    /// Marginal covariances of `keys` (in the order given) from the Bayes tree (see the module
+    /// docs); see [`crate::Marginals`] for the tangent coordinates. Unflushed leaf factors are
+    /// handed to the tree first.
     pub fn marginal_covariances(&mut self, keys: &[Key]) -> Result<Vec<DMatrix<f64>>, SolverError> {
-        let mut rep = UpdateReport::default();
-        self.ensure_system(&mut rep)?;
-        let Some(sys) = self.sys.as_mut() else {
-            return Err(SolverError::UnknownKey(
-                keys.first().copied().unwrap_or(Key::pose(0)),
-            ));
-        };
-        if !self.factorized_current {
-            let state = sys.gather(&self.values);
-            sys.linearize(self.graph.factors(), &state);
-            sys.factorize(0.0, false, 0.0, 0.0)?;
-            self.factorized_current = true;
+        if !self.tree_valid || self.flushed < self.graph.len() {
+            let mut rep = UpdateReport::default();
+            self.isam2_step(&mut rep)?;
         }
-        let mut out = Vec::with_capacity(keys.len());
+        if self.marginals_at_estimate {
+            // after Gauss-Newton iterations the caller expects marginals at the estimate
+            let (marked, _) = self
+                .tree
+                .relinearize(self.params.iteration_relinearize_threshold);
+            let mut stats = Stats::default();
+            let res = self.tree.update(
+                &marked,
+                &[],
+                false,
+                self.params.wildfire_threshold,
+                &mut stats,
+            );
+            match res {
+                Ok(updated) => self.publish(&updated),
+                Err(e) => {
+                    self.tree_valid = false;
+                    return Err(e);
+                }
+            }
+            self.marginals_at_estimate = false;
+        }
         let mut vars = Vec::with_capacity(keys.len());
         for k in keys {
-            vars.push(*sys.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
+            vars.push(*self.tree.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
         }
-        let joint = sys.covariance(&vars)?;
-        let mut o = 0;
-        for &v in &vars {
-            let d = sys.dims[v];
-            out.push(joint.view((o, o), (d, d)).into_owned());
-            o += d;
-        }
-        Ok(out)
+        self.tree.marginals(&vars)
     }
+}
+
+/// True when `marked` is every variable of the tree (a rebuild: nothing to relinearise).
+fn reorder_is_full(marked: &[u32], tree: &BayesTree) -> bool {
+    marked.len() == tree.num_vars()
 }
 
 /// One update of a pose-by-pose replay of a dataset (see [`pose_by_pose`]).

@@ -46,6 +46,7 @@ pub mod geometry;
 pub mod graph;
 pub mod incremental;
 pub mod io;
+mod isam2;
 pub mod key;
 pub mod marginals;
 pub mod noise;
