@@ -11,14 +11,14 @@ use crate::association::{
     DetectionCandidate, Gaussian2, InferredCandidate, InstanceMemory, JointParams, Match,
     SlamLandmarks, associate_joint, associate_pairwise,
 };
-use crate::config::{AgentConfig, AssociationMode, NavigatorKind};
-use crate::estimator::{Estimator, EstimatorError, slam_key};
+use crate::config::{AgentConfig, AssociationMode, Estimation, NavigatorKind};
+use crate::estimator::{Estimator, EstimatorError, detection_in_world, slam_key};
 use crate::navigator::{NavDecision, NavGrid, Navigator};
 use crate::policy::{TargetSource, WaypointBelief, sample_target, select_waypoint};
 use crate::trace::{
     AssociationRecord, AssociationTarget, LandmarkEstimate, StepTrace, Trace, WaypointEstimate,
 };
-use nalgebra::{Matrix2, Matrix2x3, Vector2};
+use nalgebra::Matrix2;
 use nlslam_language::InferredGraph;
 use nlslam_language::embeddings::TextEmbeddings;
 use nlslam_seed::{Purpose, Rng, Stream};
@@ -212,20 +212,15 @@ impl NlSlamAgent {
     /// World-frame Gaussian of a detection from the current pose estimate: measurement noise
     /// and pose uncertainty propagated to first order.
     fn detection_world(&self, d: &Detection) -> Gaussian2 {
-        let x = self.estimator.current_pose();
-        let pcov = self.estimator.current_pose_cov();
-        let (sb, cb) = d.bearing_rad.sin_cos();
-        let z = Vector2::new(d.range_m * cb, d.range_m * sb);
-        let r = x.rotation();
-        let p = x.translation() + r * z;
-        // ∂p/∂δ (body tangent): [R, R·(−z_y, z_x)].
-        let rz = r * Vector2::new(-z.y, z.x);
-        let jx = Matrix2x3::new(r[(0, 0)], r[(0, 1)], rz.x, r[(1, 0)], r[(1, 1)], rz.y);
-        // ∂p/∂(bearing, range).
-        let jz = r * Matrix2::new(-d.range_m * sb, cb, d.range_m * cb, sb);
         let (s_b, s_r) = self.meas_sigmas(d.range_m);
-        let mz = Matrix2::new(s_b * s_b, 0.0, 0.0, s_r * s_r);
-        let cov = jx * pcov * jx.transpose() + jz * mz * jz.transpose();
+        let (p, cov) = detection_in_world(
+            &self.estimator.current_pose(),
+            &self.estimator.current_pose_cov(),
+            d.bearing_rad,
+            d.range_m,
+            s_b,
+            s_r,
+        );
         Gaussian2::from_parts(p, cov)
     }
 
@@ -339,44 +334,54 @@ impl NlSlamAgent {
         } else {
             RobustKernel::None
         };
+        let factored = self.config.estimation == Estimation::Factored;
         for (i, d) in dets.iter().enumerate() {
             let (s_b, s_r) = self.meas_sigmas(d.range_m);
-            let (key, target, kernel) = match matched[i] {
-                Some(m) => {
-                    self.stats.inferred_matches += 1;
-                    (
-                        Key::landmark(m.landmark as u64),
-                        AssociationTarget::Inferred {
+            // The inferred landmark it matches, if any.
+            if let Some(m) = matched[i] {
+                self.stats.inferred_matches += 1;
+                match self.estimator.add_inferred_observation(
+                    kf,
+                    m.landmark,
+                    d.bearing_rad,
+                    d.range_m,
+                    s_b,
+                    s_r,
+                    robust,
+                    world[i].mean,
+                ) {
+                    Ok(()) => records.push(AssociationRecord {
+                        detection: i,
+                        label: d.label.clone(),
+                        target: AssociationTarget::Inferred {
                             landmark: m.landmark,
                             similarity: m.similarity,
                             mahalanobis2: m.mahalanobis2,
                         },
-                        robust,
-                    )
+                    }),
+                    Err(e) => {
+                        self.stats.solver_failures += 1;
+                        self.last_error = Some(e.to_string());
+                    }
                 }
-                None => {
-                    let (s, is_new) =
-                        self.slam
-                            .associate(&d.label, &world[i], self.config.slam_gate_chi2);
-                    self.stats.slam_matches += 1;
-                    (
-                        slam_key(s),
-                        AssociationTarget::Slam {
-                            landmark: s,
-                            new: is_new,
-                        },
-                        RobustKernel::None,
-                    )
+                if !factored {
+                    // Joint MAP: the match replaces the SLAM landmark.
+                    continue;
                 }
-            };
+            }
+            // Ordinary landmark SLAM: every detection (factored) or the unmatched ones (joint).
+            let (s, is_new) = self
+                .slam
+                .associate(&d.label, &world[i], self.config.slam_gate_chi2);
+            self.stats.slam_matches += 1;
             if let Err(e) = self.estimator.add_observation(
                 kf,
-                key,
+                slam_key(s),
                 d.bearing_rad,
                 d.range_m,
                 s_b,
                 s_r,
-                kernel,
+                RobustKernel::None,
                 world[i].mean,
             ) {
                 self.stats.solver_failures += 1;
@@ -386,7 +391,10 @@ impl NlSlamAgent {
             records.push(AssociationRecord {
                 detection: i,
                 label: d.label.clone(),
-                target,
+                target: AssociationTarget::Slam {
+                    landmark: s,
+                    new: is_new,
+                },
             });
         }
         if let Err(e) = self.estimator.solve() {
@@ -447,6 +455,36 @@ impl NlSlamAgent {
             || tr < self.config.target.resample_trace_ratio * t.trace_at_draw
     }
 
+    /// Whether the robot at `xy` has reached a waypoint estimated at `w` (see
+    /// [`AgentConfig::reach_nearest_navigable`]).
+    fn is_reached(&self, w: [f64; 2], xy: [f64; 2]) -> bool {
+        let r = self.config.waypoint_reached_m;
+        if (w[0] - xy[0]).hypot(w[1] - xy[1]) <= r {
+            return true;
+        }
+        if !self.config.reach_nearest_navigable {
+            return false;
+        }
+        let grid = self.navigator.grid();
+        if grid.is_navigable_point(w) {
+            return false;
+        }
+        // Cheap reject before the ring search: the nearest navigable point is at most one cell
+        // diagonal outside the snap radius.
+        if (w[0] - xy[0]).hypot(w[1] - xy[1])
+            > r + self.config.navigation.snap_radius_m + 2.0 * grid.resolution_m()
+        {
+            return false;
+        }
+        match grid.nearest_navigable(w, self.config.navigation.snap_radius_m) {
+            Some(c) => {
+                let n = grid.center(c);
+                (n[0] - xy[0]).hypot(n[1] - xy[1]) <= r
+            }
+            None => false,
+        }
+    }
+
     fn decide(&mut self, obs: &Observation) -> (Action, Option<usize>) {
         let n = self.estimator.num_waypoints();
         if self.step >= self.config.max_steps || n <= 1 {
@@ -457,7 +495,7 @@ impl NlSlamAgent {
         // Reached the chosen waypoint?
         if let Some(j) = self.chosen {
             if let Some(w) = self.estimator.waypoint(j) {
-                if (w.x - xy[0]).hypot(w.y - xy[1]) <= self.config.waypoint_reached_m {
+                if self.is_reached([w.x, w.y], xy) {
                     if j + 1 >= n {
                         return (Action::Stop, Some(j));
                     }

@@ -31,6 +31,23 @@ pub enum AssociationMode {
     Joint,
 }
 
+/// How the language-inferred graph and the SLAM graph are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Estimation {
+    /// The paper's factorisation `p(X, L | Z) · p(W, L̂ | X, Z, R)` (its §III-C): poses `X` and
+    /// observed landmarks `L` come from ordinary landmark SLAM over *every* detection; the
+    /// waypoints `W` and inferred landmarks `L̂` are then solved conditioned on those poses, each
+    /// associated detection becoming a world-frame point observation of its inferred landmark.
+    /// The instruction's prior and a wrong association can move `W` and `L̂`, never the robot's
+    /// own pose estimate.
+    Factored,
+    /// One joint MAP over `X, L, W, L̂` in a single graph: associated detections observe the
+    /// inferred landmark directly from the pose, so the language prior (and a wrong match)
+    /// also pulls the robot's poses. Kept for comparison (results/failure_modes.md).
+    Joint,
+}
+
 /// Which pose the navigator plans from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -172,11 +189,28 @@ pub struct AgentConfig {
     pub similarity_threshold: f64,
     /// Association mode. Default `pairwise` (the paper).
     pub association: AssociationMode,
+    /// How the language-inferred graph is combined with SLAM. Default `factored` (the paper's
+    /// decomposition).
+    pub estimation: Estimation,
+    /// `factored` only: an inferred landmark's point observation carries the observing pose's
+    /// covariance (first order, at observation time) besides the range-bearing noise. With
+    /// `false` the poses are taken as exact (strict conditioning). Default `true`.
+    pub inferred_observation_pose_cov: bool,
+    /// `factored` only: Gauss-Newton iterations of the (small) language graph per solve, warm
+    /// started from its last estimate. Default 5.
+    pub language_solver_iterations: usize,
     /// Navigator. Default `planner`.
     pub navigator: NavigatorKind,
     /// A waypoint is reached when the *estimated* pose is within this distance (m) of its
     /// estimated position. Default 0.5 m (the paper).
     pub waypoint_reached_m: f64,
+    /// A waypoint whose estimated position lies off the navigable space (typically the stop
+    /// waypoint "at the table", whose relation puts it at the object's centre) is also reached
+    /// within `waypoint_reached_m` of the navigable point nearest to it (searched up to
+    /// `navigation.snap_radius_m`): the robot cannot stand inside furniture, and in our 2D
+    /// world objects are solid (in the paper's Habitat scenes the agent can get closer). With
+    /// `false`, only the literal 0.5 m test. Default `true`.
+    pub reach_nearest_navigable: bool,
     /// Also count the chosen *intermediate* waypoint as reached when the navigator arrives at the navigation
     /// target drawn from its posterior (the draw *is* the agent's realisation of the
     /// waypoint). Without this, a waypoint whose posterior stays broad (its landmark never
@@ -232,8 +266,12 @@ impl Default for AgentConfig {
             uncertainty: Uncertainty::Covariance,
             similarity_threshold: 0.8,
             association: AssociationMode::Pairwise,
+            estimation: Estimation::Factored,
+            inferred_observation_pose_cov: true,
+            language_solver_iterations: 5,
             navigator: NavigatorKind::Planner,
             waypoint_reached_m: 0.5,
+            reach_nearest_navigable: true,
             arrival_reaches_waypoint: false,
             stop_arrival_max_trace_m2: 0.25,
             max_steps: 500,
@@ -351,6 +389,13 @@ impl AgentConfig {
         if self.solver_iterations == 0 {
             return Err(ConfigRangeError {
                 key: "solver_iterations".into(),
+                value: "0".into(),
+                problem: "must be at least 1".into(),
+            });
+        }
+        if self.language_solver_iterations == 0 {
+            return Err(ConfigRangeError {
+                key: "language_solver_iterations".into(),
                 value: "0".into(),
                 problem: "must be at least 1".into(),
             });

@@ -5,11 +5,23 @@
 //! (`Key::waypoint`), inferred landmarks `l_j` (`Key::landmark`, index = position in the
 //! instruction's landmark list) and SLAM landmarks `s_i` (`Key::new('s', i)`).
 //!
-//! Factors: a prior on `x_0` at the given start pose; `w_0` tied to `x_0` (between, identity);
-//! one between factor per transition (factor table, action → SE(2) Gaussian); one
-//! waypoint-landmark factor per relation (factor table, relation → R² Gaussian; `between` adds
-//! the mirrored mean for `other`); odometry between consecutive keyframes; range-bearing factors
-//! for associated detections.
+//! Factors: a prior on `x_0` at the given start pose; `w_0` tied to `x_0`; one between factor
+//! per transition (factor table, action → SE(2) Gaussian); one waypoint-landmark factor per
+//! relation (factor table, relation → R² Gaussian; `between` adds the mirrored mean for
+//! `other`); odometry between consecutive keyframes; range-bearing factors for detections.
+//!
+//! **Two estimation modes** ([`Estimation`]):
+//! - `factored` (default, the paper's `p(X, L | Z) · p(W, L̂ | X, Z, R)`): the incremental
+//!   solver holds only the SLAM graph (start prior, odometry, range-bearing to SLAM landmarks
+//!   `s_i`, which every detection observes). A second, small *language graph* holds `w_j`,
+//!   `l_j`, transitions, relations, a prior tying `w_0` to the solved `x_0`, and one R² point
+//!   observation per detection associated to an inferred landmark: the detection's world
+//!   position from the *solved* keyframe pose, with the range-bearing noise (and, by default, the
+//!   pose covariance at observation time) propagated to first order. It is re-solved
+//!   (warm-started Gauss-Newton) after every SLAM solve, so loop closures that move the poses
+//!   move the observations with them.
+//! - `joint`: one graph with everything, associated detections observing `l_j` directly
+//!   (range-bearing from the pose): a single MAP in which the language prior also acts on poses.
 //!
 //! **Keyframes.** A pose variable is only created at a step whose detections are added. Between
 //! keyframes the odometry is composed (`T_kf_now`) with its covariance propagated in the body
@@ -17,14 +29,14 @@
 //! with only odometry is a leaf of the graph and changes no other estimate, so the graph is only
 //! re-solved when an observation arrives.
 
-use crate::config::{AgentConfig, OdometryNoise};
-use nalgebra::{DMatrix, Matrix2, Matrix3, Vector2, Vector3};
+use crate::config::{AgentConfig, Estimation, OdometryNoise};
+use nalgebra::{DMatrix, Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 use nlslam_language::factors::FactorTable;
 use nlslam_language::{InferredGraph, RelationKind};
 use nlslam_sim::Odometry;
 use nlslam_solver::{
-    Factor, FactorGraph, Gaussian, IncrementalParams, IncrementalSolver, Key, Point2, Pose2,
-    RobustKernel, SolverError, Values,
+    Factor, FactorGraph, GaussNewton, GaussNewtonParams, Gaussian, IncrementalParams,
+    IncrementalSolver, Key, Point2, Pose2, RobustKernel, SolverError, Values,
 };
 use std::collections::BTreeMap;
 
@@ -47,10 +59,75 @@ pub fn slam_key(i: usize) -> Key {
     Key::new('s', i as u64)
 }
 
+/// A detection associated to an inferred landmark, kept so that its world-frame point
+/// observation can be re-derived from the keyframe's latest estimate (`factored` mode).
+#[derive(Debug, Clone, Copy)]
+struct InferredObservation {
+    pose: Key,
+    landmark: Key,
+    bearing_rad: f64,
+    range_m: f64,
+    sigma_bearing_rad: f64,
+    sigma_range_m: f64,
+    robust: RobustKernel,
+    /// Body-tangent covariance of the observing pose when the detection was made (zero when
+    /// poses are taken as exact).
+    pose_cov: Matrix3<f64>,
+}
+
+/// The language graph of the `factored` mode: waypoints and inferred landmarks, solved
+/// conditioned on the SLAM poses.
+struct LanguageGraph {
+    /// Transitions and relations (fixed).
+    prior: Vec<Factor>,
+    /// Covariance of the tie of `w_0` to the solved start pose (start prior + tie).
+    start_tie: Gaussian,
+    observations: Vec<InferredObservation>,
+    /// Current estimate of every `w_j` and `l_j` (warm start of the next solve).
+    estimate: Values,
+    marginals: BTreeMap<Key, DMatrix<f64>>,
+    iterations: usize,
+}
+
+/// World-frame position of a range-bearing detection from `pose`, and its covariance: the
+/// measurement noise and the pose's body-tangent covariance `pose_cov` propagated to first
+/// order. Shared by the agent's association gate and the language graph's point observations.
+pub fn detection_in_world(
+    pose: &Pose2,
+    pose_cov: &Matrix3<f64>,
+    bearing_rad: f64,
+    range_m: f64,
+    sigma_bearing_rad: f64,
+    sigma_range_m: f64,
+) -> (Vector2<f64>, Matrix2<f64>) {
+    let (sb, cb) = bearing_rad.sin_cos();
+    let z = Vector2::new(range_m * cb, range_m * sb);
+    let r = pose.rotation();
+    let p = pose.translation() + r * z;
+    // ∂p/∂δ (body tangent): [R, R·(−z_y, z_x)].
+    let rz = r * Vector2::new(-z.y, z.x);
+    let jx = Matrix2x3::new(r[(0, 0)], r[(0, 1)], rz.x, r[(1, 0)], r[(1, 1)], rz.y);
+    // ∂p/∂(bearing, range).
+    let jz = r * Matrix2::new(-range_m * sb, cb, range_m * cb, sb);
+    let mz = Matrix2::new(
+        sigma_bearing_rad * sigma_bearing_rad,
+        0.0,
+        0.0,
+        sigma_range_m * sigma_range_m,
+    );
+    let cov = jx * pose_cov * jx.transpose() + jz * mz * jz.transpose();
+    (p, cov)
+}
+
 /// The factor graph (held by the solver's [`IncrementalSolver`]), the factors and values added
 /// since the last solve, and the cached marginals.
 pub struct Estimator {
+    /// The SLAM graph (`factored`) or the whole joint graph (`joint`).
     solver: IncrementalSolver,
+    /// `factored` mode only.
+    language: Option<LanguageGraph>,
+    inferred_pose_cov: bool,
+    language_params: GaussNewtonParams,
     /// Factors added since the last solve.
     pending: Vec<Factor>,
     /// New variables since the last solve (initial values).
@@ -114,21 +191,11 @@ impl Estimator {
         if lm_index.len() != spec.landmarks.len() {
             return Err(EstimatorError::Graph("duplicate landmark id".into()));
         }
+        // `graph`/`values`: the language-inferred part (w, l, transitions, relations); the
+        // start prior and the tie of w0 to x0 are added per mode below.
         let mut graph = FactorGraph::new();
         let mut values = Values::new();
         let x0 = pose_of(start);
-        graph.add(Factor::prior_pose2(
-            Key::pose(0),
-            x0,
-            gaussian(&config.start_sigma)?,
-        ))?;
-        values.insert_pose(Key::pose(0), x0)?;
-        graph.add(Factor::between_pose2(
-            Key::pose(0),
-            Key::waypoint(0),
-            Pose2::identity(),
-            gaussian(&config.start_waypoint_sigma)?,
-        ))?;
         values.insert_pose(Key::waypoint(0), x0)?;
         // Transitions: incoming transition of each waypoint (the first one listed wins).
         let mut incoming: Vec<Option<(usize, nlslam_language::ActionKind)>> = vec![None; n];
@@ -216,13 +283,58 @@ impl Estimator {
                 .filter(|(_, v)| **v)
                 .map(|(i, _)| Key::landmark(i as u64)),
         );
+        let start_prior = Factor::prior_pose2(Key::pose(0), x0, gaussian(&config.start_sigma)?);
+        let mut slam_values = Values::new();
+        slam_values.insert_pose(Key::pose(0), x0)?;
+        let (pending, pending_values, language) = match config.estimation {
+            Estimation::Joint => {
+                let mut all = vec![
+                    start_prior,
+                    Factor::between_pose2(
+                        Key::pose(0),
+                        Key::waypoint(0),
+                        Pose2::identity(),
+                        gaussian(&config.start_waypoint_sigma)?,
+                    ),
+                ];
+                all.extend_from_slice(graph.factors());
+                slam_values.extend(&values)?;
+                (all, slam_values, None)
+            }
+            Estimation::Factored => {
+                // w0 ~ x0 ⊕ tie, x0 ~ start prior: the two covariances add (both diagonal).
+                let tie: Vec<f64> = config
+                    .start_sigma
+                    .iter()
+                    .zip(&config.start_waypoint_sigma)
+                    .map(|(a, b)| a.hypot(*b))
+                    .collect();
+                let language = LanguageGraph {
+                    prior: graph.factors().to_vec(),
+                    start_tie: gaussian(&tie)?,
+                    observations: Vec::new(),
+                    estimate: values,
+                    marginals: BTreeMap::new(),
+                    iterations: 0,
+                };
+                (vec![start_prior], slam_values, Some(language))
+            }
+        };
         let mut e = Estimator {
             solver: IncrementalSolver::new(IncrementalParams {
                 max_iterations: config.solver_iterations,
                 ..Default::default()
             }),
-            pending: graph.factors().to_vec(),
-            pending_values: values,
+            language,
+            inferred_pose_cov: config.inferred_observation_pose_cov,
+            language_params: GaussNewtonParams {
+                stopping: nlslam_solver::StoppingCriteria {
+                    max_iterations: config.language_solver_iterations,
+                    ..Default::default()
+                },
+            },
+            pending,
+            pending_values,
             keyframes: 1,
             since_kf: Pose2::identity(),
             since_kf_cov: Matrix3::zeros(),
@@ -344,10 +456,72 @@ impl Estimator {
         Ok(())
     }
 
+    /// Adds a detection associated to inferred landmark `j` seen from keyframe `pose`. In
+    /// `joint` mode this is a range-bearing factor on `l_j` (see [`Estimator::add_observation`]);
+    /// in `factored` mode it is kept as a point observation of `l_j` for the language graph,
+    /// with `pose_cov` (body tangent, the observing pose's covariance now) if configured.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_inferred_observation(
+        &mut self,
+        pose: Key,
+        j: usize,
+        bearing_rad: f64,
+        range_m: f64,
+        sigma_bearing_rad: f64,
+        sigma_range_m: f64,
+        robust: RobustKernel,
+        init: [f64; 2],
+    ) -> Result<(), EstimatorError> {
+        let landmark = Key::landmark(j as u64);
+        if !self.has_landmark(j) {
+            return Err(EstimatorError::Graph(format!(
+                "inferred landmark {j} has no variable"
+            )));
+        }
+        let pose_cov = if self.inferred_pose_cov {
+            self.current_pose_cov()
+        } else {
+            Matrix3::zeros()
+        };
+        let Some(lang) = self.language.as_mut() else {
+            return self.add_observation(
+                pose,
+                landmark,
+                bearing_rad,
+                range_m,
+                sigma_bearing_rad,
+                sigma_range_m,
+                robust,
+                init,
+            );
+        };
+        // Same checks as the solver applies to a factor (finite measurement, positive σ).
+        Factor::range_bearing(
+            pose,
+            landmark,
+            bearing_rad,
+            range_m,
+            gaussian(&[sigma_bearing_rad, sigma_range_m])?,
+        )
+        .validate(lang.observations.len())?;
+        lang.observations.push(InferredObservation {
+            pose,
+            landmark,
+            bearing_rad,
+            range_m,
+            sigma_bearing_rad,
+            sigma_range_m,
+            robust,
+            pose_cov,
+        });
+        Ok(())
+    }
+
     /// Hands the pending factors and values to the incremental solver (warm-started
     /// Gauss-Newton, at most `solver_iterations` steps; new leaf variables are placed without a
-    /// solve), then refreshes the marginals of every waypoint, inferred landmark and the last
-    /// keyframe. On a solver error the pending factors are dropped (the solver adds nothing on
+    /// solve), then refreshes the marginals of the last keyframe and (`joint`) of every waypoint
+    /// and inferred landmark; in `factored` mode it then re-solves the language graph on the
+    /// new poses. On a solver error the pending factors are dropped (the solver adds nothing on
     /// error) and the keyframe counter is rolled back to the last solved keyframe.
     pub fn solve(&mut self) -> Result<(), EstimatorError> {
         let factors = std::mem::take(&mut self.pending);
@@ -366,10 +540,64 @@ impl Estimator {
                 return Err(e.into());
             }
         }
-        let mut keys = self.marginal_keys.clone();
+        let mut keys = if self.language.is_some() {
+            Vec::new()
+        } else {
+            self.marginal_keys.clone()
+        };
         keys.push(self.last_keyframe());
         let covs = self.solver.marginal_covariances(&keys)?;
         self.marginals = keys.into_iter().zip(covs).collect();
+        if self.language.is_some() {
+            self.solve_language()?;
+        }
+        Ok(())
+    }
+
+    /// `factored` mode: solves the language graph conditioned on the current SLAM poses.
+    fn solve_language(&mut self) -> Result<(), EstimatorError> {
+        let Some(lang) = self.language.as_ref() else {
+            return Ok(());
+        };
+        let x0 = self
+            .solver
+            .estimate()
+            .pose(Key::pose(0))
+            .unwrap_or_default();
+        let mut graph = FactorGraph::new();
+        graph.add(Factor::prior_pose2(
+            Key::waypoint(0),
+            x0,
+            lang.start_tie.clone(),
+        ))?;
+        for f in &lang.prior {
+            graph.add(f.clone())?;
+        }
+        for o in &lang.observations {
+            // A keyframe rolled back after a solver error has no estimate: skip its sightings.
+            let Some(pose) = self.solver.estimate().pose(o.pose) else {
+                continue;
+            };
+            let (p, cov) = detection_in_world(
+                &pose,
+                &o.pose_cov,
+                o.bearing_rad,
+                o.range_m,
+                o.sigma_bearing_rad,
+                o.sigma_range_m,
+            );
+            let noise = Gaussian::from_covariance(&DMatrix::from_fn(2, 2, |i, j| cov[(i, j)]))?;
+            graph.add(Factor::prior_point2(o.landmark, p, noise).with_robust(o.robust))?;
+        }
+        let (res, covs) = GaussNewton::new(self.language_params).optimize_with_marginals(
+            &graph,
+            &lang.estimate,
+            &self.marginal_keys,
+        )?;
+        let lang = self.language.as_mut().expect("checked above");
+        lang.iterations += res.iterations;
+        lang.estimate = res.values;
+        lang.marginals = self.marginal_keys.iter().copied().zip(covs).collect();
         Ok(())
     }
 
@@ -379,16 +607,28 @@ impl Estimator {
             .or_else(|| self.solver.estimate().pose(key))
     }
 
+    /// Marginal covariance of a waypoint or inferred landmark from the last solve.
+    fn language_marginal(&self, key: Key) -> Option<&DMatrix<f64>> {
+        match &self.language {
+            Some(l) => l.marginals.get(&key),
+            None => self.marginals.get(&key),
+        }
+    }
+
     /// The estimate of waypoint `j` (world frame).
     pub fn waypoint(&self, j: usize) -> Option<Pose2> {
-        self.pose_value(Key::waypoint(j as u64))
+        let key = Key::waypoint(j as u64);
+        match &self.language {
+            Some(l) => l.estimate.pose(key),
+            None => self.pose_value(key),
+        }
     }
 
     /// World-frame covariance (m²) of waypoint `j`'s position: the body-tangent marginal's
     /// translation block rotated by the waypoint's heading.
     pub fn waypoint_cov_xy(&self, j: usize) -> Option<Matrix2<f64>> {
         let w = self.waypoint(j)?;
-        let m = self.marginals.get(&Key::waypoint(j as u64))?;
+        let m = self.language_marginal(Key::waypoint(j as u64))?;
         let c = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
         let r = w.rotation();
         Some(r * c * r.transpose())
@@ -401,6 +641,11 @@ impl Estimator {
 
     /// The estimate of a point variable (inferred or SLAM landmark), world frame.
     pub fn point(&self, key: Key) -> Option<Vector2<f64>> {
+        if let Some(l) = &self.language {
+            if let Some(p) = l.estimate.point(key) {
+                return Some(p);
+            }
+        }
         self.pending_values
             .point(key)
             .or_else(|| self.solver.estimate().point(key))
@@ -408,13 +653,23 @@ impl Estimator {
 
     /// The marginal covariance (m², world frame) of an inferred landmark from the last solve.
     pub fn landmark_cov(&self, j: usize) -> Option<Matrix2<f64>> {
-        let m = self.marginals.get(&Key::landmark(j as u64))?;
+        let m = self.language_marginal(Key::landmark(j as u64))?;
         Some(Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]))
     }
 
     /// Number of waypoints.
     pub fn num_waypoints(&self) -> usize {
         self.waypoints
+    }
+
+    /// Gauss-Newton iterations of the language graph so far (`factored` mode; 0 in `joint`).
+    pub fn language_iterations(&self) -> usize {
+        self.language.as_ref().map_or(0, |l| l.iterations)
+    }
+
+    /// Detections kept as point observations of inferred landmarks (`factored` mode).
+    pub fn inferred_observations(&self) -> usize {
+        self.language.as_ref().map_or(0, |l| l.observations.len())
     }
 
     /// Number of keyframes, factors, solves and Gauss-Newton iterations so far.
@@ -427,7 +682,8 @@ impl Estimator {
         )
     }
 
-    /// The solved graph (for diagnostics).
+    /// The graph held by the incremental solver (the SLAM graph in `factored` mode, everything
+    /// in `joint`), for diagnostics.
     pub fn graph(&self) -> &FactorGraph {
         self.solver.graph()
     }
@@ -435,5 +691,105 @@ impl Estimator {
     /// The current estimate (for diagnostics).
     pub fn values(&self) -> &Values {
         self.solver.estimate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::OdometryNoise;
+    use nlslam_sim::Odometry;
+
+    /// "go forward to the chair": the chair is expected about 2 m ahead. The robot drives 1 m
+    /// forward and sees a "chair" 3 m to its *left* (a wrong match), twice.
+    fn run(estimation: Estimation) -> (Estimator, Pose2) {
+        let spec = nlslam_language::parse("go forward to the chair and stop.")
+            .unwrap()
+            .graph;
+        let config = AgentConfig {
+            estimation,
+            ..Default::default()
+        };
+        let mut e = Estimator::new(&spec, &config.factor_table, [0.0, 0.0, 0.0], &config).unwrap();
+        let chair = (0..spec.landmarks.len())
+            .find(|&j| e.has_landmark(j))
+            .unwrap();
+        let noise = OdometryNoise::default();
+        for _ in 0..4 {
+            e.predict(
+                &Odometry {
+                    dx_m: 0.25,
+                    dy_m: 0.0,
+                    dtheta_rad: 0.0,
+                },
+                &noise,
+            );
+        }
+        let dead_reckoning = e.current_pose();
+        for _ in 0..2 {
+            let kf = e.add_keyframe(None).unwrap();
+            e.add_inferred_observation(
+                kf,
+                chair,
+                std::f64::consts::FRAC_PI_2,
+                3.0,
+                0.05,
+                0.1,
+                RobustKernel::None,
+                [1.0, 3.0],
+            )
+            .unwrap();
+            e.solve().unwrap();
+        }
+        (e, dead_reckoning)
+    }
+
+    #[test]
+    fn factored_estimation_keeps_the_language_prior_off_the_robot_poses() {
+        let (e, dr) = run(Estimation::Factored);
+        let p = e.current_pose();
+        // No SLAM landmark: the pose is dead reckoning, whatever the instruction says.
+        assert!((p.x - dr.x).abs() < 1e-9 && (p.y - dr.y).abs() < 1e-9);
+        assert!((p.theta - dr.theta).abs() < 1e-9);
+        // The inferred chair moved to the observation (1, 3), the prior pulling it ahead a little.
+        let chair = e.point(Key::landmark(0)).unwrap();
+        assert!((chair - Vector2::new(1.0, 3.0)).norm() < 0.6, "{chair:?}");
+        assert_eq!(e.inferred_observations(), 2);
+        assert!(e.language_iterations() > 0);
+        // The waypoint posteriors are available and finite.
+        for j in 0..e.num_waypoints() {
+            let c = e.waypoint_cov_xy(j).unwrap();
+            assert!(c.iter().all(|v| v.is_finite()) && c[(0, 0)] > 0.0);
+        }
+    }
+
+    #[test]
+    fn joint_estimation_lets_the_prior_pull_the_pose() {
+        let (e, dr) = run(Estimation::Joint);
+        let p = e.current_pose();
+        let moved = (p.x - dr.x).hypot(p.y - dr.y) + (p.theta - dr.theta).abs();
+        assert!(
+            moved > 0.05,
+            "joint MAP left the pose at dead reckoning ({moved})"
+        );
+    }
+
+    #[test]
+    fn detection_in_world_matches_the_measurement_and_grows_with_pose_uncertainty() {
+        let pose = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
+        let (p, c0) = detection_in_world(&pose, &Matrix3::zeros(), 0.0, 2.0, 0.05, 0.1);
+        assert!((p - Vector2::new(1.0, 4.0)).norm() < 1e-12);
+        // Range noise lies along the world y axis here, bearing noise along x.
+        assert!((c0[(1, 1)] - 0.01).abs() < 1e-12);
+        assert!((c0[(0, 0)] - (2.0f64 * 0.05).powi(2)).abs() < 1e-12);
+        let (_, c1) = detection_in_world(
+            &pose,
+            &Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.01)),
+            0.0,
+            2.0,
+            0.05,
+            0.1,
+        );
+        assert!(c1[(0, 0)] > c0[(0, 0)] && c1[(1, 1)] > c0[(1, 1)]);
     }
 }

@@ -18,7 +18,7 @@ pub mod trace;
 
 pub use agent::{AgentError, AgentStats, NlSlamAgent};
 pub use config::{
-    AgentConfig, AssociationMode, JointAssociationConfig, LandmarkNoise, NavigatorKind,
+    AgentConfig, AssociationMode, Estimation, JointAssociationConfig, LandmarkNoise, NavigatorKind,
     OdometryNoise, TargetConfig, Uncertainty,
 };
 pub use estimator::{Estimator, EstimatorError};

@@ -1,6 +1,6 @@
 //! Closed-loop episodes in small hand-built worlds with fixed seeds.
 
-use nlslam_agent::{AgentConfig, AssociationMode, NavGrid, NlSlamAgent, run_episode};
+use nlslam_agent::{AgentConfig, AssociationMode, Estimation, NavGrid, NlSlamAgent, run_episode};
 use nlslam_sim::{Aabb, BoxScene, DetectorMode, Landmark, SimConfig, Simulator};
 use nlslam_world::Vocabulary;
 
@@ -126,7 +126,9 @@ fn oracle_detector_reaches_the_goal_on_hand_checked_episodes() {
 
 /// Two chairs in view at once; the instruction's prior ("go forward to the chair": straight
 /// ahead) fits only one of them. The joint rule matches that one; the paper's pairwise rule
-/// matches both and pulls the inferred chair between them.
+/// matches both and pulls the inferred chair towards the other. In the single joint MAP
+/// (`estimation = joint`) the wrong matches also drag the robot's poses, so the pairwise error
+/// is larger there than in the paper's factored estimate, where only the landmark moves.
 #[test]
 fn joint_association_picks_the_instance_the_spatial_prior_predicts() {
     let mut scene = BoxScene::room(10.0, 8.0, 0.2);
@@ -140,9 +142,10 @@ fn joint_association_picks_the_instance_the_spatial_prior_predicts() {
     };
     let text = "go forward to the chair and stop.";
     let start = [1.0, 4.0, 0.0];
-    let l0_error = |mode| {
+    let l0_error = |mode, estimation| {
         let cfg = AgentConfig {
             association: mode,
+            estimation,
             ..Default::default()
         };
         let (end, stopped, _, agent) = run(&w, text, start, cfg, DetectorMode::Oracle, 0);
@@ -152,22 +155,27 @@ fn joint_association_picks_the_instance_the_spatial_prior_predicts() {
             .unwrap();
         (dist([p.x, p.y], ahead), dist(end, ahead), stopped)
     };
-    let (joint_err, joint_end, joint_stopped) = l0_error(AssociationMode::Joint);
-    let (pair_err, _, _) = l0_error(AssociationMode::Pairwise);
-    eprintln!("inferred chair error: joint {joint_err:.2} m, pairwise {pair_err:.2} m");
-    assert!(joint_stopped);
-    assert!(
-        joint_err < 0.3,
-        "joint: inferred chair {joint_err} m from the right one"
-    );
-    assert!(
-        joint_end < 1.2,
-        "joint: stopped {joint_end} m from the right chair"
-    );
-    assert!(
-        pair_err > joint_err + 0.3,
-        "pairwise {pair_err} vs joint {joint_err}"
-    );
+    // (estimation, least margin by which pairwise must be worse, m)
+    for (estimation, margin) in [(Estimation::Factored, 0.1), (Estimation::Joint, 0.3)] {
+        let (joint_err, joint_end, joint_stopped) = l0_error(AssociationMode::Joint, estimation);
+        let (pair_err, _, _) = l0_error(AssociationMode::Pairwise, estimation);
+        eprintln!(
+            "{estimation:?}: inferred chair error: joint {joint_err:.2} m, pairwise {pair_err:.2} m"
+        );
+        assert!(joint_stopped);
+        assert!(
+            joint_err < 0.3,
+            "{estimation:?} joint: inferred chair {joint_err} m from the right one"
+        );
+        assert!(
+            joint_end < 1.2,
+            "{estimation:?} joint: stopped {joint_end} m from the right chair"
+        );
+        assert!(
+            pair_err > joint_err + margin,
+            "{estimation:?}: pairwise {pair_err} vs joint {joint_err}"
+        );
+    }
 }
 
 /// The waypoint posteriors shrink as their landmarks are observed.
