@@ -1,4 +1,6 @@
-//! Phase timings of one Gauss-Newton iteration: `profile FILE [repeat]`.
+//! Phase timings of one Gauss-Newton iteration: `profile FILE [repeat]`. `prepare` (checks,
+//! AMD ordering, symbolic analysis) and `values` (the result `Values`) are paid once per solve,
+//! the rest once per iteration.
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     nlslam_solver::set_sequential();
     let args: Vec<String> = std::env::args().collect();
@@ -13,7 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "check {:.3} symbolic {:.3} linearize {:.3} factorize {:.3} solve {:.3} error {:.3} (ms, best of {n})",
+        "prepare {:.3} linearize {:.3} factorize {:.3} solve {:.3} error {:.3} values {:.3} (ms, best of {n})",
         best[0], best[1], best[2], best[3], best[4], best[5]
     );
     Ok(())

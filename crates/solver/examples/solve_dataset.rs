@@ -27,6 +27,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         res = Some(r);
     }
     let r = res.ok_or("no run")?;
+    eprintln!(
+        "{:?}",
+        times
+            .iter()
+            .map(|t| (t * 100.0).round() / 100.0)
+            .collect::<Vec<_>>()
+    );
     times.sort_by(f64::total_cmp);
     println!(
         "{{\"file\":{:?},\"poses\":{},\"landmarks\":{},\"edges\":{},\"initial_error\":{},\"final_error\":{},\"iterations\":{},\"linear_solves\":{},\"termination\":\"{:?}\",\"solve_ms\":{}}}",

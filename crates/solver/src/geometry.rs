@@ -108,7 +108,13 @@ impl Pose2 {
     }
     /// Logarithm map: `(V(θ)⁻¹ t, θ)`.
     pub fn log(&self) -> Vector3<f64> {
-        let (a, b) = v_coeffs(self.theta);
+        let (s, c) = sin_cos_unless_small(self.theta);
+        self.log_sc(s, c)
+    }
+    /// [`Pose2::log`] given `(sin θ, cos θ)` (ignored below the small-angle threshold), so a
+    /// caller that also needs [`right_jacobian_inv_sc`] evaluates the trigonometry once.
+    pub(crate) fn log_sc(&self, s: f64, c: f64) -> Vector3<f64> {
+        let (a, b) = v_coeffs_sc(self.theta, s, c);
         let den = a * a + b * b;
         Vector3::new(
             (a * self.x + b * self.y) / den,
@@ -125,12 +131,27 @@ impl Pose2 {
 
 /// `V(ω) = a I + b [[0, −1], [1, 0]]` with `a = sin ω / ω`, `b = (1 − cos ω) / ω`.
 fn v_coeffs(w: f64) -> (f64, f64) {
+    let (s, c) = sin_cos_unless_small(w);
+    v_coeffs_sc(w, s, c)
+}
+
+/// [`v_coeffs`] given `(sin ω, cos ω)`; below [`SMALL_ANGLE`] the series is used and `s`, `c`
+/// are ignored.
+fn v_coeffs_sc(w: f64, s: f64, c: f64) -> (f64, f64) {
     if w.abs() < SMALL_ANGLE {
         let w2 = w * w;
         (1.0 - w2 / 6.0, w / 2.0 - w * w2 / 24.0)
     } else {
-        let (s, c) = w.sin_cos();
         (s / w, (1.0 - c) / w)
+    }
+}
+
+/// `(sin w, cos w)`, or `(0, 1)` below [`SMALL_ANGLE`] where the series forms need neither.
+pub(crate) fn sin_cos_unless_small(w: f64) -> (f64, f64) {
+    if w.abs() < SMALL_ANGLE {
+        (0.0, 1.0)
+    } else {
+        w.sin_cos()
     }
 }
 
@@ -139,6 +160,12 @@ const SMALL_ANGLE: f64 = 1e-5;
 
 /// Right Jacobian of SE(2)'s exponential map: `Exp(ξ + δ) ≈ Exp(ξ) Exp(J_r(ξ) δ)`.
 pub fn right_jacobian(xi: &Vector3<f64>) -> Matrix3<f64> {
+    let (s, c) = sin_cos_unless_small(xi.z);
+    right_jacobian_sc(xi, s, c)
+}
+
+/// [`right_jacobian`] given `(sin ξ_θ, cos ξ_θ)` (ignored below the small-angle threshold).
+fn right_jacobian_sc(xi: &Vector3<f64>, s: f64, c: f64) -> Matrix3<f64> {
     let (v0, v1, w) = (xi.x, xi.y, xi.z);
     if w.abs() < SMALL_ANGLE {
         Matrix3::new(
@@ -153,7 +180,6 @@ pub fn right_jacobian(xi: &Vector3<f64>) -> Matrix3<f64> {
             1.0,
         )
     } else {
-        let (s, c) = w.sin_cos();
         let w2 = w * w;
         Matrix3::new(
             s / w,
@@ -171,8 +197,14 @@ pub fn right_jacobian(xi: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Inverse of [`right_jacobian`]: `Log(Exp(ξ) Exp(δ)) ≈ ξ + J_r⁻¹(ξ) δ`.
 pub fn right_jacobian_inv(xi: &Vector3<f64>) -> Matrix3<f64> {
+    let (s, c) = sin_cos_unless_small(xi.z);
+    right_jacobian_inv_sc(xi, s, c)
+}
+
+/// [`right_jacobian_inv`] given `(sin ξ_θ, cos ξ_θ)` (ignored below the small-angle threshold).
+pub(crate) fn right_jacobian_inv_sc(xi: &Vector3<f64>, s: f64, c: f64) -> Matrix3<f64> {
     // J_r = [[A, b], [0, 1]] ⇒ J_r⁻¹ = [[A⁻¹, −A⁻¹ b], [0, 1]]
-    let j = right_jacobian(xi);
+    let j = right_jacobian_sc(xi, s, c);
     let a = nalgebra::Matrix2::new(j[(0, 0)], j[(0, 1)], j[(1, 0)], j[(1, 1)]);
     let det = a.determinant();
     let ai = nalgebra::Matrix2::new(a[(1, 1)], -a[(0, 1)], -a[(1, 0)], a[(0, 0)]) / det;

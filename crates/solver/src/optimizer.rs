@@ -136,11 +136,8 @@ pub(crate) fn prepare(
     graph: &FactorGraph,
     initial: &Values,
 ) -> Result<(LinearSystem, Vec<Variable>), SolverError> {
-    graph.check(initial)?;
-    graph.check_anchored()?;
-    let sys = LinearSystem::new(graph.factors(), initial)?;
-    let state = sys.gather(initial);
-    Ok((sys, state))
+    // graph.check + graph.check_anchored + the structure, in one pass over the factors
+    LinearSystem::new_checked(graph.factors(), initial)
 }
 
 /// Gauss-Newton: undamped steps; a singular system is an error.
@@ -189,8 +186,7 @@ impl GaussNewton {
         } else {
             marginals_on(&mut sys, graph, &state, keys)?
         };
-        let mut values = initial.clone();
-        sys.scatter(&state, &mut values);
+        let values = sys.values_from(initial, &state);
         Ok((
             OptimizationResult {
                 values,
@@ -383,8 +379,7 @@ impl LevenbergMarquardt {
         } else {
             marginals_on(&mut sys, graph, &state, keys)?
         };
-        let mut values = initial.clone();
-        sys.scatter(&state, &mut values);
+        let values = sys.values_from(initial, &state);
         Ok((
             OptimizationResult {
                 values,
@@ -401,26 +396,24 @@ impl LevenbergMarquardt {
 }
 
 /// Wall time (ms) of each phase of one Gauss-Newton iteration on `graph` at `values`:
-/// `[check + anchoring, ordering + symbolic, linearise, factorise, solve, error]`. For
-/// benchmarks and profiling.
+/// `[checks + ordering + symbolic (paid once per solve), linearise, factorise, solve,
+/// retract + error, result values (once per solve)]`. For benchmarks and profiling.
 #[doc(hidden)]
 pub fn profile_phases(graph: &FactorGraph, values: &Values) -> Result<[f64; 6], SolverError> {
     use std::time::Instant;
     let t0 = Instant::now();
-    graph.check(values)?;
-    graph.check_anchored()?;
+    let (mut sys, state) = prepare(graph, values)?;
     let t1 = Instant::now();
-    let mut sys = LinearSystem::new(graph.factors(), values)?;
-    let state = sys.gather(values);
-    let t2 = Instant::now();
     sys.linearize(graph.factors(), &state);
-    let t3 = Instant::now();
+    let t2 = Instant::now();
     sys.factorize(0.0, false, 0.0, 0.0)?;
-    let t4 = Instant::now();
+    let t3 = Instant::now();
     let d = sys.solve();
-    let t5 = Instant::now();
+    let t4 = Instant::now();
     let s2 = sys.retract(&state, &d);
     let _ = sys.error(graph.factors(), &s2);
+    let t5 = Instant::now();
+    let _ = sys.values_from(values, &s2);
     let t6 = Instant::now();
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     Ok([

@@ -7,8 +7,11 @@
 //! Cholesky reuses one symbolic analysis and preallocated buffers (`Par::Seq`).
 
 use crate::error::SolverError;
-use crate::factor::Factor;
+use crate::factor::{Factor, Linearization, Measurement};
+use crate::geometry::{Pose2, right_jacobian_inv_sc, sin_cos_unless_small, wrap_angle};
+use crate::graph::UnionFind;
 use crate::key::Key;
+use crate::noise::RobustKernel;
 use crate::values::{Values, Variable};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -19,8 +22,8 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::{SupernodalThreshold, amd};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
-use nalgebra::{DMatrix, Matrix3};
-use std::collections::{BTreeMap, HashMap};
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use std::collections::BTreeMap;
 
 const NONE: u32 = u32::MAX;
 
@@ -40,11 +43,18 @@ pub(crate) struct LinearSystem {
     pub fvars: Vec<[u32; 2]>,
     /// Per factor: block ids of (diag a, diag b, off-diagonal).
     fslots: Vec<[u32; 3]>,
+    /// Per factor: `(cos, sin)` of the measured heading (SE(2) measurements; `(1, 0)` otherwise).
+    fcs: Vec<[f64; 2]>,
     blocks: Vec<BlockBase>,
-    /// Per variable: later neighbours (elimination order) and their off-diagonal block ids.
-    lower: Vec<Vec<u32>>,
-    off_blocks: Vec<Vec<u32>>,
+    /// Later neighbours of each variable (elimination order), CSR: `lower_idx[lower_ptr[v]..
+    /// lower_ptr[v + 1]]`, sorted. The off-diagonal block of `(v, lower_idx[p])` has block id
+    /// `diag_block[v] + 1 + (p − lower_ptr[v])`.
+    lower_ptr: Vec<u32>,
+    lower_idx: Vec<u32>,
     diag_block: Vec<u32>,
+    /// Per value of the `Values` the system was built from (key order): the variable's index in
+    /// elimination order, or NONE when no factor touches it (see [`LinearSystem::values_from`]).
+    value_var: Vec<u32>,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     diag_pos: Vec<usize>,
@@ -62,54 +72,189 @@ fn la(e: impl std::fmt::Debug) -> SolverError {
     SolverError::LinearAlgebra(format!("{e:?}"))
 }
 
+/// `(cos, sin)` of a factor's measured heading.
+fn measurement_cs(f: &Factor) -> [f64; 2] {
+    match &f.measurement {
+        Measurement::PriorPose2(m) | Measurement::BetweenPose2(m) => {
+            let (s, c) = m.theta.sin_cos();
+            [c, s]
+        }
+        _ => [1.0, 0.0],
+    }
+}
+
+/// The variables `factors` touch, numbered by first appearance.
+struct Touched {
+    keys0: Vec<Key>,
+    state0: Vec<Variable>,
+    /// Per factor: variable ids (second NONE for unary).
+    fv0: Vec<[u32; 2]>,
+    /// Per value (key order): variable id or NONE.
+    value_var0: Vec<u32>,
+}
+
+/// One pass over `factors`: every key must be in `values` ([`SolverError::MissingVariable`]);
+/// with `check_types`, of the factor's variable type ([`SolverError::WrongVariableType`]), in
+/// the order [`FactorGraph::check`](crate::FactorGraph::check) reports them. Keys are found by
+/// binary search in the key-ordered value list (no map lookups).
+fn touched(factors: &[Factor], values: &Values, check_types: bool) -> Result<Touched, SolverError> {
+    let mut vkeys: Vec<Key> = Vec::with_capacity(values.len());
+    let mut vvals: Vec<Variable> = Vec::with_capacity(values.len());
+    for (k, v) in values.iter() {
+        vkeys.push(k);
+        vvals.push(*v);
+    }
+    let mut value_var0 = vec![NONE; vkeys.len()];
+    let mut keys0: Vec<Key> = Vec::new();
+    let mut state0: Vec<Variable> = Vec::new();
+    let mut fv0: Vec<[u32; 2]> = Vec::with_capacity(factors.len());
+    for (fi, f) in factors.iter().enumerate() {
+        let mut v = [NONE; 2];
+        let types = f.measurement.var_types();
+        for (s, k) in f.keys().iter().enumerate() {
+            let Ok(vi) = vkeys.binary_search(k) else {
+                return Err(SolverError::MissingVariable {
+                    factor: fi,
+                    key: *k,
+                });
+            };
+            let val = &vvals[vi];
+            if check_types && val.dim() != types[s].dim() {
+                return Err(SolverError::WrongVariableType {
+                    factor: fi,
+                    key: *k,
+                    expected: types[s].name(),
+                    found: val.type_name(),
+                });
+            }
+            if value_var0[vi] == NONE {
+                value_var0[vi] = keys0.len() as u32;
+                keys0.push(*k);
+                state0.push(*val);
+            }
+            v[s] = value_var0[vi];
+        }
+        fv0.push(v);
+    }
+    Ok(Touched {
+        keys0,
+        state0,
+        fv0,
+        value_var0,
+    })
+}
+
+/// [`FactorGraph::check_anchored`](crate::FactorGraph::check_anchored) on variable ids numbered
+/// by first appearance: the first key (in that order) whose component has no unary factor.
+fn check_anchored(t: &Touched) -> Result<(), SolverError> {
+    let nv = t.keys0.len();
+    let mut uf = UnionFind::new(nv);
+    for v in &t.fv0 {
+        if v[1] != NONE {
+            uf.union(v[0] as usize, v[1] as usize);
+        }
+    }
+    let mut anchored = vec![false; nv];
+    for v in &t.fv0 {
+        if v[1] == NONE {
+            let r = uf.find(v[0] as usize);
+            anchored[r] = true;
+        }
+    }
+    for i in 0..nv {
+        let r = uf.find(i);
+        if !anchored[r] {
+            return Err(SolverError::Unanchored { key: t.keys0[i] });
+        }
+    }
+    Ok(())
+}
+
+/// CSR adjacency of the variable graph including the diagonal, each row sorted and deduplicated.
+fn block_adjacency(nv: usize, fv0: &[[u32; 2]]) -> (Vec<usize>, Vec<usize>) {
+    let mut ptr = vec![0usize; nv + 1];
+    for i in 0..nv {
+        ptr[i + 1] = 1;
+    }
+    for v in fv0 {
+        if v[1] != NONE {
+            ptr[v[0] as usize + 1] += 1;
+            ptr[v[1] as usize + 1] += 1;
+        }
+    }
+    for i in 0..nv {
+        ptr[i + 1] += ptr[i];
+    }
+    let mut idx = vec![0usize; ptr[nv]];
+    let mut next: Vec<usize> = ptr[..nv].to_vec();
+    for (i, nx) in next.iter_mut().enumerate() {
+        idx[*nx] = i;
+        *nx += 1;
+    }
+    for v in fv0 {
+        if v[1] != NONE {
+            let (a, b) = (v[0] as usize, v[1] as usize);
+            idx[next[a]] = b;
+            next[a] += 1;
+            idx[next[b]] = a;
+            next[b] += 1;
+        }
+    }
+    // sort and dedup each row, compacting in place
+    let mut out = 0usize;
+    let mut start = 0usize;
+    for i in 0..nv {
+        let end = ptr[i + 1];
+        idx[start..end].sort_unstable();
+        let row_start = out;
+        for p in start..end {
+            let x = idx[p];
+            if out == row_start || idx[out - 1] != x {
+                idx[out] = x;
+                out += 1;
+            }
+        }
+        start = end;
+        ptr[i + 1] = out;
+    }
+    idx.truncate(out);
+    (ptr, idx)
+}
+
 impl LinearSystem {
     /// Builds the structure for `factors` over `values` (checked by the caller). Variables are
-    /// those the factors touch. `constrained_last`: keys forced to the end of the ordering.
+    /// those the factors touch.
     pub fn new(factors: &[Factor], values: &Values) -> Result<LinearSystem, SolverError> {
-        // 1. variables in first-appearance order
-        // lookups only (never iterated), so a HashMap does not leak any order
-        let mut index0: HashMap<Key, usize> = HashMap::with_capacity(values.len());
-        let mut keys0: Vec<Key> = Vec::new();
-        let mut fv0: Vec<[u32; 2]> = Vec::with_capacity(factors.len());
-        for (fi, f) in factors.iter().enumerate() {
-            let mut v = [NONE; 2];
-            for (s, k) in f.keys().iter().enumerate() {
-                if !values.contains(*k) {
-                    return Err(SolverError::MissingVariable {
-                        factor: fi,
-                        key: *k,
-                    });
-                }
-                let n = keys0.len();
-                let id = *index0.entry(*k).or_insert_with(|| {
-                    keys0.push(*k);
-                    n
-                });
-                v[s] = id as u32;
-            }
-            fv0.push(v);
+        let t = touched(factors, values, false)?;
+        Ok(Self::from_touched(factors, &t)?.0)
+    }
+
+    /// Checks `factors` against `values` as [`FactorGraph::check`](crate::FactorGraph::check)
+    /// then [`FactorGraph::check_anchored`](crate::FactorGraph::check_anchored) would (same
+    /// errors, same order) in one pass, builds the structure and returns it with the state
+    /// (variables in elimination order).
+    pub fn new_checked(
+        factors: &[Factor],
+        values: &Values,
+    ) -> Result<(LinearSystem, Vec<Variable>), SolverError> {
+        let t = touched(factors, values, true)?;
+        check_anchored(&t)?;
+        let (sys, inv) = Self::from_touched(factors, &t)?;
+        let mut state = t.state0.clone();
+        for (i, v) in t.state0.iter().enumerate() {
+            state[inv[i]] = *v;
         }
-        let nv = keys0.len();
-        // 2. block adjacency (full symmetric pattern incl. diagonal), sorted
-        let mut adj: Vec<Vec<u32>> = (0..nv).map(|i| vec![i as u32]).collect();
-        for v in &fv0 {
-            if v[1] != NONE {
-                adj[v[0] as usize].push(v[1]);
-                adj[v[1] as usize].push(v[0]);
-            }
-        }
-        for a in adj.iter_mut() {
-            a.sort_unstable();
-            a.dedup();
-        }
-        // 3. AMD on the block pattern
-        let mut bcol = Vec::with_capacity(nv + 1);
-        let mut brow = Vec::new();
-        bcol.push(0usize);
-        for a in &adj {
-            brow.extend(a.iter().map(|&x| x as usize));
-            bcol.push(brow.len());
-        }
+        Ok((sys, state))
+    }
+
+    /// The structure, and the elimination index of each variable (first-appearance id).
+    fn from_touched(
+        factors: &[Factor],
+        t: &Touched,
+    ) -> Result<(LinearSystem, Vec<usize>), SolverError> {
+        let nv = t.keys0.len();
+        let (bcol, brow) = block_adjacency(nv, &t.fv0);
+        // AMD on the block pattern
         let mut fwd = vec![0usize; nv];
         let mut inv = vec![0usize; nv];
         if nv > 0 {
@@ -125,25 +270,21 @@ impl LinearSystem {
             )
             .map_err(la)?;
         }
-        Self::with_order(factors, values, &keys0, &fv0, &adj, &fwd, &inv)
+        let sys = Self::with_order(factors, t, &bcol, &brow, &fwd, &inv)?;
+        Ok((sys, inv))
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn with_order(
         factors: &[Factor],
-        values: &Values,
-        keys0: &[Key],
-        fv0: &[[u32; 2]],
-        adj: &[Vec<u32>],
+        t: &Touched,
+        bcol: &[usize],
+        brow: &[usize],
         fwd: &[usize],
         inv: &[usize],
     ) -> Result<LinearSystem, SolverError> {
-        let nv = keys0.len();
-        let keys: Vec<Key> = fwd.iter().map(|&o| keys0[o]).collect();
-        let dims: Vec<usize> = keys
-            .iter()
-            .map(|k| values.get(*k).map(|v| v.dim()).unwrap_or(0))
-            .collect();
+        let nv = t.keys0.len();
+        let keys: Vec<Key> = fwd.iter().map(|&o| t.keys0[o]).collect();
+        let dims: Vec<usize> = fwd.iter().map(|&o| t.state0[o].dim()).collect();
         let mut offsets = Vec::with_capacity(nv + 1);
         let mut n = 0usize;
         for d in &dims {
@@ -151,77 +292,115 @@ impl LinearSystem {
             n += d;
         }
         offsets.push(n);
-        // neighbours after each variable, in elimination order
-        let mut lower: Vec<Vec<u32>> = vec![Vec::new(); nv];
-        for (old, a) in adj.iter().enumerate() {
+        // later neighbours of each variable in elimination order (CSR, sorted)
+        let mut lower_ptr = vec![0u32; nv + 1];
+        for old in 0..nv {
             let p = inv[old];
-            for &u in a {
-                let pu = inv[u as usize];
-                if pu > p {
-                    lower[p].push(pu as u32);
+            for &u in &brow[bcol[old]..bcol[old + 1]] {
+                if inv[u] > p {
+                    lower_ptr[p + 1] += 1;
                 }
             }
         }
-        for l in lower.iter_mut() {
-            l.sort_unstable();
+        for i in 0..nv {
+            lower_ptr[i + 1] += lower_ptr[i];
+        }
+        let mut lower_idx = vec![0u32; lower_ptr[nv] as usize];
+        {
+            let mut next: Vec<u32> = lower_ptr[..nv].to_vec();
+            for old in 0..nv {
+                let p = inv[old];
+                for &u in &brow[bcol[old]..bcol[old + 1]] {
+                    let pu = inv[u];
+                    if pu > p {
+                        lower_idx[next[p] as usize] = pu as u32;
+                        next[p] += 1;
+                    }
+                }
+            }
+            for v in 0..nv {
+                lower_idx[lower_ptr[v] as usize..lower_ptr[v + 1] as usize].sort_unstable();
+            }
         }
         // scalar CSC (lower) and block bases
+        let mut nnz = 0usize;
+        for v in 0..nv {
+            let dv = dims[v];
+            let mut below = 0usize;
+            for &u in &lower_idx[lower_ptr[v] as usize..lower_ptr[v + 1] as usize] {
+                below += dims[u as usize];
+            }
+            nnz += dv * (dv + 1) / 2 + dv * below;
+        }
+        if nnz > u32::MAX as usize {
+            return Err(SolverError::LinearAlgebra("too many non-zeros".into()));
+        }
         let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
+        let mut row_idx = Vec::with_capacity(nnz);
         let mut diag_pos = Vec::with_capacity(n);
         let mut scalar_var = Vec::with_capacity(n);
         let mut diag_block = vec![0u32; nv];
-        let mut off_blocks: Vec<Vec<u32>> = vec![Vec::new(); nv];
-        let mut blocks: Vec<BlockBase> = Vec::new();
+        let mut blocks: Vec<BlockBase> = Vec::with_capacity(nv + lower_idx.len());
         col_ptr.push(0usize);
         for v in 0..nv {
             let dv = dims[v];
             let ov = offsets[v];
-            let mut dbase = [0u32; 3];
-            let mut obases: Vec<BlockBase> = vec![[0u32; 3]; lower[v].len()];
+            let lo = lower_ptr[v] as usize;
+            let hi = lower_ptr[v + 1] as usize;
+            diag_block[v] = blocks.len() as u32;
+            blocks.push([0u32; 3]);
+            blocks.extend(std::iter::repeat_n([0u32; 3], hi - lo));
+            let b0 = diag_block[v] as usize;
             for q in 0..dv {
                 let c = ov + q;
                 scalar_var.push(v as u32);
                 let start = row_idx.len();
                 diag_pos.push(start);
-                dbase[q] = start as u32;
+                blocks[b0][q] = start as u32;
                 row_idx.extend(c..ov + dv);
-                for (bi, &u) in lower[v].iter().enumerate() {
+                for (bi, &u) in lower_idx[lo..hi].iter().enumerate() {
                     let u = u as usize;
-                    obases[bi][q] = row_idx.len() as u32;
+                    blocks[b0 + 1 + bi][q] = row_idx.len() as u32;
                     row_idx.extend(offsets[u]..offsets[u] + dims[u]);
                 }
                 col_ptr.push(row_idx.len());
             }
-            diag_block[v] = blocks.len() as u32;
-            blocks.push(dbase);
-            for b in obases {
-                off_blocks[v].push(blocks.len() as u32);
-                blocks.push(b);
-            }
-        }
-        if row_idx.len() > u32::MAX as usize {
-            return Err(SolverError::LinearAlgebra("too many non-zeros".into()));
         }
         // factor slots
         let mut fvars = Vec::with_capacity(factors.len());
         let mut fslots = Vec::with_capacity(factors.len());
-        for v in fv0 {
+        for v in &t.fv0 {
             let a = inv[v[0] as usize];
             if v[1] == NONE {
                 fvars.push([a as u32, NONE]);
                 fslots.push([diag_block[a], NONE, NONE]);
             } else {
                 let b = inv[v[1] as usize];
-                let (lo, hi) = (a.min(b), a.max(b));
-                let pos = lower[lo]
-                    .binary_search(&(hi as u32))
-                    .map_err(|_| SolverError::LinearAlgebra("pattern".into()))?;
+                let off = off_block(&lower_ptr, &lower_idx, &diag_block, a, b)
+                    .ok_or_else(|| SolverError::LinearAlgebra("pattern".into()))?;
                 fvars.push([a as u32, b as u32]);
-                fslots.push([diag_block[a], diag_block[b], off_blocks[lo][pos]]);
+                fslots.push([diag_block[a], diag_block[b], off]);
             }
         }
-        let index: BTreeMap<Key, usize> = keys.iter().enumerate().map(|(i, k)| (*k, i)).collect();
+        let fcs: Vec<[f64; 2]> = factors.iter().map(measurement_cs).collect();
+        let value_var: Vec<u32> = t
+            .value_var0
+            .iter()
+            .map(|&o| {
+                if o == NONE {
+                    NONE
+                } else {
+                    inv[o as usize] as u32
+                }
+            })
+            .collect();
+        // key order = value order: a sorted sequence, which BTreeMap bulk-builds
+        let index: BTreeMap<Key, usize> = t
+            .value_var0
+            .iter()
+            .filter(|&&o| o != NONE)
+            .map(|&o| (t.keys0[o as usize], inv[o as usize]))
+            .collect();
         // symbolic Cholesky (identity ordering: the variables are already AMD-ordered). With the
         // identity ordering faer's symbolic analysis reads its input as the *upper* triangle, so
         // it gets the transpose of our lower pattern; the numeric factorisation takes the lower.
@@ -242,7 +421,6 @@ impl LinearSystem {
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(la)?;
-        let nnz = row_idx.len();
         let lv = symbolic.len_val();
         Ok(LinearSystem {
             keys,
@@ -252,10 +430,12 @@ impl LinearSystem {
             n,
             fvars,
             fslots,
+            fcs,
             blocks,
-            lower,
-            off_blocks,
+            lower_ptr,
+            lower_idx,
             diag_block,
+            value_var,
             col_ptr,
             row_idx,
             diag_pos,
@@ -288,22 +468,18 @@ impl LinearSystem {
             let Some(&b) = self.index.get(&k[1]) else {
                 return false;
             };
-            let (lo, hi) = (a.min(b), a.max(b));
-            let Ok(pos) = self.lower[lo].binary_search(&(hi as u32)) else {
+            let Some(off) = off_block(&self.lower_ptr, &self.lower_idx, &self.diag_block, a, b)
+            else {
                 return false;
             };
             fv.push([a as u32, b as u32]);
-            fs.push([
-                self.diag_block[a],
-                self.diag_block[b],
-                self.off_blocks[lo][pos],
-            ]);
+            fs.push([self.diag_block[a], self.diag_block[b], off]);
         }
         self.fvars.extend(fv);
         self.fslots.extend(fs);
+        self.fcs.extend(new.iter().map(measurement_cs));
         true
     }
-
     /// Number of factors registered.
     pub fn num_factors(&self) -> usize {
         self.fvars.len()
@@ -319,6 +495,18 @@ impl LinearSystem {
                     .unwrap_or(&Variable::Point2 { x: 0.0, y: 0.0 })
             })
             .collect()
+    }
+
+    /// `values` (the very `Values` the system was built from) with the variables the factors
+    /// touch replaced by `state`: one ordered pass, no per-key map updates.
+    pub fn values_from(&self, values: &Values, state: &[Variable]) -> Values {
+        debug_assert_eq!(values.len(), self.value_var.len());
+        Values::from_sorted_pairs(
+            values
+                .iter()
+                .zip(&self.value_var)
+                .map(|((k, v), &e)| (k, if e == NONE { *v } else { state[e as usize] })),
+        )
     }
 
     /// Writes the state back into `values`.
@@ -341,10 +529,20 @@ impl LinearSystem {
 
     /// Total error of `factors` at `state`.
     pub fn error(&self, factors: &[Factor], state: &[Variable]) -> f64 {
+        let cs = heading_cs(state);
         let mut e = 0.0;
         for (fi, f) in factors.iter().enumerate() {
-            let (a, b) = self.vars(state, fi);
-            e += f.error(a, b);
+            let v = self.fvars[fi];
+            e += match pose_residual(f, self.fcs[fi], state, &cs, v) {
+                Some(r) => {
+                    let w = f.noise.sqrt_information() * r.xi;
+                    f.robust.loss(w.norm())
+                }
+                None => {
+                    let (a, b) = self.vars(state, fi);
+                    f.error(a, b)
+                }
+            };
         }
         e
     }
@@ -354,12 +552,18 @@ impl LinearSystem {
     pub fn linearize(&mut self, factors: &[Factor], state: &[Variable]) -> f64 {
         self.h.iter_mut().for_each(|x| *x = 0.0);
         self.g.iter_mut().for_each(|x| *x = 0.0);
+        let cs = heading_cs(state);
         let mut err = 0.0;
         for (fi, f) in factors.iter().enumerate() {
             let v = self.fvars[fi];
             let a = v[0] as usize;
-            let (va, vb) = self.vars(state, fi);
-            let (lin, e) = f.linearize_whitened(va, vb);
+            let (lin, e) = match pose_linearization(f, self.fcs[fi], state, &cs, v) {
+                Some(x) => x,
+                None => {
+                    let (va, vb) = self.vars(state, fi);
+                    f.linearize_whitened(va, vb)
+                }
+            };
             err += e;
             let slots = self.fslots[fi];
             let ja = &lin.j[0];
@@ -546,6 +750,141 @@ impl LinearSystem {
     }
 }
 
+/// `(cos θ, sin θ)` of every SE(2) variable of `state` (`(1, 0)` for points), so per-factor
+/// code needs no trigonometry for the variables.
+fn heading_cs(state: &[Variable]) -> Vec<[f64; 2]> {
+    state
+        .iter()
+        .map(|v| match v {
+            Variable::Pose2(p) => {
+                let (s, c) = p.theta.sin_cos();
+                [c, s]
+            }
+            Variable::Point2 { .. } => [1.0, 0.0],
+        })
+        .collect()
+}
+
+/// The residual of an SE(2) prior or between factor from cached headings, with the pieces its
+/// Jacobians need.
+struct PoseResidual {
+    /// `Log(m⁻¹ x)` or `Log(m⁻¹ a⁻¹ b)`.
+    xi: Vector3<f64>,
+    /// `(sin, cos)` of `xi.z` as [`crate::geometry::sin_cos_unless_small`] gives them.
+    sc: (f64, f64),
+    /// Between only: `a⁻¹ b` as (x, y, cos, sin).
+    rel: [f64; 4],
+}
+
+/// `m⁻¹ p` for a measurement `m` with `(cos, sin)` `mc` and a pose `(x, y, θ)`.
+#[inline]
+fn local_of(m: &Pose2, mc: [f64; 2], x: f64, y: f64, theta: f64) -> Pose2 {
+    let (ux, uy) = (x - m.x, y - m.y);
+    Pose2 {
+        x: mc[0] * ux + mc[1] * uy,
+        y: -mc[1] * ux + mc[0] * uy,
+        theta: wrap_angle(theta - m.theta),
+    }
+}
+
+/// Residual of a prior / between on poses (same maths as [`Factor::residual`], with the
+/// variables' trigonometry taken from `cs`); `None` for other factors.
+#[inline]
+fn pose_residual(
+    f: &Factor,
+    mc: [f64; 2],
+    state: &[Variable],
+    cs: &[[f64; 2]],
+    v: [u32; 2],
+) -> Option<PoseResidual> {
+    match (&f.measurement, &state[v[0] as usize]) {
+        (Measurement::PriorPose2(m), Variable::Pose2(x)) => {
+            let e = local_of(m, mc, x.x, x.y, x.theta);
+            let sc = sin_cos_unless_small(e.theta);
+            Some(PoseResidual {
+                xi: e.log_sc(sc.0, sc.1),
+                sc,
+                rel: [0.0; 4],
+            })
+        }
+        (Measurement::BetweenPose2(m), Variable::Pose2(a)) => {
+            let Variable::Pose2(b) = &state[v[1] as usize] else {
+                return None;
+            };
+            let [ca, sa] = cs[v[0] as usize];
+            let [cb, sb] = cs[v[1] as usize];
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let tx = ca * dx + sa * dy;
+            let ty = -sa * dx + ca * dy;
+            let th = wrap_angle(b.theta - a.theta);
+            let e = local_of(m, mc, tx, ty, th);
+            let sc = sin_cos_unless_small(e.theta);
+            Some(PoseResidual {
+                xi: e.log_sc(sc.0, sc.1),
+                sc,
+                rel: [tx, ty, cb * ca + sb * sa, sb * ca - cb * sa],
+            })
+        }
+        _ => None,
+    }
+}
+
+/// Whitened linearisation of a prior / between on poses (same maths as
+/// [`Factor::linearize_whitened`]); `None` for other factors.
+#[inline]
+fn pose_linearization(
+    f: &Factor,
+    mc: [f64; 2],
+    state: &[Variable],
+    cs: &[[f64; 2]],
+    v: [u32; 2],
+) -> Option<(Linearization, f64)> {
+    let pr = pose_residual(f, mc, state, cs, v)?;
+    let jinv = right_jacobian_inv_sc(&pr.xi, pr.sc.0, pr.sc.1);
+    let mut l = Linearization {
+        r: pr.xi,
+        j: [jinv, Matrix3::zeros()],
+    };
+    if v[1] != NONE {
+        // Ad((a⁻¹ b)⁻¹) = [[c, s, y'], [−s, c, −x'], [0, 0, 1]] with (x', y') = −Rᵀ t
+        let [tx, ty, c, s] = pr.rel;
+        let xi = -(c * tx + s * ty);
+        let yi = -(-s * tx + c * ty);
+        let ad = Matrix3::new(c, s, yi, -s, c, -xi, 0.0, 0.0, 1.0);
+        l.j = [-(jinv * ad), jinv];
+    }
+    let r = f.noise.sqrt_information();
+    l.r = r * l.r;
+    l.j[0] = r * l.j[0];
+    l.j[1] = r * l.j[1];
+    let e2 = l.r.norm_squared();
+    match f.robust {
+        RobustKernel::None => Some((l, 0.5 * e2)),
+        k => {
+            let e = e2.sqrt();
+            let w = k.weight(e).sqrt();
+            l.r *= w;
+            l.j[0] *= w;
+            l.j[1] *= w;
+            Some((l, k.loss(e)))
+        }
+    }
+}
+
+/// Block id of the off-diagonal block of variables `a ≠ b` (elimination indices), if present.
+fn off_block(
+    lower_ptr: &[u32],
+    lower_idx: &[u32],
+    diag_block: &[u32],
+    a: usize,
+    b: usize,
+) -> Option<u32> {
+    let (lo, hi) = (a.min(b), a.max(b));
+    let seg = &lower_idx[lower_ptr[lo] as usize..lower_ptr[lo + 1] as usize];
+    let pos = seg.binary_search(&(hi as u32)).ok()?;
+    Some(diag_block[lo] + 1 + pos as u32)
+}
+
 /// CSC pattern of the transpose (sorted rows).
 fn transpose_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> (Vec<usize>, Vec<usize>) {
     let mut count = vec![0usize; n + 1];
@@ -580,6 +919,145 @@ fn add_off(h: &mut [f64], base: &BlockBase, m: &Matrix3<f64>, rows: usize, cols:
         let b = base[q] as usize;
         for p in 0..rows {
             h[b + p] += m[(p, q)];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Point2;
+    use crate::graph::FactorGraph;
+    use crate::noise::Gaussian;
+    use nlslam_seed::{Purpose, Stream};
+    use rand::RngExt;
+
+    fn pose(r: &mut nlslam_seed::Rng, small: bool) -> Pose2 {
+        let th = if small {
+            r.random_range(-2e-5..2e-5)
+        } else {
+            r.random_range(-3.14159..3.14159)
+        };
+        Pose2::new(r.random_range(-5.0..5.0), r.random_range(-5.0..5.0), th)
+    }
+
+    /// The cached-trigonometry prior / between paths agree with `Factor::linearize_whitened`
+    /// and `Factor::error`, including near-zero residual angles, angles near ±π and robust
+    /// kernels.
+    #[test]
+    fn pose_fast_paths_match_the_factor_code() {
+        let mut rng = Stream::new(11, "solver-system-fast-path", Purpose::Other("test"));
+        let info =
+            DMatrix::from_row_slice(3, 3, &[40.0, 3.0, 1.0, 3.0, 20.0, -2.0, 1.0, -2.0, 90.0]);
+        let noise = Gaussian::from_information(&info).unwrap();
+        let kernels = [
+            RobustKernel::None,
+            RobustKernel::Huber { k: 1.345 },
+            RobustKernel::Cauchy { k: 0.1 },
+        ];
+        for draw in 0..600 {
+            let small = draw % 3 == 0;
+            let a = pose(&mut rng, small);
+            let b = if small {
+                // b ≈ a ∘ m so that the residual angle is tiny
+                a.compose(&pose(&mut rng, true))
+            } else {
+                pose(&mut rng, false)
+            };
+            let m = pose(&mut rng, small);
+            let k = kernels[draw % 3];
+            let fs = [
+                Factor::prior_pose2(Key::pose(0), m, noise).with_robust(k),
+                Factor::between_pose2(Key::pose(0), Key::pose(1), m, noise).with_robust(k),
+            ];
+            let state = [Variable::Pose2(a), Variable::Pose2(b)];
+            let cs = heading_cs(&state);
+            for (fi, f) in fs.iter().enumerate() {
+                let v = if fi == 0 { [0, NONE] } else { [0, 1] };
+                let (fast, e_fast) =
+                    pose_linearization(f, measurement_cs(f), &state, &cs, v).unwrap();
+                let (slow, e_slow) = f.linearize_whitened(&state[0], &state[1]);
+                let scale = 1.0 + slow.r.norm() + slow.j[0].norm() + slow.j[1].norm();
+                assert!((fast.r - slow.r).norm() <= 1e-10 * scale, "{draw} {fi} r");
+                assert!(
+                    (fast.j[0] - slow.j[0]).norm() <= 1e-10 * scale,
+                    "{draw} {fi} ja"
+                );
+                assert!(
+                    (fast.j[1] - slow.j[1]).norm() <= 1e-10 * scale,
+                    "{draw} {fi} jb"
+                );
+                assert!(
+                    (e_fast - e_slow).abs() <= 1e-10 * (1.0 + e_slow),
+                    "{draw} {fi} e"
+                );
+                let pr = pose_residual(f, measurement_cs(f), &state, &cs, v).unwrap();
+                let w = f.noise.sqrt_information() * pr.xi;
+                let e_res = f.robust.loss(w.norm());
+                let e_ref = f.error(&state[0], &state[1]);
+                assert!(
+                    (e_res - e_ref).abs() <= 1e-10 * (1.0 + e_ref),
+                    "{draw} {fi} err"
+                );
+            }
+        }
+    }
+
+    /// `new_checked` reports the same typed errors as `FactorGraph::check` then
+    /// `check_anchored`, and its state matches `gather`.
+    #[test]
+    fn one_pass_checks_match_the_graph_checks() {
+        let s3 = Gaussian::from_sigmas(&[0.1, 0.1, 0.05]).unwrap();
+        let s2 = Gaussian::from_sigmas(&[0.1, 0.1]).unwrap();
+        let p = Pose2::new(1.0, 0.5, 0.3);
+        let mut values = Values::new();
+        for i in 0..4 {
+            values.insert_pose(Key::pose(i), p).unwrap();
+        }
+        values
+            .insert_point(Key::landmark(0), Point2::new(1.0, 2.0))
+            .unwrap();
+        values.insert_pose(Key::waypoint(9), p).unwrap(); // untouched by any factor
+        let cases: Vec<Vec<Factor>> = vec![
+            // fine
+            vec![
+                Factor::prior_pose2(Key::pose(0), p, s3),
+                Factor::between_pose2(Key::pose(0), Key::pose(1), p, s3),
+                Factor::pose_point(Key::pose(1), Key::landmark(0), Point2::new(1.0, 0.0), s2),
+            ],
+            // missing variable
+            vec![
+                Factor::prior_pose2(Key::pose(0), p, s3),
+                Factor::between_pose2(Key::pose(0), Key::pose(7), p, s3),
+            ],
+            // wrong type (landmark used as a pose), after a fine factor
+            vec![
+                Factor::prior_pose2(Key::pose(0), p, s3),
+                Factor::between_pose2(Key::pose(0), Key::landmark(0), p, s3),
+            ],
+            // two components, the second without a unary factor
+            vec![
+                Factor::prior_pose2(Key::pose(0), p, s3),
+                Factor::between_pose2(Key::pose(2), Key::pose(3), p, s3),
+                Factor::between_pose2(Key::pose(0), Key::pose(1), p, s3),
+            ],
+        ];
+        for (ci, fs) in cases.iter().enumerate() {
+            let mut g = FactorGraph::new();
+            for f in fs {
+                g.add(*f).unwrap();
+            }
+            let want = g.check(&values).and_then(|_| g.check_anchored());
+            let got = LinearSystem::new_checked(g.factors(), &values);
+            match (want, got) {
+                (Ok(()), Ok((sys, state))) => {
+                    assert_eq!(state, sys.gather(&values), "case {ci}");
+                    let back = sys.values_from(&values, &state);
+                    assert_eq!(back, values, "case {ci}");
+                }
+                (Err(w), Err(g)) => assert_eq!(w.to_string(), g.to_string(), "case {ci}"),
+                (w, g) => panic!("case {ci}: {w:?} vs {:?}", g.map(|_| ())),
+            }
         }
     }
 }

@@ -130,6 +130,13 @@ impl Values {
     pub fn keys(&self) -> impl Iterator<Item = Key> + '_ {
         self.map.keys().copied()
     }
+    /// Values from `(key, value)` pairs in key order (bulk-built; a repeated key keeps the last
+    /// value). Not checked for finiteness: for the solver's own results.
+    pub(crate) fn from_sorted_pairs(iter: impl IntoIterator<Item = (Key, Variable)>) -> Values {
+        Values {
+            map: iter.into_iter().collect(),
+        }
+    }
     /// Inserts all values of `other`; duplicates are an error.
     pub fn extend(&mut self, other: &Values) -> Result<(), SolverError> {
         for (k, v) in other.iter() {
