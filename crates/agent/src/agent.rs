@@ -66,6 +66,26 @@ pub struct AgentStats {
     pub fields_computed: usize,
 }
 
+/// Wall-clock time of the agent's own stages, nanoseconds summed over the episode (the
+/// estimator's parts come from [`crate::estimator::SolveTimes`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct StageClock {
+    /// Odometry composition, detection filtering, world-frame Gaussians, text similarities.
+    sensing_ns: u64,
+    /// Association rules, keyframe creation, adding factors.
+    association_ns: u64,
+    /// Waypoint selection, reach tests, target draws (decide minus navigator calls).
+    policy_ns: u64,
+    /// Navigator calls (distance fields, lookahead, motion decision).
+    navigation_ns: u64,
+    /// Whole `act` calls.
+    total_ns: u64,
+}
+
+fn ns_since(t: Instant) -> u64 {
+    t.elapsed().as_nanos().min(u64::MAX as u128) as u64
+}
+
 /// The NL-SLAM agent of one episode.
 pub struct NlSlamAgent {
     config: AgentConfig,
@@ -87,6 +107,7 @@ pub struct NlSlamAgent {
     trace: Option<Trace>,
     latencies_us: Vec<f64>,
     last_error: Option<String>,
+    clock: StageClock,
 }
 
 impl NlSlamAgent {
@@ -125,6 +146,7 @@ impl NlSlamAgent {
             trace: None,
             latencies_us: Vec::new(),
             last_error: None,
+            clock: StageClock::default(),
             config,
         })
     }
@@ -231,6 +253,7 @@ impl NlSlamAgent {
 
     /// Sense → associate → solve. Returns the associations made.
     fn sense(&mut self, obs: &Observation) -> Vec<AssociationRecord> {
+        let t_sense = Instant::now();
         let dets: Vec<&Detection> = obs
             .detections
             .iter()
@@ -262,6 +285,7 @@ impl NlSlamAgent {
                     .collect()
             })
             .collect();
+        self.clock.sensing_ns += ns_since(t_sense);
         let matches: Vec<Match> = match self.config.association {
             AssociationMode::Pairwise => {
                 associate_pairwise(&sim_usable, self.config.similarity_threshold)
@@ -455,6 +479,14 @@ impl NlSlamAgent {
             || tr < self.config.target.resample_trace_ratio * t.trace_at_draw
     }
 
+    /// One navigator call, timed.
+    fn nav_step(&mut self, pose: [f64; 3], target: [f64; 2], collided: bool) -> NavDecision {
+        let t = Instant::now();
+        let d = self.navigator.step(pose, target, collided);
+        self.clock.navigation_ns += ns_since(t);
+        d
+    }
+
     /// Whether the robot at `xy` has reached a waypoint estimated at `w` (see
     /// [`AgentConfig::reach_nearest_navigable`]).
     fn is_reached(&self, w: [f64; 2], xy: [f64; 2]) -> bool {
@@ -525,7 +557,7 @@ impl NlSlamAgent {
         // the waypoint, draw a new one once.
         for attempt in 0..2 {
             let t = self.target.expect("drawn above").point;
-            match self.navigator.step(pose, t, obs.collided) {
+            match self.nav_step(pose, t, obs.collided) {
                 NavDecision::Act(a) => return (a, Some(j)),
                 NavDecision::Arrived
                     if self.config.arrival_reaches_waypoint
@@ -550,10 +582,7 @@ impl NlSlamAgent {
             }
         }
         // Still nowhere to go: steer at the waypoint mean itself, else turn in place.
-        match self
-            .navigator
-            .step(pose, [w.mean[0], w.mean[1]], obs.collided)
-        {
+        match self.nav_step(pose, [w.mean[0], w.mean[1]], obs.collided) {
             NavDecision::Act(a) => (a, Some(j)),
             _ => (Action::TurnLeft, Some(j)),
         }
@@ -631,16 +660,53 @@ impl Agent for NlSlamAgent {
                 self.estimator.predict(&o, &self.config.odometry_noise);
             }
         }
+        let predicted_ns = ns_since(t0);
+        let solve_before = self.estimator.solve_times();
+        let sensing_before = self.clock.sensing_ns;
+        let t_sense = Instant::now();
         let assoc = self.sense(obs);
+        let sense_ns = ns_since(t_sense);
+        let solve_after = self.estimator.solve_times();
+        let solve_ns = (solve_after.update_ns - solve_before.update_ns)
+            + (solve_after.marginals_ns - solve_before.marginals_ns)
+            + (solve_after.language_ns - solve_before.language_ns);
+        let sensing_part = self.clock.sensing_ns - sensing_before;
+        self.clock.sensing_ns += predicted_ns;
+        self.clock.association_ns += sense_ns.saturating_sub(sensing_part + solve_ns);
+        let nav_before = self.clock.navigation_ns;
+        let t_decide = Instant::now();
         let (action, _) = self.decide(obs);
+        let decide_ns = ns_since(t_decide);
+        self.clock.policy_ns += decide_ns.saturating_sub(self.clock.navigation_ns - nav_before);
         if action == Action::Stop {
             self.stopped = true;
         }
         self.step += 1;
         self.stats.steps = self.step;
         // Latency of the agent step proper (the optional trace recording is not counted).
-        self.latencies_us.push(t0.elapsed().as_secs_f64() * 1e6);
+        let total = t0.elapsed();
+        self.clock.total_ns += total.as_nanos().min(u64::MAX as u128) as u64;
+        self.latencies_us.push(total.as_secs_f64() * 1e6);
         self.record(obs, assoc, action);
         action
+    }
+
+    fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
+        let c = self.clock;
+        let e = self.estimator.solve_times();
+        let parts = [
+            ("sensing", c.sensing_ns),
+            ("association", c.association_ns),
+            ("solve", e.update_ns),
+            ("marginals", e.marginals_ns),
+            ("language", e.language_ns),
+            ("policy", c.policy_ns),
+            ("navigation", c.navigation_ns),
+        ];
+        // The estimator's first solve (in `new`) is outside `act`: leave it out of `other`.
+        let counted: u64 = parts.iter().map(|p| p.1).sum();
+        let mut v = parts.to_vec();
+        v.push(("other", c.total_ns.saturating_sub(counted)));
+        v
     }
 }

@@ -39,6 +39,22 @@ use nlslam_solver::{
     IncrementalSolver, Key, Point2, Pose2, RobustKernel, SolverError, Values,
 };
 use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Time spent inside [`Estimator::solve`], nanoseconds summed over the episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SolveTimes {
+    /// The incremental solver's update (relinearise, factorise, back-substitute).
+    pub update_ns: u64,
+    /// Marginal covariances (last keyframe; waypoints and landmarks in `joint` mode).
+    pub marginals_ns: u64,
+    /// The language graph's solve and marginals (`factored` mode).
+    pub language_ns: u64,
+}
+
+fn ns_since(t: Instant) -> u64 {
+    t.elapsed().as_nanos().min(u64::MAX as u128) as u64
+}
 
 /// Errors building or solving the agent's factor graph.
 #[derive(Debug, thiserror::Error)]
@@ -147,6 +163,7 @@ pub struct Estimator {
     landmark_vars: Vec<bool>,
     solves: usize,
     iterations: usize,
+    times: SolveTimes,
 }
 
 fn gaussian(sigmas: &[f64]) -> Result<Gaussian, EstimatorError> {
@@ -345,6 +362,7 @@ impl Estimator {
             landmark_vars,
             solves: 0,
             iterations: 0,
+            times: SolveTimes::default(),
         };
         e.solve()?;
         Ok(e)
@@ -526,7 +544,10 @@ impl Estimator {
     pub fn solve(&mut self) -> Result<(), EstimatorError> {
         let factors = std::mem::take(&mut self.pending);
         let values = std::mem::take(&mut self.pending_values);
-        match self.solver.update(&factors, &values) {
+        let t = Instant::now();
+        let updated = self.solver.update(&factors, &values);
+        self.times.update_ns += ns_since(t);
+        match updated {
             Ok(rep) => {
                 self.iterations += rep.iterations;
                 self.solves += 1;
@@ -546,10 +567,15 @@ impl Estimator {
             self.marginal_keys.clone()
         };
         keys.push(self.last_keyframe());
-        let covs = self.solver.marginal_covariances(&keys)?;
-        self.marginals = keys.into_iter().zip(covs).collect();
+        let t = Instant::now();
+        let covs = self.solver.marginal_covariances(&keys);
+        self.times.marginals_ns += ns_since(t);
+        self.marginals = keys.into_iter().zip(covs?).collect();
         if self.language.is_some() {
-            self.solve_language()?;
+            let t = Instant::now();
+            let solved = self.solve_language();
+            self.times.language_ns += ns_since(t);
+            solved?;
         }
         Ok(())
     }
@@ -660,6 +686,11 @@ impl Estimator {
     /// Number of waypoints.
     pub fn num_waypoints(&self) -> usize {
         self.waypoints
+    }
+
+    /// Time spent in [`Estimator::solve`] so far, by part.
+    pub fn solve_times(&self) -> SolveTimes {
+        self.times
     }
 
     /// Gauss-Newton iterations of the language graph so far (`factored` mode; 0 in `joint`).

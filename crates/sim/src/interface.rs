@@ -68,4 +68,12 @@ pub struct Observation {
 pub trait Agent {
     /// Decide the next action from the latest observation.
     fn act(&mut self, observation: &Observation) -> Action;
+
+    /// Wall-clock time spent so far in each stage of `act` (name, nanoseconds), summed over
+    /// the episode, for per-stage profiles. Names are the agent's own (the NL-SLAM agent:
+    /// `sensing`, `association`, `solve`, `marginals`, `language`, `policy`, `navigation`,
+    /// `other`). Default: none (the runner then reports only whole-step latency).
+    fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
 }
