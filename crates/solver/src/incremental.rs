@@ -54,8 +54,8 @@ pub struct IncrementalParams {
     /// Fluid relinearisation threshold on `max |δ|` of a variable, tangent units (m, rad)
     /// (default 0.1, GTSAM's `relinearizeThreshold`).
     pub relinearize_threshold: f64,
-    /// Check for relinearisation every this many tree updates (default 10, GTSAM's
-    /// `relinearizeSkip`; 0 never).
+    /// Check for relinearisation every this many updates (default 10, GTSAM's
+    /// `relinearizeSkip`; 0 never); a check due at a leaf shortcut runs at the next tree update.
     pub relinearize_skip: usize,
     /// Wildfire threshold: back-substitution stops below a clique whose separator moved by at
     /// most this (`max |Δδ|`, tangent units; default 0.001, GTSAM's `wildfireThreshold`).
@@ -129,6 +129,9 @@ pub struct IncrementalSolver {
     /// The unflushed factors bring new variables or pairs.
     structure_new: bool,
     tree_updates: usize,
+    /// Updates (leaf shortcuts included, as GTSAM counts `update` calls) since the last
+    /// relinearisation check.
+    updates_since_relin: usize,
     /// Extra iterations ran: marginals relinearise first so they are at the estimate.
     marginals_at_estimate: bool,
 }
@@ -149,6 +152,7 @@ impl IncrementalSolver {
             flushed: 0,
             structure_new: false,
             tree_updates: 0,
+            updates_since_relin: 0,
             marginals_at_estimate: false,
         }
     }
@@ -283,6 +287,7 @@ impl IncrementalSolver {
             }
             self.graph.add(*f)?;
         }
+        self.updates_since_relin += 1;
         let mut rep = UpdateReport::default();
         if let Some(new_ends) = leaf {
             for (f, k) in new_factors.iter().zip(new_ends) {
@@ -421,10 +426,8 @@ impl IncrementalSolver {
         let (mut marked, constrained, reorder) = self.flush();
         self.tree_updates += 1;
         let skip = self.params.relinearize_skip;
-        if skip > 0
-            && self.tree_updates.is_multiple_of(skip)
-            && !reorder_is_full(&marked, &self.tree)
-        {
+        if skip > 0 && self.updates_since_relin >= skip && !reorder_is_full(&marked, &self.tree) {
+            self.updates_since_relin = 0;
             let (m, n) = self.tree.relinearize(self.params.relinearize_threshold);
             rep.relinearized = n;
             marked.extend(m);
