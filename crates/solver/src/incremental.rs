@@ -27,7 +27,7 @@
 use crate::error::SolverError;
 use crate::factor::{Factor, Measurement};
 use crate::geometry::Point2;
-use crate::graph::{FactorGraph, UnionFind};
+use crate::graph::FactorGraph;
 use crate::isam2::{BayesTree, Stats};
 use crate::key::Key;
 use crate::optimizer::{LevenbergMarquardt, LevenbergMarquardtParams, StoppingCriteria};
@@ -115,10 +115,8 @@ pub struct IncrementalSolver {
     params: IncrementalParams,
     graph: FactorGraph,
     values: Values,
-    /// Variable id (first-appearance order) of each key, for anchoring checks.
-    ids: BTreeMap<Key, usize>,
-    uf: UnionFind,
-    anchored: Vec<bool>,
+    /// Connected components and whether each holds a unary factor.
+    anchors: Anchors,
     pairs: BTreeSet<(Key, Key)>,
     tree: BayesTree,
     /// False after a failure or [`IncrementalSolver::relinearize_all`]: the next tree update
@@ -143,9 +141,7 @@ impl IncrementalSolver {
             params,
             graph: FactorGraph::new(),
             values: Values::new(),
-            ids: BTreeMap::new(),
-            uf: UnionFind::new(0),
-            anchored: Vec::new(),
+            anchors: Anchors::default(),
             pairs: BTreeSet::new(),
             tree: BayesTree::new(),
             tree_valid: true,
@@ -172,24 +168,6 @@ impl IncrementalSolver {
     /// Current total error.
     pub fn error(&self) -> Result<f64, SolverError> {
         self.graph.error(&self.values)
-    }
-
-    fn id(&mut self, k: Key) -> usize {
-        if let Some(&i) = self.ids.get(&k) {
-            return i;
-        }
-        let i = self.ids.len();
-        self.ids.insert(k, i);
-        self.uf_push();
-        i
-    }
-
-    fn uf_push(&mut self) {
-        let n = self.anchored.len();
-        let mut uf = std::mem::replace(&mut self.uf, UnionFind::new(0));
-        uf.grow(n + 1);
-        self.uf = uf;
-        self.anchored.push(false);
     }
 
     /// Adds `new_values` (keys must be new) and `new_factors` (whose keys must exist in the
@@ -232,39 +210,14 @@ impl IncrementalSolver {
                 }
             }
         }
-        // anchoring, on a copy of the union-find
-        let saved = (self.ids.clone(), self.uf.clone(), self.anchored.clone());
-        for f in new_factors {
-            let k = f.keys();
-            let a = self.id(k[0]);
-            if k.len() == 2 {
-                let b = self.id(k[1]);
-                let (ra, rb) = (self.uf.find(a), self.uf.find(b));
-                let anch = self.anchored[ra] || self.anchored[rb];
-                self.uf.union(a, b);
-                let r = self.uf.find(a);
-                self.anchored[r] = anch;
-            } else {
-                let r = self.uf.find(a);
-                self.anchored[r] = true;
-            }
-        }
-        let mut unanchored = None;
-        for f in new_factors {
-            for k in f.keys() {
-                let r = self.uf.find(self.ids[k]);
-                if !self.anchored[r] {
-                    unanchored = Some(*k);
-                }
-            }
-        }
-        if let Some(key) = unanchored {
-            (self.ids, self.uf, self.anchored) = saved;
-            return Err(SolverError::Unanchored { key });
+        // anchoring, journaled so a rejected update leaves no trace
+        if let Err(e) = self.anchors.add(new_factors) {
+            self.anchors.rollback();
+            return Err(e);
         }
         for (k, v) in new_values.iter() {
             if !v.is_finite() {
-                (self.ids, self.uf, self.anchored) = saved;
+                self.anchors.rollback();
                 return Err(SolverError::NonFiniteValue(k));
             }
         }
@@ -579,6 +532,98 @@ impl IncrementalSolver {
             vars.push(*self.tree.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
         }
         self.tree.marginals(&vars)
+    }
+}
+
+/// Union-find (by size, no path compression) over the keys with an anchored flag per
+/// component, and a journal of the last [`Anchors::add`] for [`Anchors::rollback`] (O(changes),
+/// where cloning the structure per update would be O(graph)).
+#[derive(Default)]
+struct Anchors {
+    ids: BTreeMap<Key, usize>,
+    parent: Vec<usize>,
+    size: Vec<usize>,
+    anchored: Vec<bool>,
+    /// Per change: (root joined under `big`, or `big` itself for a unary factor; `big`; old
+    /// size and anchored flag of `big`).
+    journal: Vec<(usize, usize, usize, bool)>,
+    new_keys: Vec<Key>,
+    len0: usize,
+}
+
+impl Anchors {
+    fn id(&mut self, k: Key) -> usize {
+        if let Some(&i) = self.ids.get(&k) {
+            return i;
+        }
+        let i = self.parent.len();
+        self.ids.insert(k, i);
+        self.new_keys.push(k);
+        self.parent.push(i);
+        self.size.push(1);
+        self.anchored.push(false);
+        i
+    }
+    fn find(&self, mut i: usize) -> usize {
+        while self.parent[i] != i {
+            i = self.parent[i];
+        }
+        i
+    }
+    /// Joins the factors' components; `Unanchored` if a touched component has no unary factor.
+    fn add(&mut self, fs: &[Factor]) -> Result<(), SolverError> {
+        self.journal.clear();
+        self.new_keys.clear();
+        self.len0 = self.parent.len();
+        for f in fs {
+            let k = f.keys();
+            let a = self.id(k[0]);
+            let ra = self.find(a);
+            if k.len() == 2 {
+                let b = self.id(k[1]);
+                let rb = self.find(b);
+                if ra != rb {
+                    let (small, big) = if self.size[ra] < self.size[rb] {
+                        (ra, rb)
+                    } else {
+                        (rb, ra)
+                    };
+                    self.journal
+                        .push((small, big, self.size[big], self.anchored[big]));
+                    self.parent[small] = big;
+                    self.size[big] += self.size[small];
+                    self.anchored[big] = self.anchored[big] || self.anchored[small];
+                }
+            } else {
+                self.journal
+                    .push((ra, ra, self.size[ra], self.anchored[ra]));
+                self.anchored[ra] = true;
+            }
+        }
+        for f in fs {
+            for k in f.keys() {
+                let r = self.find(self.ids[k]);
+                if !self.anchored[r] {
+                    return Err(SolverError::Unanchored { key: *k });
+                }
+            }
+        }
+        Ok(())
+    }
+    /// Undoes the last [`Anchors::add`].
+    fn rollback(&mut self) {
+        while let Some((small, big, big_size, big_anchored)) = self.journal.pop() {
+            // `small` was a root before the change
+            self.parent[small] = small;
+            self.size[big] = big_size;
+            self.anchored[big] = big_anchored;
+        }
+        for k in self.new_keys.drain(..) {
+            self.ids.remove(&k);
+        }
+        self.parent.truncate(self.len0);
+        self.size.truncate(self.len0);
+        self.anchored.truncate(self.len0);
     }
 }
 

@@ -645,11 +645,21 @@ impl BayesTree {
                     rows.push(s + q);
                 }
             }
+            // extend-add of the lower triangle only (the elimination reads the lower front)
+            let max_row = rows.iter().copied().max().unwrap_or(0);
+            if rows.len() != m || max_row >= n || kc.cache_h.len() != m * m {
+                return Err(SolverError::LinearAlgebra("cached factor layout".into()));
+            }
             for (jj, &cj) in rows.iter().enumerate() {
                 let src = &kc.cache_h[jj * m..(jj + 1) * m];
-                let dst = &mut front[cj * n..(cj + 1) * n];
-                for (ii, &ri) in rows.iter().enumerate() {
-                    dst[ri] += src[ii];
+                for ii in jj..m {
+                    // SAFETY: ii < m = src.len(); rows[ii], cj <= max_row < n (asserted above),
+                    // so r * n + c < n * n = front.len().
+                    unsafe {
+                        let ri = *rows.get_unchecked(ii);
+                        let (r, c) = if ri >= cj { (ri, cj) } else { (cj, ri) };
+                        *front.get_unchecked_mut(c * n + r) += *src.get_unchecked(ii);
+                    }
                 }
                 rhs[cj] += kc.cache_g[jj];
             }
