@@ -13,15 +13,15 @@ use crate::graph::UnionFind;
 use crate::key::Key;
 use crate::noise::RobustKernel;
 use crate::values::{Values, Variable};
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::prelude::{Reborrow, ReborrowMut};
+use faer::sparse::SymbolicSparseColMatRef;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky, supernodal::SupernodalLltRef,
 };
 use faer::sparse::linalg::{SupernodalThreshold, amd};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side};
+use faer::{Accum, Conj, MatMut, MatRef, Par, Side};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use std::collections::BTreeMap;
 
@@ -31,6 +31,9 @@ const NONE: u32 = u32::MAX;
 /// array of its first row.
 type BlockBase = [u32; 3];
 
+// `new`, `try_extend`, `num_factors`, `gather`, `scatter` and the block-pair index serve
+// structure-caching callers (the incremental solver); the batch optimisers use `new_checked`.
+#[allow(dead_code)]
 pub(crate) struct LinearSystem {
     /// Keys in elimination order.
     pub keys: Vec<Key>,
@@ -60,12 +63,13 @@ pub(crate) struct LinearSystem {
     diag_pos: Vec<usize>,
     scalar_var: Vec<u32>,
     symbolic: SymbolicCholesky<usize>,
+    /// Our numeric factorisation's view of faer's supernodal structure.
+    sn: Supernodes,
     /// Hessian values (lower CSC), gradient `g = Jᵀ r`, damped copy, L values.
     pub h: Vec<f64>,
     pub g: Vec<f64>,
     hd: Vec<f64>,
     l_vals: Vec<f64>,
-    mem: MemBuffer,
 }
 
 fn la(e: impl std::fmt::Debug) -> SolverError {
@@ -221,6 +225,7 @@ fn block_adjacency(nv: usize, fv0: &[[u32; 2]]) -> (Vec<usize>, Vec<usize>) {
     (ptr, idx)
 }
 
+#[allow(dead_code)]
 impl LinearSystem {
     /// Builds the structure for `factors` over `values` (checked by the caller). Variables are
     /// those the factors touch.
@@ -274,6 +279,7 @@ impl LinearSystem {
         Ok((sys, inv))
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn with_order(
         factors: &[Factor],
         t: &Touched,
@@ -416,12 +422,8 @@ impl LinearSystem {
             },
         )
         .map_err(la)?;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]);
-        let mem = MemBuffer::try_new(req).map_err(la)?;
         let lv = symbolic.len_val();
+        let sn = Supernodes::new(&symbolic, n, &col_ptr, &row_idx)?;
         Ok(LinearSystem {
             keys,
             dims,
@@ -441,11 +443,11 @@ impl LinearSystem {
             diag_pos,
             scalar_var,
             symbolic,
+            sn,
             h: vec![0.0; nnz],
             g: vec![0.0; n],
             hd: vec![0.0; nnz],
             l_vals: vec![0.0; lv],
-            mem,
         })
     }
 
@@ -637,37 +639,11 @@ impl LinearSystem {
                 self.hd[p] += lambda * d;
             }
         }
-        let a = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(
-                self.n,
-                self.n,
-                &self.col_ptr,
-                None,
-                &self.row_idx,
-            ),
-            &self.hd,
-        );
-        let res = self.symbolic.factorize_numeric_llt::<f64>(
-            &mut self.l_vals,
-            a,
-            Side::Lower,
-            LltRegularization::default(),
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-            Default::default(),
-        );
-        match res {
-            Ok(_) => {
-                if self.l_vals.iter().any(|x| !x.is_finite()) {
-                    return Err(SolverError::Singular { key: self.keys[0] });
-                }
-                Ok(())
-            }
-            Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
-                Err(SolverError::Singular {
-                    key: self.pivot_key(index),
-                })
-            }
+        match self.sn.factorize(&self.hd, &mut self.l_vals) {
+            Ok(()) => Ok(()),
+            Err(index) => Err(SolverError::Singular {
+                key: self.pivot_key(index),
+            }),
         }
     }
 
@@ -677,13 +653,7 @@ impl LinearSystem {
         if self.n == 0 {
             return x;
         }
-        let llt = LltRef::new(&self.symbolic, &self.l_vals);
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut x, self.n, 1),
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-        );
+        self.sn.solve_in_place(&self.l_vals, &mut x);
         x
     }
 
@@ -747,6 +717,350 @@ impl LinearSystem {
         );
         let ym = DMatrix::from_column_slice(n, k, &y);
         Ok(ym.transpose() * ym)
+    }
+}
+
+/// faer's supernodal layout of `L` (identity ordering), with what our numeric factorisation
+/// precomputes on it. Supernode `s` owns columns `begin[s]..begin[s + 1]` (width `w`); its rows
+/// below the diagonal block are `rows[rptr[s]..rptr[s + 1]]` (sorted); its values are a dense
+/// column-major `(w + len) × w` block at `vptr[s]` of the value array (the diagonal block on top).
+///
+/// faer's own `factorize_numeric_llt` on this layout spends most of its time in per-update
+/// dispatch for the small blocks SE(2) graphs give (3–40 columns); this left-looking loop does
+/// the same arithmetic with plain, auto-vectorised loops and index maps computed once.
+struct Supernodes {
+    begin: Vec<usize>,
+    rptr: Vec<usize>,
+    rows: Vec<usize>,
+    vptr: Vec<usize>,
+    /// Updates into supernode `s`: `upd[uptr[s]..uptr[s + 1]]` = (descendant `d`, first index in
+    /// `d`'s row pattern that falls in `s`, how many of `d`'s rows fall in `s`'s columns).
+    uptr: Vec<usize>,
+    upd: Vec<[u32; 3]>,
+    /// Position in the value array of each entry of the lower CSC of `H`.
+    a_to_l: Vec<u32>,
+    /// Scratch: dense update block, relative row map, global→local rows.
+    tmp: Vec<f64>,
+    rowmap: Vec<u32>,
+    g2l: Vec<u32>,
+    /// Scratch of faer's dense Cholesky (wide supernodes).
+    mem: MemBuffer,
+}
+
+/// Descendant updates of at least this many multiply-adds (`cols × rows × mid`) go through
+/// faer's dense `matmul`; smaller ones through a plain loop (faer's per-call overhead dominates
+/// there). Tuned on M3500 / city10000 with `examples/profile.rs`.
+const DENSE_UPDATE_FLOPS: usize = 4096;
+/// Supernodes at least this wide are factorised with faer's blocked dense Cholesky and
+/// triangular solve; narrower ones with a plain right-looking panel loop.
+const DENSE_PANEL_WIDTH: usize = 32;
+
+impl Supernodes {
+    fn new(
+        symbolic: &SymbolicCholesky<usize>,
+        n: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+    ) -> Result<Supernodes, SolverError> {
+        let SymbolicCholeskyRaw::Supernodal(sym) = symbolic.raw() else {
+            return Err(SolverError::LinearAlgebra(
+                "expected a supernodal factor".into(),
+            ));
+        };
+        let ns = sym.n_supernodes();
+        let mut begin: Vec<usize> = sym.supernode_begin().to_vec();
+        begin.push(n);
+        let rptr = sym.col_ptr_for_row_idx().to_vec();
+        let rows = sym.row_idx().to_vec();
+        let vptr = sym.col_ptr_for_val().to_vec();
+        if vptr.last().copied().unwrap_or(0) > u32::MAX as usize {
+            return Err(SolverError::LinearAlgebra("factor too large".into()));
+        }
+        let mut sup_of = vec![0u32; n];
+        for s in 0..ns {
+            sup_of[begin[s]..begin[s + 1]].fill(s as u32);
+        }
+        // updates: runs of each descendant's pattern that fall in one supernode
+        let mut count = vec![0usize; ns + 1];
+        let mut runs: Vec<(u32, u32, u32, u32)> = Vec::new(); // (s, d, start, len)
+        let mut max_tmp = 0usize;
+        for d in 0..ns {
+            let pat = &rows[rptr[d]..rptr[d + 1]];
+            let mut i = 0;
+            while i < pat.len() {
+                let s = sup_of[pat[i]];
+                let mut j = i + 1;
+                while j < pat.len() && sup_of[pat[j]] == s {
+                    j += 1;
+                }
+                runs.push((s, d as u32, i as u32, (j - i) as u32));
+                count[s as usize + 1] += 1;
+                max_tmp = max_tmp.max((pat.len() - i) * (j - i));
+                i = j;
+            }
+        }
+        for s in 0..ns {
+            count[s + 1] += count[s];
+        }
+        let uptr = count.clone();
+        let mut next = count;
+        let mut upd = vec![[0u32; 3]; runs.len()];
+        for &(s, d, st, len) in &runs {
+            upd[next[s as usize]] = [d, st, len];
+            next[s as usize] += 1;
+        }
+        // where each entry of H's lower CSC lands in L's values
+        let mut g2l = vec![u32::MAX; n];
+        let mut a_to_l = vec![0u32; row_idx.len()];
+        let mut max_rows = 0usize;
+        for s in 0..ns {
+            let (b, e) = (begin[s], begin[s + 1]);
+            let w = e - b;
+            let pat = &rows[rptr[s]..rptr[s + 1]];
+            let nr = w + pat.len();
+            max_rows = max_rows.max(nr);
+            for (i, &r) in pat.iter().enumerate() {
+                g2l[r] = (w + i) as u32;
+            }
+            for j in b..e {
+                for p in col_ptr[j]..col_ptr[j + 1] {
+                    let i = row_idx[p];
+                    let local = if i < e {
+                        i - b
+                    } else if g2l[i] != u32::MAX {
+                        g2l[i] as usize
+                    } else {
+                        return Err(SolverError::LinearAlgebra(
+                            "entry outside the symbolic pattern".into(),
+                        ));
+                    };
+                    a_to_l[p] = (vptr[s] + (j - b) * nr + local) as u32;
+                }
+            }
+            for &r in pat {
+                g2l[r] = u32::MAX;
+            }
+        }
+        let mut max_w = 0usize;
+        for s in 0..ns {
+            max_w = max_w.max(begin[s + 1] - begin[s]);
+        }
+        let mem = MemBuffer::try_new(
+            faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+                max_w,
+                Par::Seq,
+                Default::default(),
+            ),
+        )
+        .map_err(la)?;
+        Ok(Supernodes {
+            mem,
+            begin,
+            rptr,
+            rows,
+            vptr,
+            uptr,
+            upd,
+            a_to_l,
+            tmp: vec![0.0; max_tmp],
+            rowmap: vec![0; max_rows],
+            g2l,
+        })
+    }
+
+    /// `L Lᵀ = A` for `A`'s lower CSC values `a` (same pattern as at construction) into `l`.
+    /// `Err(column)` at the first non-positive or non-finite pivot.
+    ///
+    /// The loops are compiled three times (AVX-512, AVX2, baseline x86-64 / other targets) and
+    /// picked at run time, as faer does for its own kernels. The arithmetic is element-wise (no
+    /// reassociation, no fused multiply-add), so every variant gives the same bits.
+    fn factorize(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports the enabled feature (checked just above).
+                return unsafe { self.factorize_avx512(a, l) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { self.factorize_avx2(a, l) };
+            }
+        }
+        self.factorize_impl(a, l)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn factorize_avx512(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
+        self.factorize_impl(a, l)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factorize_avx2(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
+        self.factorize_impl(a, l)
+    }
+
+    #[inline(always)]
+    fn factorize_impl(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
+        l.fill(0.0);
+        for (p, &v) in a.iter().enumerate() {
+            l[self.a_to_l[p] as usize] += v;
+        }
+        let ns = self.begin.len() - 1;
+        for s in 0..ns {
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            let w = e - b;
+            let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
+            let nr = w + pat.len();
+            for (i, &r) in pat.iter().enumerate() {
+                self.g2l[r] = (w + i) as u32;
+            }
+            let (head, tail) = l.split_at_mut(self.vptr[s]);
+            let ls = &mut tail[..nr * w];
+            for &[d, st, mid] in &self.upd[self.uptr[s]..self.uptr[s + 1]] {
+                let (d, st, mid) = (d as usize, st as usize, mid as usize);
+                let dw = self.begin[d + 1] - self.begin[d];
+                let dpat = &self.rows[self.rptr[d]..self.rptr[d + 1]];
+                let dnr = dw + dpat.len();
+                let ld = &head[self.vptr[d]..self.vptr[d] + dnr * dw];
+                let m = dpat.len() - st;
+                for i in 0..m {
+                    let r = dpat[st + i];
+                    self.rowmap[i] = if i < mid { (r - b) as u32 } else { self.g2l[r] };
+                }
+                // T = L_d[rows st.., :] · L_d[rows st..st+mid, :]ᵀ (lower trapezoid), m × mid
+                let t = &mut self.tmp[..m * mid];
+                if dw * mid * m >= DENSE_UPDATE_FLOPS {
+                    let rows =
+                        MatRef::from_column_major_slice_with_stride(&ld[dw + st..], m, dw, dnr);
+                    let (top, _) = rows.split_at_row(mid);
+                    faer::linalg::matmul::matmul(
+                        MatMut::from_column_major_slice_mut(t, m, mid),
+                        Accum::Replace,
+                        rows,
+                        top.transpose(),
+                        1.0,
+                        Par::Seq,
+                    );
+                } else {
+                    t.fill(0.0);
+                    for p in 0..dw {
+                        let col = &ld[p * dnr + dw + st..p * dnr + dnr];
+                        for j in 0..mid {
+                            let aj = col[j];
+                            let tj = &mut t[j * m + j..(j + 1) * m];
+                            for (x, &y) in tj.iter_mut().zip(&col[j..]) {
+                                *x += y * aj;
+                            }
+                        }
+                    }
+                }
+                for j in 0..mid {
+                    let cj = self.rowmap[j] as usize * nr;
+                    let tj = &t[j * m..(j + 1) * m];
+                    for i in j..m {
+                        ls[cj + self.rowmap[i] as usize] -= tj[i];
+                    }
+                }
+            }
+            if w >= DENSE_PANEL_WIDTH {
+                // wide supernode: faer's blocked dense Cholesky and triangular solve
+                let panel = MatMut::from_column_major_slice_mut(ls, nr, w);
+                let (mut top, bot) = panel.split_at_row_mut(w);
+                let res = faer::linalg::cholesky::llt::factor::cholesky_in_place(
+                    top.rb_mut(),
+                    Default::default(),
+                    Par::Seq,
+                    MemStack::new(&mut self.mem),
+                    Default::default(),
+                );
+                if let Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot {
+                    index,
+                }) = res
+                {
+                    return Err(b + index);
+                }
+                for k in 0..w {
+                    if !top[(k, k)].is_finite() {
+                        return Err(b + k);
+                    }
+                }
+                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                    top.rb(),
+                    bot.transpose_mut(),
+                    Par::Seq,
+                );
+            } else {
+                // dense panel: Cholesky of the diagonal block and L_bot = A_bot L_top⁻ᵀ together
+                for k in 0..w {
+                    let piv = ls[k * nr + k];
+                    if !(piv > 0.0 && piv.is_finite()) {
+                        return Err(b + k);
+                    }
+                    let dk = piv.sqrt();
+                    let (left, right) = ls.split_at_mut((k + 1) * nr);
+                    let colk = &mut left[k * nr..];
+                    colk[k] = dk;
+                    let inv = 1.0 / dk;
+                    for x in &mut colk[k + 1..] {
+                        *x *= inv;
+                    }
+                    for j in k + 1..w {
+                        let a = colk[j];
+                        let cj = &mut right[(j - k - 1) * nr + j..(j - k) * nr];
+                        for (x, &y) in cj.iter_mut().zip(&colk[j..]) {
+                            *x -= y * a;
+                        }
+                    }
+                }
+            }
+            for &r in pat {
+                self.g2l[r] = u32::MAX;
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `L Lᵀ x = b` in place with the factor values `l`.
+    fn solve_in_place(&self, l: &[f64], x: &mut [f64]) {
+        let ns = self.begin.len() - 1;
+        for s in 0..ns {
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            let w = e - b;
+            let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
+            let nr = w + pat.len();
+            let ls = &l[self.vptr[s]..self.vptr[s] + nr * w];
+            for k in 0..w {
+                let col = &ls[k * nr..(k + 1) * nr];
+                let xk = x[b + k] / col[k];
+                x[b + k] = xk;
+                for i in k + 1..w {
+                    x[b + i] -= col[i] * xk;
+                }
+                for (i, &r) in pat.iter().enumerate() {
+                    x[r] -= col[w + i] * xk;
+                }
+            }
+        }
+        for s in (0..ns).rev() {
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            let w = e - b;
+            let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
+            let nr = w + pat.len();
+            let ls = &l[self.vptr[s]..self.vptr[s] + nr * w];
+            for k in (0..w).rev() {
+                let col = &ls[k * nr..(k + 1) * nr];
+                let mut acc = x[b + k];
+                for i in k + 1..w {
+                    acc -= col[i] * x[b + i];
+                }
+                for (i, &r) in pat.iter().enumerate() {
+                    acc -= col[w + i] * x[r];
+                }
+                x[b + k] = acc / col[k];
+            }
+        }
     }
 }
 
@@ -1059,5 +1373,100 @@ mod tests {
                 (w, g) => panic!("case {ci}: {w:?} vs {:?}", g.map(|_| ())),
             }
         }
+    }
+
+    /// Our supernodal factorisation + solve agree with a dense Cholesky solve of the same `H`,
+    /// on graphs from a chain (narrow supernodes) to nearly dense (wide supernodes, faer's dense
+    /// kernels); a singular `H` is reported, not mis-solved.
+    #[test]
+    fn supernodal_solve_matches_dense() {
+        let mut rng = Stream::new(3, "solver-system-supernodal", Purpose::Other("test"));
+        let s3 = Gaussian::from_sigmas(&[0.1, 0.2, 0.05]).unwrap();
+        for (poses, closures) in [(40usize, 5usize), (60, 400), (150, 60)] {
+            let mut values = Values::new();
+            let mut g = FactorGraph::new();
+            for i in 0..poses {
+                values
+                    .insert_pose(Key::pose(i as u64), pose(&mut rng, false))
+                    .unwrap();
+            }
+            g.add(Factor::prior_pose2(Key::pose(0), pose(&mut rng, false), s3))
+                .unwrap();
+            for i in 1..poses {
+                let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
+                g.add(Factor::between_pose2(a, b, pose(&mut rng, false), s3))
+                    .unwrap();
+            }
+            for _ in 0..closures {
+                let a = rng.random_range(0..poses as u64);
+                let b = rng.random_range(0..poses as u64);
+                if a != b {
+                    let m = pose(&mut rng, false);
+                    g.add(Factor::between_pose2(Key::pose(a), Key::pose(b), m, s3))
+                        .unwrap();
+                }
+            }
+            let (mut sys, state) = LinearSystem::new_checked(g.factors(), &values).unwrap();
+            sys.linearize(g.factors(), &state);
+            let n = sys.n;
+            let mut dense = DMatrix::<f64>::zeros(n, n);
+            for j in 0..n {
+                for p in sys.col_ptr[j]..sys.col_ptr[j + 1] {
+                    let i = sys.row_idx[p];
+                    dense[(i, j)] = sys.h[p];
+                    dense[(j, i)] = sys.h[p];
+                }
+            }
+            for lambda in [0.0, 1e-3] {
+                sys.factorize(lambda, false, 0.0, 0.0).unwrap();
+                let d = sys.solve();
+                let mut hd = dense.clone();
+                for i in 0..n {
+                    hd[(i, i)] += lambda;
+                }
+                let rhs = -nalgebra::DVector::from_column_slice(&sys.g);
+                let want = hd.clone().cholesky().unwrap().solve(&rhs);
+                let got = nalgebra::DVector::from_column_slice(&d);
+                let res = (&hd * &got - &rhs).norm() / rhs.norm();
+                assert!(res < 1e-9, "{poses}/{closures} λ {lambda}: residual {res}");
+                assert!(
+                    (got - &want).norm() <= 1e-6 * (1.0 + want.norm()),
+                    "{poses}/{closures} λ {lambda}"
+                );
+            }
+            let wide = sys.sn.begin.windows(2).map(|w| w[1] - w[0]).max().unwrap();
+            if closures >= 400 {
+                assert!(wide >= DENSE_PANEL_WIDTH, "dense case has width {wide}");
+            }
+        }
+        // singular: a pose whose heading nothing constrains (points only fix x, y)
+        let mut values = Values::new();
+        values
+            .insert_pose(Key::pose(0), Pose2::new(0.0, 0.0, 0.0))
+            .unwrap();
+        values
+            .insert_point(Key::landmark(0), Point2::new(1.0, 0.0))
+            .unwrap();
+        let s2 = Gaussian::from_sigmas(&[0.1, 0.1]).unwrap();
+        let mut g = FactorGraph::new();
+        g.add(Factor::prior_point2(
+            Key::landmark(0),
+            Point2::new(1.0, 0.0),
+            s2,
+        ))
+        .unwrap();
+        g.add(Factor::pose_point(
+            Key::pose(0),
+            Key::landmark(0),
+            Point2::new(1.0, 0.0),
+            s2,
+        ))
+        .unwrap();
+        let (mut sys, state) = LinearSystem::new_checked(g.factors(), &values).unwrap();
+        sys.linearize(g.factors(), &state);
+        assert!(matches!(
+            sys.factorize(0.0, false, 0.0, 0.0),
+            Err(SolverError::Singular { .. })
+        ));
     }
 }
