@@ -15,8 +15,8 @@
 //! with the orphans' cached factors, so its cost follows the size of the removed top, not of the
 //! graph. Back-substitution runs from the roots and stops in subtrees whose separator did not
 //! move by more than the wildfire threshold. Fluid relinearisation moves θ by δ for variables
-//! with a large δ; every factor touching such a variable is relinearised and its variables are
-//! marked, so no orphan ever holds a stale linearisation.
+//! with a large δ; every factor touching such a variable is relinearised and its first-eliminated
+//! variable is marked, so no orphan ever holds a stale linearisation.
 //!
 //! Fronts are dense and column-major; the dense kernels are faer's (`Par::Seq`).
 
@@ -246,11 +246,18 @@ impl BayesTree {
         done.dedup();
         for &fi in &done {
             self.lin[fi as usize] = self.linearize(fi as usize);
-            for &u in &self.fvars[fi as usize] {
-                if u != NONE && self.mark[u as usize] != st {
-                    self.mark[u as usize] = st;
-                    marked.push(u);
-                }
+            // the factor lives in the clique of its first-eliminated variable (lowest rank:
+            // ancestors always rank above their descendants); re-eliminating that clique and its
+            // ancestors re-assembles the factor
+            let [a, b] = self.fvars[fi as usize];
+            let u = if b != NONE && self.rank[b as usize] < self.rank[a as usize] {
+                b
+            } else {
+                a
+            };
+            if self.mark[u as usize] != st {
+                self.mark[u as usize] = st;
+                marked.push(u);
             }
         }
         for &v in relin {
