@@ -62,9 +62,40 @@ fn eval_oracle_prints_the_table_and_is_thread_independent() {
     ] {
         assert!(m.get(k).is_some(), "metrics.json lacks {k}");
     }
-    for k in ["p50", "p90", "p99", "max"] {
-        assert!(m["step_latency_us"].get(k).is_some());
+    for k in ["p50", "p90", "p99", "max", "mean"] {
+        assert!(m["step_latency_us"][k].is_f64(), "step_latency_us.{k}");
     }
+    // The oracle reports no stages of its own: the profile has the runner's rows, `agent`,
+    // and the unattributed rest, whose shares sum to 1.
+    let p = &m["stage_profile"];
+    assert_eq!(p["episodes"], 12);
+    let stages: Vec<&str> = p["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        stages,
+        ["setup", "simulator", "agent", "metrics", "unattributed"]
+    );
+    let share: f64 = p["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["share"].as_f64().unwrap())
+        .sum();
+    assert!((share - 1.0).abs() < 1e-9, "{share}");
+    assert!(out1.contains("| simulator |"), "{out1}");
+    let timing: serde_json::Value = serde_json::from_str(
+        read(&t.path().join("r1/timings.jsonl"))
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(timing["step_ns"].is_array() && timing["stages_ns"].is_array());
+    assert!(timing.get("step_us").is_none());
     let line: serde_json::Value = serde_json::from_str(
         read(&t.path().join("r1/episodes.jsonl"))
             .lines()
@@ -277,4 +308,71 @@ fn render_draws_an_episode_of_a_real_world() {
         ],
     ));
     assert!(e.contains("no episode `nope`"), "{e}");
+    // PNG: the same picture frame as the SVG (its width × height), and it decodes.
+    ok(nlslam(
+        t.path(),
+        &[
+            "render", "--run", "r", "--id", &id, "--worlds", w, "--out", "p.png",
+        ],
+    ));
+    let attr = |name: &str| -> u32 {
+        let k = svg.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+        svg[k..k + svg[k..].find('"').unwrap()].parse().unwrap()
+    };
+    let img = image::open(t.path().join("p.png")).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (attr("width"), attr("height")));
+    let agent_blue = image::Rgb([0x1f, 0x77, 0xb4]);
+    assert!(img.pixels().any(|p| *p == agent_blue), "agent path drawn");
+    let e = bad_input(nlslam(
+        t.path(),
+        &[
+            "render", "--run", "r", "--id", &id, "--worlds", w, "--out", "p.gif",
+        ],
+    ));
+    assert!(e.contains(".svg or .png"), "{e}");
+}
+
+#[test]
+fn timings_of_the_microsecond_format_still_resume() {
+    let t = tempfile::tempdir().unwrap();
+    let eps = episodes(t.path(), 4);
+    let args = [
+        "eval",
+        "--episodes",
+        &eps,
+        "--method",
+        "oracle",
+        "--threads",
+        "1",
+        "--out",
+        "r",
+    ];
+    ok(nlslam(t.path(), &args));
+    // Rewrite the timings as a run made before nanoseconds would have, and drop the last
+    // episode so that the rerun has one to do.
+    let tm = t.path().join("r/timings.jsonl");
+    let ep = t.path().join("r/episodes.jsonl");
+    let keep = |text: String| -> Vec<String> { text.lines().take(3).map(String::from).collect() };
+    let old: Vec<String> = keep(read(&tm))
+        .iter()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            format!(
+                "{{\"index\":{},\"id\":{},\"episode_us\":50,\"step_us\":[1,2,3]}}",
+                v["index"], v["id"]
+            )
+        })
+        .collect();
+    std::fs::write(&tm, old.join("\n") + "\n").unwrap();
+    std::fs::write(&ep, keep(read(&ep)).join("\n") + "\n").unwrap();
+    let again = ok(nlslam(t.path(), &args));
+    assert!(again.contains("1 episodes run, 3 already done"), "{again}");
+    let m: serde_json::Value =
+        serde_json::from_str(&read(&t.path().join("r/metrics.json"))).unwrap();
+    assert_eq!(m["episodes"], 4);
+    assert_eq!(
+        m["stage_profile"]["episodes"], 1,
+        "only the new line has stages"
+    );
+    assert!(m["step_latency_us"]["max"].as_f64().unwrap() >= 3.0);
 }

@@ -4,6 +4,7 @@ mod common;
 mod eval;
 mod generate;
 mod parse;
+mod pipe;
 mod run;
 mod sim;
 mod solve;

@@ -1,7 +1,26 @@
 //! `nlslam`: the command-line tool. A thin layer over the library crates: it parses arguments,
 //! calls one library function per command, and reports errors once, here, on one line.
 //!
-//! Exit codes: 0 success, 2 bad input or failure (clap's usage errors are 2 as well).
+//! Exit codes: 0 success, 2 bad input or failure (clap's usage errors are 2 as well). A closed
+//! standard output (`nlslam eval ... | head`) ends the command quietly with 0, as ripgrep does:
+//! stdout is written with [`outln!`] / [`out!`], which return the error instead of panicking
+//! like `println!`.
+
+/// `println!` to stdout that returns an `io::Result` (a closed pipe is an error, not a panic).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+/// `print!` to stdout that returns an `io::Result` (see [`outln!`]).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
 
 mod cmd;
 
@@ -63,10 +82,19 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             // One line: the chain of causes joined by ": ".
             eprintln!("nlslam: error: {e:#}");
             ExitCode::from(2)
         }
     }
+}
+
+/// Whether an error comes from writing to a closed pipe (the reader, e.g. `head`, is gone).
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

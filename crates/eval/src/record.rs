@@ -127,15 +127,102 @@ impl EpisodeRecord {
 }
 
 /// One line of `timings.jsonl`: wall-clock measurements of one episode (not deterministic).
+///
+/// Written with nanosecond fields (`episode_ns`, `step_ns`, `stages_ns`). Lines of the
+/// earlier microsecond format (`episode_us`, `step_us`, no stages) are still read, converted
+/// to nanoseconds, so that a run directory made before the change resumes and merges.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "TimingWire")]
 pub struct TimingRecord {
     /// Position of the episode in its episode file.
     pub index: usize,
     /// Episode id.
     pub id: String,
-    /// Whole episode (set-up, loop, metrics), microseconds.
-    pub episode_us: u64,
-    /// Time of each `Agent::act` call, microseconds, in step order.
-    pub step_us: Vec<u64>,
+    /// Whole episode (set-up, loop, metrics), nanoseconds.
+    pub episode_ns: u64,
+    /// Time of each `Agent::act` call, nanoseconds, in step order.
+    pub step_ns: Vec<u64>,
+    /// Wall-clock time per stage, nanoseconds summed over the episode, as `[name, ns]` pairs in
+    /// profile order: the runner's `setup` and `simulator`, the agent's own stages
+    /// ([`nlslam_sim::Agent::stage_times_ns`]; `agent` — the sum of `step_ns` — when it reports
+    /// none), then the runner's `metrics`. Empty in lines of the old format.
+    #[serde(default)]
+    pub stages_ns: Vec<(String, u64)>,
+}
+
+/// Either format of a `timings.jsonl` line, as read.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimingWire {
+    index: usize,
+    id: String,
+    episode_ns: Option<u64>,
+    step_ns: Option<Vec<u64>>,
+    #[serde(default)]
+    stages_ns: Vec<(String, u64)>,
+    episode_us: Option<u64>,
+    step_us: Option<Vec<u64>>,
+}
+
+/// Nanoseconds per microsecond.
+const NS_PER_US: u64 = 1_000;
+
+impl TryFrom<TimingWire> for TimingRecord {
+    type Error = String;
+    fn try_from(w: TimingWire) -> Result<Self, String> {
+        let episode_ns = match (w.episode_ns, w.episode_us) {
+            (Some(ns), None) => ns,
+            (None, Some(us)) => us.saturating_mul(NS_PER_US),
+            _ => return Err("expected exactly one of `episode_ns` and `episode_us`".into()),
+        };
+        let step_ns = match (w.step_ns, w.step_us) {
+            (Some(ns), None) => ns,
+            (None, Some(us)) => us
+                .into_iter()
+                .map(|u| u.saturating_mul(NS_PER_US))
+                .collect(),
+            _ => return Err("expected exactly one of `step_ns` and `step_us`".into()),
+        };
+        Ok(TimingRecord {
+            index: w.index,
+            id: w.id,
+            episode_ns,
+            step_ns,
+            stages_ns: w.stages_ns,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timings_read_both_formats() {
+        let new = TimingRecord {
+            index: 3,
+            id: "e".into(),
+            episode_ns: 12_345,
+            step_ns: vec![1_234, 5],
+            stages_ns: vec![("simulator".into(), 7), ("agent".into(), 1_239)],
+        };
+        let text = serde_json::to_string(&new).unwrap();
+        assert!(text.contains("\"step_ns\":[1234,5]"), "{text}");
+        assert_eq!(serde_json::from_str::<TimingRecord>(&text).unwrap(), new);
+        let old: TimingRecord =
+            serde_json::from_str(r#"{"index":1,"id":"x","episode_us":40,"step_us":[1,2]}"#)
+                .unwrap();
+        assert_eq!(
+            (old.episode_ns, old.step_ns.clone()),
+            (40_000, vec![1_000, 2_000])
+        );
+        assert!(old.stages_ns.is_empty());
+        for bad in [
+            r#"{"index":1,"id":"x","episode_us":40,"episode_ns":4,"step_us":[]}"#,
+            r#"{"index":1,"id":"x","step_ns":[]}"#,
+            r#"{"index":1,"id":"x","episode_ns":4,"step_ns":[],"extra":1}"#,
+        ] {
+            assert!(serde_json::from_str::<TimingRecord>(bad).is_err(), "{bad}");
+        }
+    }
 }

@@ -182,6 +182,31 @@ pub fn plot_methods(runs: &[(String, MetricsFile)]) -> Result<String, String> {
     Ok(svg)
 }
 
+/// The speed of each run (wall clock, not deterministic): throughput, agent step latency, and
+/// the per-stage profile where the timings carry one.
+pub fn timing_section(runs: &[(String, MetricsFile)]) -> String {
+    let mut md = String::from(
+        "\n## Speed (wall clock, not deterministic)\n\n| method | episodes/s | threads | step p50 (µs) | p90 | p99 | max | mean |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for (name, m) in runs {
+        let l = &m.step_latency_us;
+        md.push_str(&format!(
+            "| {name} | {:.1} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} |\n",
+            m.episodes_per_s, m.threads, l.p50, l.p90, l.p99, l.max, l.mean
+        ));
+    }
+    for (name, m) in runs {
+        let t = crate::summary::profile_table(&m.stage_profile);
+        if !t.is_empty() {
+            md.push_str(&format!(
+                "\nWhere {name}'s episode time went ({} episodes, {} steps):\n\n{t}",
+                m.stage_profile.episodes, m.stage_profile.steps
+            ));
+        }
+    }
+    md
+}
+
 /// Labels for runs: the method name, or `method (dir name)` when several runs share a method.
 pub fn labels(runs: &[(std::path::PathBuf, MetricsFile)]) -> Vec<String> {
     runs.iter()
@@ -237,6 +262,7 @@ pub fn write_report(
             crate::config::RunConfig::fingerprint(&m.config)
         ));
     }
+    md.push_str(&timing_section(&named));
     crate::rundir::write_atomic(&out.join("README.md"), md.as_bytes())?;
     let svg = plot_methods(&named).map_err(|message| crate::EvalError::Malformed {
         path: out.join("metrics.svg"),

@@ -4,7 +4,9 @@
 //! Per episode (in [`run_episode`]): build the [`Simulator`] on the world's shared geometry with
 //! the episode's seeded streams, ask the [`Method`] for an agent, then observe → act → step
 //! until `Stop` or [`EvalConfig::max_steps`](crate::config::EvalConfig::max_steps), timing each
-//! `act` call; then the metrics. Worlds are loaded once per world before the episodes start
+//! `act` call (nanoseconds) and each `step`; then the metrics. The agent's own stage times
+//! ([`nlslam_sim::Agent::stage_times_ns`]) and the runner's (`setup`, `simulator`, `metrics`)
+//! go to `timings.jsonl` and sum into `metrics.json`'s `stage_profile`. Worlds are loaded once per world before the episodes start
 //! and shared read-only (`Arc`); the hot loop takes no lock (one short lock per *finished*
 //! episode, to append its line).
 //!
@@ -20,7 +22,9 @@ use crate::method::{EpisodeContext, Method};
 use crate::metrics::{Point, Trajectory, episode_metrics};
 use crate::record::{EpisodeRecord, TimingRecord};
 use crate::rundir::{self, Appender, Line, RunIdentity, Shard};
-use crate::summary::{LatencySummary, MetricsSummary, latency_summary, summarise};
+use crate::summary::{
+    LatencySummary, MetricsSummary, StageProfile, latency_summary, stage_profile, summarise,
+};
 use nalgebra::{Isometry2, Vector2};
 use nlslam_episodes::Episode;
 use nlslam_sim::{Action, Simulator};
@@ -78,23 +82,29 @@ pub fn run_episode(
             Err(EvalError::AgentSetup { .. }) => (Box::new(StopAgent), true),
             Err(e) => return Err(e),
         };
+    let setup_ns = elapsed_ns(t0);
     let max_steps = config.eval.max_steps;
-    let mut step_us = Vec::with_capacity(max_steps.min(1024));
+    let mut step_ns = Vec::with_capacity(max_steps.min(1024));
+    let mut simulator_ns = 0u64;
     let mut obs = sim.observe();
     let mut called_stop = false;
     let mut steps = 0;
     while steps < max_steps {
         let t = Instant::now();
         let action = agent.act(&obs);
-        step_us.push(t.elapsed().as_micros() as u64);
+        step_ns.push(elapsed_ns(t));
         steps += 1;
         if action == Action::Stop {
             called_stop = true;
             break;
         }
+        let t = Instant::now();
         obs = sim.step(action);
+        simulator_ns += elapsed_ns(t);
     }
+    let agent_stages = agent.stage_times_ns();
     drop(agent);
+    let t_metrics = Instant::now();
     let path: Vec<Point> = sim.trajectory().iter().map(|p| p.position()).collect();
     let geodesic = world
         .geodesic_to(episode.goal)
@@ -110,6 +120,17 @@ pub fn run_episode(
         &config.eval.metrics,
     )
     .map_err(|e| ep_err(e.to_string()))?;
+    let metrics_ns = elapsed_ns(t_metrics);
+    let mut stages_ns: Vec<(String, u64)> = vec![
+        ("setup".to_string(), setup_ns),
+        ("simulator".to_string(), simulator_ns),
+    ];
+    if agent_stages.is_empty() {
+        stages_ns.push(("agent".to_string(), step_ns.iter().sum()));
+    } else {
+        stages_ns.extend(agent_stages.into_iter().map(|(n, ns)| (n.to_string(), ns)));
+    }
+    stages_ns.push(("metrics".to_string(), metrics_ns));
     let mut record = EpisodeRecord::new(
         index,
         &episode.id,
@@ -125,10 +146,16 @@ pub fn run_episode(
     let timing = TimingRecord {
         index,
         id: episode.id.clone(),
-        episode_us: t0.elapsed().as_micros() as u64,
-        step_us,
+        episode_ns: elapsed_ns(t0),
+        step_ns,
+        stages_ns,
     };
     Ok(EpisodeOutput { record, timing })
+}
+
+/// Nanoseconds since `t` (saturating at `u64::MAX`, about 584 years).
+fn elapsed_ns(t: Instant) -> u64 {
+    u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// Stands in for an agent that could not be built: stops at once.
@@ -175,8 +202,12 @@ pub struct MetricsFile {
     pub sr_osr_gap: f64,
     /// Bootstrap intervals of each mean (level in `config.eval.summary.confidence`).
     pub ci95: BTreeMap<String, [f64; 2]>,
-    /// Agent step latency, microseconds (not deterministic).
+    /// Agent step latency, fractional microseconds (not deterministic).
     pub step_latency_us: LatencySummary,
+    /// Where the episodes' time went, per stage (not deterministic; empty for runs whose
+    /// timings predate stage times).
+    #[serde(default)]
+    pub stage_profile: StageProfile,
     /// Episodes finished per second of wall time by the last invocation (not deterministic;
     /// for a merged run, the sum over shards).
     pub episodes_per_s: f64,
@@ -363,8 +394,15 @@ fn metrics_file(
     let s: MetricsSummary = summarise(&recs, id.seed, &id.config.eval.summary);
     let mut steps: Vec<u64> = timings
         .iter()
-        .flat_map(|t| t.value.step_us.iter().copied())
+        .flat_map(|t| t.value.step_ns.iter().copied())
         .collect();
+    let profile = stage_profile(timings.iter().map(|t| {
+        (
+            t.value.episode_ns,
+            t.value.step_ns.len(),
+            &t.value.stages_ns[..],
+        )
+    }));
     Ok(MetricsFile {
         method: id.method.clone(),
         seed: id.seed,
@@ -373,6 +411,7 @@ fn metrics_file(
         sr_osr_gap: s.sr_osr_gap,
         ci95: s.intervals,
         step_latency_us: latency_summary(&mut steps),
+        stage_profile: profile,
         episodes_per_s,
         threads,
         config: id.config.clone(),

@@ -131,39 +131,179 @@ pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
     sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
-/// Step-latency quantiles of the agent's `act` call, microseconds.
+/// Step-latency quantiles of the agent's `act` call, microseconds (fractional: measured in
+/// nanoseconds, so a 1.234 µs step reads 1.234, not 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LatencySummary {
-    /// Median.
-    pub p50: u64,
-    /// 90th percentile.
-    pub p90: u64,
-    /// 99th percentile.
-    pub p99: u64,
-    /// Maximum.
-    pub max: u64,
+    /// Median, µs.
+    pub p50: f64,
+    /// 90th percentile, µs.
+    pub p90: f64,
+    /// 99th percentile, µs.
+    pub p99: f64,
+    /// Maximum, µs.
+    pub max: f64,
+    /// Mean, µs (absent in `metrics.json` files written before it existed: read as 0).
+    #[serde(default)]
+    pub mean: f64,
     /// Number of steps measured.
     pub steps: usize,
 }
 
-/// Quantiles of all per-step latencies (µs); zeros when there are none.
-pub fn latency_summary(step_us: &mut [u64]) -> LatencySummary {
-    step_us.sort_unstable();
-    let q = |p: f64| -> u64 {
-        if step_us.is_empty() {
-            0
+/// Nanoseconds per microsecond.
+const NS_PER_US: f64 = 1e3;
+/// Nanoseconds per second.
+const NS_PER_S: f64 = 1e9;
+
+/// Quantiles (nearest rank) and mean of all per-step latencies given in nanoseconds, reported in
+/// microseconds; zeros when there are none.
+pub fn latency_summary(step_ns: &mut [u64]) -> LatencySummary {
+    step_ns.sort_unstable();
+    let q = |p: f64| -> f64 {
+        if step_ns.is_empty() {
+            0.0
         } else {
-            let rank = (p * step_us.len() as f64).ceil() as usize;
-            step_us[rank.clamp(1, step_us.len()) - 1]
+            let rank = (p * step_ns.len() as f64).ceil() as usize;
+            step_ns[rank.clamp(1, step_ns.len()) - 1] as f64 / NS_PER_US
         }
+    };
+    let total: u128 = step_ns.iter().map(|&x| u128::from(x)).sum();
+    let mean = if step_ns.is_empty() {
+        0.0
+    } else {
+        // Rounded to the nanosecond, like the quantiles.
+        (total as f64 / step_ns.len() as f64).round() / NS_PER_US
     };
     LatencySummary {
         p50: q(0.5),
         p90: q(0.9),
         p99: q(0.99),
-        max: step_us.last().copied().unwrap_or(0),
-        steps: step_us.len(),
+        max: step_ns.last().map_or(0.0, |&x| x as f64 / NS_PER_US),
+        mean,
+        steps: step_ns.len(),
     }
+}
+
+/// One row of a [`StageProfile`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRow {
+    /// Stage name (`simulator`, `sensing`, …, `metrics`).
+    pub stage: String,
+    /// Wall-clock time in the stage summed over all episodes, seconds.
+    pub total_s: f64,
+    /// Share of the summed episode time, in [0, 1].
+    pub share: f64,
+    /// Mean time per agent step, microseconds (`total_s` / steps).
+    pub mean_us_per_step: f64,
+}
+
+/// Where an episode's time goes, summed over a run's episodes (wall clock: not deterministic).
+///
+/// Stages are the runner's `setup` (simulator and agent construction), `simulator`
+/// (`Simulator::step`), the agent's own stages ([`nlslam_sim::Agent::stage_times_ns`]; a single
+/// `agent` row — the summed `act` time — for methods that report none) and the runner's
+/// `metrics` (geodesic field and metrics). The last row, `unattributed`, is the episode time
+/// no stage accounts for (the loop itself, observation copies, time the agent does not
+/// attribute), so the shares sum to 1.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageProfile {
+    /// Summed episode wall time, seconds.
+    pub episode_s: f64,
+    /// Agent steps summed over the episodes.
+    pub steps: usize,
+    /// Episodes whose timings carried stages (older `timings.jsonl` lines carry none).
+    pub episodes: usize,
+    /// The stages, in first-seen order.
+    pub stages: Vec<StageRow>,
+}
+
+/// The name of the profile row that holds episode time no stage accounts for.
+pub const UNATTRIBUTED: &str = "unattributed";
+
+/// Sum the per-episode stage times `(episode_ns, steps, stages_ns)` into a profile. Episodes
+/// without stages are left out (their time would all be unattributed).
+pub fn stage_profile<'a>(
+    episodes: impl IntoIterator<Item = (u64, usize, &'a [(String, u64)])>,
+) -> StageProfile {
+    let mut order: Vec<String> = Vec::new();
+    let mut sums: std::collections::HashMap<String, u128> = std::collections::HashMap::new();
+    let (mut episode_ns, mut steps, mut n, mut attributed) = (0u128, 0usize, 0usize, 0u128);
+    for (ep_ns, ep_steps, stages) in episodes {
+        if stages.is_empty() {
+            continue;
+        }
+        n += 1;
+        episode_ns += u128::from(ep_ns);
+        steps += ep_steps;
+        for (name, ns) in stages {
+            let e = sums.entry(name.clone()).or_insert_with(|| {
+                order.push(name.clone());
+                0
+            });
+            *e += u128::from(*ns);
+            attributed += u128::from(*ns);
+        }
+    }
+    if n == 0 {
+        return StageProfile::default();
+    }
+    order.push(UNATTRIBUTED.to_string());
+    sums.insert(
+        UNATTRIBUTED.to_string(),
+        episode_ns.saturating_sub(attributed),
+    );
+    let row = |name: &String| {
+        let ns = sums[name] as f64;
+        StageRow {
+            stage: name.clone(),
+            total_s: ns / NS_PER_S,
+            share: if episode_ns > 0 {
+                ns / episode_ns as f64
+            } else {
+                0.0
+            },
+            mean_us_per_step: if steps > 0 {
+                ns / steps as f64 / NS_PER_US
+            } else {
+                0.0
+            },
+        }
+    };
+    StageProfile {
+        episode_s: episode_ns as f64 / NS_PER_S,
+        steps,
+        episodes: n,
+        stages: order.iter().map(row).collect(),
+    }
+}
+
+/// A markdown table of a profile: stage, total seconds, share of episode time, mean µs per
+/// step. Empty when the profile has no episodes.
+pub fn profile_table(p: &StageProfile) -> String {
+    if p.episodes == 0 {
+        return String::new();
+    }
+    let mut s =
+        String::from("| stage | total (s) | share | mean per step (µs) |\n|---|---:|---:|---:|\n");
+    for r in &p.stages {
+        s.push_str(&format!(
+            "| {} | {:.3} | {:.1} % | {:.2} |\n",
+            r.stage,
+            r.total_s,
+            100.0 * r.share,
+            r.mean_us_per_step
+        ));
+    }
+    s.push_str(&format!(
+        "| episode (all) | {:.3} | 100.0 % | {:.2} |\n",
+        p.episode_s,
+        if p.steps > 0 {
+            p.episode_s * NS_PER_S / p.steps as f64 / NS_PER_US
+        } else {
+            0.0
+        }
+    ));
+    s
 }
 
 #[cfg(test)]
@@ -235,14 +375,42 @@ mod tests {
 
     #[test]
     fn quantiles() {
-        let mut v: Vec<u64> = (1..=100).rev().collect();
+        // 1.001 µs .. 100.1 µs in nanoseconds: fractional microseconds survive.
+        let mut v: Vec<u64> = (1..=100).rev().map(|k| k * 1_001).collect();
         let l = latency_summary(&mut v);
         assert_eq!(
             (l.p50, l.p90, l.p99, l.max, l.steps),
-            (50, 90, 99, 100, 100)
+            (50.05, 90.09, 99.099, 100.1, 100)
         );
-        assert_eq!(latency_summary(&mut []).max, 0);
+        assert_eq!(l.mean, 50.551);
+        let z = latency_summary(&mut []);
+        assert_eq!((z.max, z.mean, z.steps), (0.0, 0.0, 0));
         assert_eq!(quantile_sorted(&[1.0, 2.0, 3.0, 4.0], 0.025), 1.0);
         assert_eq!(quantile_sorted(&[1.0, 2.0, 3.0, 4.0], 0.975), 4.0);
+    }
+
+    #[test]
+    fn profile_sums_stages_and_keeps_the_rest_unattributed() {
+        let a = vec![("simulator".to_string(), 100u64), ("sensing".into(), 300)];
+        let b = vec![("simulator".to_string(), 50u64), ("sensing".into(), 50)];
+        let p = stage_profile([
+            (1_000u64, 10usize, a.as_slice()),
+            (500, 5, b.as_slice()),
+            (9_999, 7, &[][..]), // an old-format line: left out
+        ]);
+        assert_eq!((p.episodes, p.steps), (2, 15));
+        assert!((p.episode_s - 1.5e-6).abs() < 1e-18);
+        let names: Vec<&str> = p.stages.iter().map(|r| r.stage.as_str()).collect();
+        assert_eq!(names, ["simulator", "sensing", UNATTRIBUTED]);
+        let share: f64 = p.stages.iter().map(|r| r.share).sum();
+        assert!((share - 1.0).abs() < 1e-12);
+        assert!((p.stages[0].share - 0.1).abs() < 1e-12);
+        assert!((p.stages[1].mean_us_per_step - 350.0 / 15.0 / 1e3).abs() < 1e-12);
+        assert!((p.stages[2].total_s - 1_000e-9).abs() < 1e-15);
+        let t = profile_table(&p);
+        assert_eq!(t.lines().count(), 2 + 3 + 1, "{t}");
+        assert!(t.contains("| sensing |"), "{t}");
+        assert_eq!(stage_profile(std::iter::empty()), StageProfile::default());
+        assert!(profile_table(&StageProfile::default()).is_empty());
     }
 }

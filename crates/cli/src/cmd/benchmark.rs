@@ -99,7 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<Vec<_>>()
         .join(" ");
     let table = write_report(&dirs, &args.report, &command)?;
-    println!(
+    outln!(
         "oc2d benchmark: {} (seed {}, {} threads{})\n",
         args.episodes.display(),
         args.seed,
@@ -109,8 +109,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             String::new()
         }
-    );
-    print!("{table}");
-    println!("\nreport: {}/README.md", args.report.display());
+    )?;
+    out!("{table}")?;
+    outln!("\nreport: {}/README.md", args.report.display())?;
     Ok(())
 }

@@ -4,6 +4,7 @@ use anyhow::Context;
 use nlslam_config::Override;
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::metrics_table;
+use nlslam_eval::summary::profile_table;
 use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name};
 use std::path::PathBuf;
 
@@ -102,17 +103,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .with_context(|| format!("eval {}", args.episodes.display()))?;
     bar.finish_and_clear();
     let m = &report.metrics;
-    println!(
-        "{}: {} episodes run, {} already done; {} in total, {:.1} episodes/s on {} threads; step latency p50 {} µs, p99 {} µs",
+    let l = &m.step_latency_us;
+    outln!(
+        "{}: {} episodes run, {} already done; {} in total, {:.1} episodes/s on {} threads",
         args.out.display(),
         report.ran,
         report.skipped,
         m.episodes,
         m.episodes_per_s,
         m.threads,
-        m.step_latency_us.p50,
-        m.step_latency_us.p99
-    );
-    print!("{}", metrics_table(&[(args.method.clone(), m.clone())]));
+    )?;
+    outln!(
+        "agent step latency: p50 {:.2} µs, p90 {:.2} µs, p99 {:.2} µs, max {:.1} µs, mean {:.2} µs over {} steps",
+        l.p50,
+        l.p90,
+        l.p99,
+        l.max,
+        l.mean,
+        l.steps
+    )?;
+    out!("{}", metrics_table(&[(args.method.clone(), m.clone())]))?;
+    let profile = profile_table(&m.stage_profile);
+    if !profile.is_empty() {
+        outln!(
+            "\nwhere the time went ({} episodes, {} steps):\n",
+            m.stage_profile.episodes,
+            m.stage_profile.steps
+        )?;
+        out!("{profile}")?;
+    }
     Ok(())
 }

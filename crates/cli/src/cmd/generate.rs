@@ -65,13 +65,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .and_then(|_| std::fs::rename(&tmp, md))
             .with_context(|| md.display().to_string())?;
     }
-    println!(
+    outln!(
         "wrote {} episodes to {}",
         episodes.len(),
         args.out.display()
-    );
-    println!("{}", stats.summary());
-    println!();
-    print!("{table}");
+    )?;
+    outln!("{}", stats.summary())?;
+    outln!()?;
+    out!("{table}")?;
     Ok(())
 }

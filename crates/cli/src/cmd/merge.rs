@@ -18,12 +18,12 @@ pub struct Args {
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let m = merge(&args.dirs, &args.out)?;
-    println!(
+    outln!(
         "{}: merged {} shards, {} episodes",
         args.out.display(),
         args.dirs.len(),
         m.episodes
-    );
-    print!("{}", metrics_table(&[(m.method.clone(), m)]));
+    )?;
+    out!("{}", metrics_table(&[(m.method.clone(), m)]))?;
     Ok(())
 }

@@ -1,9 +1,10 @@
 //! `nlslam render`: draw one episode of a run (world, reference path, agent path, goal; with an
-//! agent trace, the inferred waypoints and landmarks with 2σ ellipses) to SVG.
+//! agent trace, the inferred waypoints and landmarks with 2σ ellipses) to SVG, or to PNG (the
+//! same picture without text labels: no font ships with the repository).
 
 use anyhow::{Context, bail};
 use nlslam_agent::{TRACE_FORMAT, TraceFile};
-use nlslam_eval::picture::{EpisodePicture, render_episode};
+use nlslam_eval::picture::{EpisodePicture, render_episode, render_episode_png};
 use nlslam_eval::rundir::{read_identity, read_records, write_atomic};
 use nlslam_world::World;
 use std::path::PathBuf;
@@ -30,16 +31,27 @@ pub struct Args {
     /// Folder of world files (default: `worlds/` beside the episode file's folder).
     #[arg(long)]
     pub worlds: Option<PathBuf>,
-    /// Output picture (.svg).
+    /// Output picture: `.svg` (with labels) or `.png` (same picture, no text).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.out.extension().and_then(|e| e.to_str()) != Some("svg") {
-        bail!("--out {}: only .svg is supported", args.out.display());
-    }
+    let png = match args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("svg") => false,
+        Some("png") => true,
+        _ => bail!(
+            "--out {}: the picture format comes from the extension, .svg or .png",
+            args.out.display()
+        ),
+    };
     let trace: Option<TraceFile> = match &args.trace {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| p.display().to_string())?;
@@ -102,17 +114,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from("worlds"));
     let wpath = worlds.join(&world_name);
     let world = World::load(&wpath).with_context(|| format!("world {}", wpath.display()))?;
-    let svg = render_episode(
-        &world,
-        &EpisodePicture {
-            reference_path: &reference,
-            path: &path,
-            goal,
-            trace: trace.as_ref(),
-            steps: &args.steps,
-        },
-    );
-    write_atomic(&args.out, svg.as_bytes())?;
-    println!("{}: episode {id} in {world_name}", args.out.display());
+    let pic = EpisodePicture {
+        reference_path: &reference,
+        path: &path,
+        goal,
+        trace: trace.as_ref(),
+        steps: &args.steps,
+    };
+    if png {
+        let (bytes, _) = render_episode_png(&world, &pic)
+            .map_err(|e| anyhow::anyhow!("{}: drawing the PNG: {e}", args.out.display()))?;
+        write_atomic(&args.out, &bytes)?;
+    } else {
+        write_atomic(&args.out, render_episode(&world, &pic).as_bytes())?;
+    }
+    outln!("{}: episode {id} in {world_name}", args.out.display())?;
     Ok(())
 }

@@ -21,7 +21,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<Vec<_>>()
         .join(" ");
     let table = write_report(&args.runs, &args.out, &command)?;
-    print!("{table}");
-    println!("{}: README.md, metrics.svg", args.out.display());
+    out!("{table}")?;
+    outln!("{}: README.md, metrics.svg", args.out.display())?;
     Ok(())
 }

@@ -238,13 +238,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     writeln!(
         out,
-        "agent step latency: p50 {:.0} us, p99 {:.0} us, max {:.0} us, mean {:.0} us over {} steps",
+        "agent step latency: p50 {:.2} µs, p99 {:.2} µs, max {:.1} µs, mean {:.2} µs over {} steps",
         percentile(&lat, 0.5),
         percentile(&lat, 0.99),
         lat.last().copied().unwrap_or(f64::NAN),
         lat.iter().sum::<f64>() / lat.len().max(1) as f64,
         lat.len()
     )?;
+    let stages = agent.stage_times_ns();
+    let total_ns: u64 = stages.iter().map(|(_, ns)| ns).sum();
+    if total_ns > 0 {
+        let per_step: Vec<String> = stages
+            .iter()
+            .map(|(name, ns)| {
+                format!(
+                    "{name} {:.2} ({:.0} %)",
+                    *ns as f64 / 1e3 / steps.max(1) as f64,
+                    100.0 * *ns as f64 / total_ns as f64
+                )
+            })
+            .collect();
+        writeln!(out, "agent stages, µs per step: {}", per_step.join(", "))?;
+    }
     writeln!(
         out,
         "associations: {} to inferred landmarks, {} to SLAM landmarks; {} targets drawn, {} distance fields, {} solver failures",

@@ -134,9 +134,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "solve_ms": solve_ms,
             "solve_ms_all": times,
         });
-        println!("{j}");
+        outln!("{j}")?;
     } else {
-        println!(
+        outln!(
             "{}: {} poses, {} landmarks, {} edges; {method}: error {:.6} -> {:.6} in {} iterations ({:?}), {:.2} ms",
             args.file.display(),
             ds.num_poses,
@@ -147,7 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.iterations,
             r.termination,
             solve_ms
-        );
+        )?;
     }
     Ok(())
 }
@@ -203,9 +203,9 @@ fn run_incremental(args: &Args, ds: &io::Dataset) -> anyhow::Result<()> {
         "lm_fallbacks": fallback,
     });
     if args.json {
-        println!("{j}");
+        outln!("{j}")?;
     } else {
-        println!(
+        outln!(
             "{}: {} updates, per update p50 {:.3} ms, p99 {:.3} ms, final error {:.6} ({:.6} after a final batch LM)",
             args.file.display(),
             times.len(),
@@ -213,7 +213,7 @@ fn run_incremental(args: &Args, ds: &io::Dataset) -> anyhow::Result<()> {
             percentile(&sorted, 0.99),
             final_error,
             batch.error_after
-        );
+        )?;
     }
     Ok(())
 }

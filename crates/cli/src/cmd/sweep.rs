@@ -92,19 +92,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let _ = std::io::stderr().flush();
     })
     .with_context(|| format!("sweep {}", args.episodes.display()))?;
-    println!(
+    outln!(
         "{}: {} cells ({} run now, {} already complete)",
         args.out.display(),
         report.cells.len(),
         report.ran,
         report.skipped
-    );
+    )?;
     let keys: Vec<&str> = req.axes.iter().map(|a| a.key.as_str()).collect();
-    println!(
+    outln!(
         "| {} | seed | episodes | SR | SPL | OSR | nDTW |",
         keys.join(" | ")
-    );
-    println!("|{}", "---|".repeat(keys.len() + 6));
+    )?;
+    outln!("|{}", "---|".repeat(keys.len() + 6))?;
     for c in &report.cells {
         let vals: Vec<&str> = c.cell.values.iter().map(|(_, v)| v.as_str()).collect();
         let m: Vec<String> = c
@@ -112,16 +112,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .iter()
             .map(|(_, mean, ci)| format!("{mean:.3} [{:.3}, {:.3}]", ci[0], ci[1]))
             .collect();
-        println!(
+        outln!(
             "| {} | {} | {} | {} |",
             vals.join(" | "),
             c.cell.seed,
             c.episodes,
             m.join(" | ")
-        );
+        )?;
     }
     for p in &report.outputs {
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display())?;
     }
     Ok(())
 }

@@ -174,7 +174,7 @@ pub fn run(cmd: WorldCommand) -> anyhow::Result<()> {
                 components: nav.num_components(),
                 largest_component_m2: round2(largest as f64 * cell),
             };
-            println!("{}", serde_json::to_string_pretty(&s)?);
+            outln!("{}", serde_json::to_string_pretty(&s)?)?;
             Ok(())
         }
         WorldCommand::Render { file, out, set } => {
