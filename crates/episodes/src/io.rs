@@ -106,29 +106,14 @@ pub fn write_jsonl(path: impl AsRef<Path>, episodes: &[Episode]) -> Result<(), E
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "episodes".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let f = std::fs::File::create(&tmp)?;
-        let mut w = std::io::BufWriter::new(f);
+    nlslam_world::model::write_file_atomic(path, |w| {
         for e in episodes {
-            serde_json::to_writer(&mut w, e)?;
+            serde_json::to_writer(&mut *w, e)?;
             w.write_all(b"\n")?;
         }
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+        Ok(())
+    })
+    .map_err(io)
 }
 
 fn finite(v: &[f64]) -> bool {

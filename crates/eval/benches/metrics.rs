@@ -62,5 +62,12 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+criterion_group! {
+    name = benches;
+    // No plots: without gnuplot criterion falls back to plotters, whose text needs a font that
+    // the workspace's `ab_glyph` plotters feature does not register (it would fail), and the
+    // figures to report are the ratios printed on the terminal anyway.
+    config = Criterion::default().without_plots();
+    targets = bench
+}
 criterion_main!(benches);

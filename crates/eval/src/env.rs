@@ -149,24 +149,11 @@ impl WorldSource for StaticWorlds {
     }
 }
 
-/// The world crate's parry2d scene as simulator geometry.
-struct SceneGeometry(Scene);
-
-impl Geometry for SceneGeometry {
-    fn disc_collides(&self, centre: [f64; 2], radius_m: f64) -> bool {
-        self.0
-            .disc_collides(Point2::new(centre[0], centre[1]), radius_m)
-    }
-    fn line_of_sight(&self, from: [f64; 2], object_id: u32, _target: [f64; 2]) -> bool {
-        self.0.visible(Point2::new(from[0], from[1]), object_id)
-    }
-}
-
 /// A world file with its collision scene and navigable grid, built once.
 pub struct FileWorld {
     name: String,
     world: World,
-    scene: SceneGeometry,
+    scene: Scene,
     grid: NavigableGrid,
     nav: Arc<NavGrid>,
     landmarks: Vec<Landmark>,
@@ -181,18 +168,9 @@ impl FileWorld {
         };
         let world = World::load(path).map_err(|e| err(e.to_string()))?;
         let nav = NavigableGrid::from_world(&world, grid).map_err(|e| err(e.to_string()))?;
-        let scene = SceneGeometry(Scene::new(&world));
+        let scene = Scene::new(&world);
         let nav_grid = NavGrid::from_navigable(&nav).map_err(|e| err(e.to_string()))?;
-        let landmarks = world
-            .objects
-            .iter()
-            .map(|o| Landmark {
-                id: o.id,
-                category: o.category.clone(),
-                attributes: o.attributes.clone(),
-                position: o.position,
-            })
-            .collect();
+        let landmarks = nlslam_sim::landmarks_of(&world);
         Ok(FileWorld {
             name: name.to_string(),
             world,

@@ -533,27 +533,48 @@ impl World {
 
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WorldError> {
-    let io = |error| WorldError::Io {
+    use std::io::Write as _;
+    write_file_atomic(path, |w| w.write_all(bytes)).map_err(|error| WorldError::Io {
         path: path.to_path_buf(),
         error,
-    };
+    })
+}
+
+/// Temporary files made by [`write_file_atomic`] in this process, for unique names.
+static ATOMIC_TMP_COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Write a file atomically, the one implementation the workspace shares: `write` fills a
+/// temporary file in the same folder (`.NAME.tmp-PID-N`, buffered), which is flushed, synced to
+/// disk and renamed over `path`, so a reader (or a resumed run after a kill) sees the old file
+/// or the new one, never half of one. On error the temporary file is removed and `path` is
+/// untouched.
+pub fn write_file_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
     let file_name = path
         .file_name()
-        .ok_or_else(|| io(std::io::Error::other("not a file path")))?;
+        .ok_or_else(|| std::io::Error::other("not a file path"))?;
+    let n = ATOMIC_TMP_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(
-        ".{}.tmp-{}",
+        ".{}.tmp-{}-{n}",
         file_name.to_string_lossy(),
         std::process::id()
     ));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    let result = (|| {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        write(&mut w)?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(io)
+    result
 }
 
 /// Short values stay on one line; longer arrays/objects are expanded with one-space indents.

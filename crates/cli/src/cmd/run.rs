@@ -4,12 +4,12 @@
 //! Same episode, seed and overrides ⇒ the same outcome and metrics (latencies vary).
 
 use anyhow::{Context, bail};
-use nalgebra::{Isometry2, Point2, Vector2};
-use nlslam_agent::{AgentConfig, NavGrid, NlSlamAgent, TRACE_FORMAT, TraceFile};
+use nalgebra::{Isometry2, Vector2};
+use nlslam_agent::{AgentConfig, NlSlamAgent, TRACE_FORMAT, TraceFile};
 use nlslam_config::Override;
-use nlslam_eval::{EvalConfig, Trajectory, episode_metrics};
+use nlslam_eval::env::FileWorld;
+use nlslam_eval::{EnvWorld, EvalConfig, Trajectory, episode_metrics};
 use nlslam_sim::{Action, Agent, SimConfig, Simulator};
-use nlslam_world::{GeodesicField, NavigableGrid, Scene, World};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -113,14 +113,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .unwrap_or_else(|| PathBuf::from("worlds")),
     };
     let world_path = worlds_dir.join(&episode.world);
-    let world =
-        World::load(&world_path).with_context(|| format!("world {}", world_path.display()))?;
     let mut grid_cfg = settings.eval.grid.clone();
     grid_cfg.robot_radius_m = settings.sim.robot.radius_m;
-    let nav = NavigableGrid::from_world(&world, &grid_cfg)
-        .with_context(|| format!("world {}: navigable grid", world_path.display()))?;
-    let grid = NavGrid::from_navigable(&nav)?;
-    let scene = Scene::new(&world);
+    // The runner's world: the same scene, grids, landmarks and geodesic metric as `eval`.
+    let world = FileWorld::load(&episode.world, &world_path, &grid_cfg)?;
 
     let spec = if args.gold {
         episode.gold.clone()
@@ -133,7 +129,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         settings.agent.clone(),
         spec,
         episode.start,
-        &grid,
+        world.nav_grid(),
         args.seed,
         &episode.id,
     )
@@ -143,8 +139,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let [x, y, th] = episode.start;
     let start = Isometry2::new(Vector2::new(x, y), th);
-    let mut sim = Simulator::new(&world, &scene, start, &settings.sim, args.seed, &episode.id)
-        .with_context(|| format!("episode {id}: start"))?;
+    let mut sim = Simulator::from_parts(
+        world.geometry(),
+        world.landmarks().to_vec(),
+        world.vocabulary(),
+        start,
+        &settings.sim,
+        args.seed,
+        &episode.id,
+    )
+    .with_context(|| format!("episode {id}: start"))?;
 
     let mut obs = sim.observe();
     let mut steps = 0;
@@ -160,28 +164,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let path: Vec<[f64; 2]> = sim.trajectory().iter().map(|p| [p.x_m, p.y_m]).collect();
 
-    let goal = Point2::new(episode.goal[0], episode.goal[1]);
-    let source = if nav.is_navigable(goal) {
-        goal
-    } else {
-        nav.nearest_navigable(goal).with_context(|| {
-            format!(
-                "episode {id}: goal {:?} has no navigable cell nearby",
-                episode.goal
-            )
-        })?
-    };
-    let field = GeodesicField::new(&nav, source).with_context(|| format!("episode {id}: goal"))?;
-    let geodesic = |p: [f64; 2]| -> f64 {
-        let q = Point2::new(p[0], p[1]);
-        field
-            .distance_m(q)
-            .or_else(|| {
-                let n = nav.nearest_navigable(q)?;
-                field.distance_m(n).map(|d| d + (q - n).norm())
-            })
-            .unwrap_or(f64::INFINITY)
-    };
+    let geodesic = world
+        .geodesic_to(episode.goal)
+        .with_context(|| format!("episode {id}: goal"))?;
     let m = episode_metrics(
         Trajectory {
             path: &path,
@@ -189,7 +174,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             steps,
         },
         &episode.reference_path,
-        &geodesic,
+        &*geodesic,
         &settings.eval.metrics,
     )
     .with_context(|| format!("episode {id}: metrics"))?;
@@ -258,7 +243,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 )
             })
             .collect();
-        writeln!(out, "agent stages, µs per step: {}", per_step.join(", "))?;
+        writeln!(
+            out,
+            "agent stage latency, µs per step: {}",
+            per_step.join(", ")
+        )?;
     }
     writeln!(
         out,
