@@ -139,6 +139,7 @@ impl UnionFind {
             parent: (0..n).collect(),
         }
     }
+    #[allow(dead_code)] // for callers that add variables (incremental structures)
     pub(crate) fn grow(&mut self, n: usize) {
         while self.parent.len() < n {
             self.parent.push(self.parent.len());

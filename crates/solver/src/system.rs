@@ -65,10 +65,9 @@ pub(crate) struct LinearSystem {
     symbolic: SymbolicCholesky<usize>,
     /// Our numeric factorisation's view of faer's supernodal structure.
     sn: Supernodes,
-    /// Hessian values (lower CSC), gradient `g = Jᵀ r`, damped copy, L values.
+    /// Hessian values (lower CSC), gradient `g = Jᵀ r`, L values.
     pub h: Vec<f64>,
     pub g: Vec<f64>,
-    hd: Vec<f64>,
     l_vals: Vec<f64>,
 }
 
@@ -418,6 +417,9 @@ impl LinearSystem {
             SymmetricOrdering::Identity,
             CholeskySymbolicParams {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                supernodal_params: faer::sparse::linalg::SymbolicSupernodalParams {
+                    relax: Some(SUPERNODE_RELAX),
+                },
                 ..Default::default()
             },
         )
@@ -446,7 +448,6 @@ impl LinearSystem {
             sn,
             h: vec![0.0; nnz],
             g: vec![0.0; n],
-            hd: vec![0.0; nnz],
             l_vals: vec![0.0; lv],
         })
     }
@@ -628,18 +629,17 @@ impl LinearSystem {
         if self.n == 0 {
             return Ok(());
         }
-        self.hd.copy_from_slice(&self.h);
-        if lambda > 0.0 {
-            for &p in &self.diag_pos {
-                let d = if diagonal {
-                    self.h[p].clamp(min_diag, max_diag)
-                } else {
-                    1.0
-                };
-                self.hd[p] += lambda * d;
-            }
-        }
-        match self.sn.factorize(&self.hd, &mut self.l_vals) {
+        let damp = if lambda > 0.0 {
+            Some(Damping {
+                lambda,
+                diagonal,
+                min_diag,
+                max_diag,
+            })
+        } else {
+            None
+        };
+        match self.sn.factorize(&self.h, damp, &mut self.l_vals) {
             Ok(()) => Ok(()),
             Err(index) => Err(SolverError::Singular {
                 key: self.pivot_key(index),
@@ -737,8 +737,10 @@ struct Supernodes {
     /// `d`'s row pattern that falls in `s`, how many of `d`'s rows fall in `s`'s columns).
     uptr: Vec<usize>,
     upd: Vec<[u32; 3]>,
-    /// Position in the value array of each entry of the lower CSC of `H`.
+    /// Position in the value array of each entry of the lower CSC of `H`; supernode `s`'s
+    /// columns are the entries `a_ptr[s]..a_ptr[s + 1]`.
     a_to_l: Vec<u32>,
+    a_ptr: Vec<usize>,
     /// Scratch: dense update block, relative row map, global→local rows.
     tmp: Vec<f64>,
     rowmap: Vec<u32>,
@@ -746,6 +748,23 @@ struct Supernodes {
     /// Scratch of faer's dense Cholesky (wide supernodes).
     mem: MemBuffer,
 }
+
+/// Levenberg-Marquardt damping `λ D` added to `H`'s diagonal while it is factorised (see
+/// [`LinearSystem::factorize`]).
+#[derive(Clone, Copy)]
+struct Damping {
+    lambda: f64,
+    diagonal: bool,
+    min_diag: f64,
+    max_diag: f64,
+}
+
+/// Supernode amalgamation for faer's symbolic analysis: `(n, z)` merges two adjacent supernodes
+/// of `n` columns in all when the merged block has a fraction `z` of explicit zeros or less.
+/// Looser than faer's default `[(4, 1.0), (16, 0.8), (48, 0.1), (∞, 0.05)]`: with our numeric
+/// loop, M3500 factorises in ≈ 1.8 ms instead of ≈ 2.8 ms and INTEL in 0.61 instead of 0.89 ms
+/// (city10000 and FR079 within noise), `examples/profile.rs`, best of 30.
+const SUPERNODE_RELAX: &[(usize, f64)] = &[(8, 1.0), (32, 0.5), (usize::MAX, 0.05)];
 
 /// Descendant updates of at least this many multiply-adds (`cols × rows × mid`) go through
 /// faer's dense `matmul`; smaller ones through a plain loop (faer's per-call overhead dominates
@@ -853,7 +872,9 @@ impl Supernodes {
             ),
         )
         .map_err(la)?;
+        let a_ptr: Vec<usize> = begin.iter().map(|&c| col_ptr[c]).collect();
         Ok(Supernodes {
+            a_ptr,
             mem,
             begin,
             rptr,
@@ -862,7 +883,7 @@ impl Supernodes {
             uptr,
             upd,
             a_to_l,
-            tmp: vec![0.0; max_tmp],
+            tmp: vec![0.0; max_tmp.max(max_rows)],
             rowmap: vec![0; max_rows],
             g2l,
         })
@@ -874,39 +895,50 @@ impl Supernodes {
     /// The loops are compiled three times (AVX-512, AVX2, baseline x86-64 / other targets) and
     /// picked at run time, as faer does for its own kernels. The arithmetic is element-wise (no
     /// reassociation, no fused multiply-add), so every variant gives the same bits.
-    fn factorize(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
+    fn factorize(&mut self, a: &[f64], damp: Option<Damping>, l: &mut [f64]) -> Result<(), usize> {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU supports the enabled feature (checked just above).
-                return unsafe { self.factorize_avx512(a, l) };
+                return unsafe { self.factorize_avx512(a, damp, l) };
             }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: as above.
-                return unsafe { self.factorize_avx2(a, l) };
+                return unsafe { self.factorize_avx2(a, damp, l) };
             }
         }
-        self.factorize_impl(a, l)
+        self.factorize_impl(a, damp, l)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn factorize_avx512(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
-        self.factorize_impl(a, l)
+    unsafe fn factorize_avx512(
+        &mut self,
+        a: &[f64],
+        damp: Option<Damping>,
+        l: &mut [f64],
+    ) -> Result<(), usize> {
+        self.factorize_impl(a, damp, l)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn factorize_avx2(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
-        self.factorize_impl(a, l)
+    unsafe fn factorize_avx2(
+        &mut self,
+        a: &[f64],
+        damp: Option<Damping>,
+        l: &mut [f64],
+    ) -> Result<(), usize> {
+        self.factorize_impl(a, damp, l)
     }
 
     #[inline(always)]
-    fn factorize_impl(&mut self, a: &[f64], l: &mut [f64]) -> Result<(), usize> {
-        l.fill(0.0);
-        for (p, &v) in a.iter().enumerate() {
-            l[self.a_to_l[p] as usize] += v;
-        }
+    fn factorize_impl(
+        &mut self,
+        a: &[f64],
+        damp: Option<Damping>,
+        l: &mut [f64],
+    ) -> Result<(), usize> {
         let ns = self.begin.len() - 1;
         for s in 0..ns {
             let (b, e) = (self.begin[s], self.begin[s + 1]);
@@ -916,7 +948,25 @@ impl Supernodes {
             for (i, &r) in pat.iter().enumerate() {
                 self.g2l[r] = (w + i) as u32;
             }
-            let (head, tail) = l.split_at_mut(self.vptr[s]);
+            // this supernode's block: zero, then A's columns b..e (positions found once)
+            let v0 = self.vptr[s];
+            l[v0..v0 + nr * w].fill(0.0);
+            for p in self.a_ptr[s]..self.a_ptr[s + 1] {
+                l[self.a_to_l[p] as usize] += a[p];
+            }
+            if let Some(dm) = damp {
+                // the diagonal holds H_kk alone at this point
+                for k in 0..w {
+                    let x = &mut l[v0 + k * nr + k];
+                    let d = if dm.diagonal {
+                        x.clamp(dm.min_diag, dm.max_diag)
+                    } else {
+                        1.0
+                    };
+                    *x += dm.lambda * d;
+                }
+            }
+            let (head, tail) = l.split_at_mut(v0);
             let ls = &mut tail[..nr * w];
             for &[d, st, mid] in &self.upd[self.uptr[s]..self.uptr[s + 1]] {
                 let (d, st, mid) = (d as usize, st as usize, mid as usize);
@@ -1022,24 +1072,67 @@ impl Supernodes {
         Ok(())
     }
 
-    /// Solves `L Lᵀ x = b` in place with the factor values `l`.
-    fn solve_in_place(&self, l: &[f64], x: &mut [f64]) {
+    /// Solves `L Lᵀ x = b` in place with the factor values `l` (multiversioned as
+    /// [`Supernodes::factorize`]).
+    fn solve_in_place(&mut self, l: &[f64], x: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports the enabled feature (checked just above).
+                return unsafe { self.solve_avx512(l, x) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { self.solve_avx2(l, x) };
+            }
+        }
+        self.solve_impl(l, x)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn solve_avx512(&mut self, l: &[f64], x: &mut [f64]) {
+        self.solve_impl(l, x)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_avx2(&mut self, l: &[f64], x: &mut [f64]) {
+        self.solve_impl(l, x)
+    }
+
+    #[inline(always)]
+    fn solve_impl(&mut self, l: &[f64], x: &mut [f64]) {
         let ns = self.begin.len() - 1;
+        // rows below each diagonal block are gathered into `t`, updated densely, scattered back
+        let t = &mut self.tmp;
         for s in 0..ns {
             let (b, e) = (self.begin[s], self.begin[s + 1]);
             let w = e - b;
             let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
-            let nr = w + pat.len();
+            let nb = pat.len();
+            let nr = w + nb;
             let ls = &l[self.vptr[s]..self.vptr[s] + nr * w];
+            let xs = &mut x[b..e];
             for k in 0..w {
                 let col = &ls[k * nr..(k + 1) * nr];
-                let xk = x[b + k] / col[k];
-                x[b + k] = xk;
-                for i in k + 1..w {
-                    x[b + i] -= col[i] * xk;
+                let xk = xs[k] / col[k];
+                xs[k] = xk;
+                for (xi, &c) in xs[k + 1..].iter_mut().zip(&col[k + 1..w]) {
+                    *xi -= c * xk;
+                }
+            }
+            if nb > 0 {
+                let tb = &mut t[..nb];
+                tb.fill(0.0);
+                for k in 0..w {
+                    let xk = x[b + k];
+                    for (ti, &c) in tb.iter_mut().zip(&ls[k * nr + w..(k + 1) * nr]) {
+                        *ti += c * xk;
+                    }
                 }
                 for (i, &r) in pat.iter().enumerate() {
-                    x[r] -= col[w + i] * xk;
+                    x[r] -= tb[i];
                 }
             }
         }
@@ -1047,21 +1140,43 @@ impl Supernodes {
             let (b, e) = (self.begin[s], self.begin[s + 1]);
             let w = e - b;
             let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
-            let nr = w + pat.len();
+            let nb = pat.len();
+            let nr = w + nb;
             let ls = &l[self.vptr[s]..self.vptr[s] + nr * w];
+            let tb = &mut t[..nb];
+            for (i, &r) in pat.iter().enumerate() {
+                tb[i] = x[r];
+            }
             for k in (0..w).rev() {
                 let col = &ls[k * nr..(k + 1) * nr];
-                let mut acc = x[b + k];
+                let mut acc = x[b + k] - dot(&col[w..], tb);
                 for i in k + 1..w {
                     acc -= col[i] * x[b + i];
-                }
-                for (i, &r) in pat.iter().enumerate() {
-                    acc -= col[w + i] * x[r];
                 }
                 x[b + k] = acc / col[k];
             }
         }
     }
+}
+
+/// `Σ a_i b_i` with four interleaved partial sums (vectorisable; a fixed order, so the same
+/// bits on every machine).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let chunks = n / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            acc[l] += a[4 * c + l] * b[4 * c + l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for i in 4 * chunks..n {
+        s += a[i] * b[i];
+    }
+    s
 }
 
 /// `(cos θ, sin θ)` of every SE(2) variable of `state` (`(1, 0)` for points), so per-factor
