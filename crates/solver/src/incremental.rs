@@ -52,13 +52,15 @@ pub struct IncrementalParams {
     /// and for [`IncrementalSolver::relinearize_all`].
     pub fallback: LevenbergMarquardtParams,
     /// Fluid relinearisation threshold on `max |δ|` of a variable, tangent units (m, rad)
-    /// (default 0.1, GTSAM's `relinearizeThreshold`).
+    /// (default 0.05; GTSAM's `relinearizeThreshold` is 0.1, with which our final error on M3500
+    /// ended 1.5e-4 above iSAM2's; see results/solver.md).
     pub relinearize_threshold: f64,
     /// Check for relinearisation every this many updates (default 10, GTSAM's
     /// `relinearizeSkip`; 0 never); a check due at a leaf shortcut runs at the next tree update.
     pub relinearize_skip: usize,
     /// Wildfire threshold: back-substitution stops below a clique whose separator moved by at
-    /// most this (`max |Δδ|`, tangent units; default 0.001, GTSAM's `wildfireThreshold`).
+    /// most this (`max |Δδ|`, tangent units; default 1e-4; GTSAM's `wildfireThreshold` is
+    /// 1e-3, see `relinearize_threshold`).
     pub wildfire_threshold: f64,
     /// Extra iterations (`max_iterations > 1`) relinearise variables with `max |δ|` above this
     /// (tangent units; default 0: every variable that moved, a full Gauss-Newton step).
@@ -75,9 +77,9 @@ impl Default for IncrementalParams {
             stopping: StoppingCriteria::default(),
             leaf_shortcut: true,
             fallback: LevenbergMarquardtParams::default(),
-            relinearize_threshold: 0.1,
+            relinearize_threshold: 0.05,
             relinearize_skip: 10,
-            wildfire_threshold: 0.001,
+            wildfire_threshold: 1e-4,
             iteration_relinearize_threshold: 0.0,
             report_errors: false,
         }

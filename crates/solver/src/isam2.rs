@@ -60,7 +60,8 @@ struct Clique {
     cond: Vec<f64>,
     /// `y = L⁻¹ g_F`.
     y: Vec<f64>,
-    /// Cached marginal factor on `S`: full symmetric `ns × ns` and its gradient.
+    /// Cached marginal factor on `S`: `ns × ns` column-major, lower triangle valid, and its
+    /// gradient.
     cache_h: Vec<f64>,
     cache_g: Vec<f64>,
     /// Update number at which the clique was built (fresh cliques are always back-substituted).
@@ -105,6 +106,8 @@ pub(crate) struct BayesTree {
     changed: Vec<u64>,
     pos: Vec<u32>,
     slot: Vec<u32>,
+    /// Reused front buffer.
+    front_buf: Vec<f64>,
     stamp: u64,
     updates: u64,
 }
@@ -136,6 +139,7 @@ impl BayesTree {
             changed: Vec::new(),
             pos: Vec::new(),
             slot: Vec::new(),
+            front_buf: Vec::new(),
             stamp: 0,
             updates: 0,
         }
@@ -609,7 +613,9 @@ impl BayesTree {
             .map(|&v| self.dims[v as usize] as usize)
             .sum();
         let ns = n - nf;
-        let mut front = vec![0.0f64; n * n];
+        let mut front = std::mem::take(&mut self.front_buf);
+        front.clear();
+        front.resize(n * n, 0.0);
         let mut rhs = vec![0.0f64; n];
         for &v in &frontals {
             let pv = self.pos[v as usize];
@@ -691,14 +697,12 @@ impl BayesTree {
         if cond.iter().any(|x| !x.is_finite()) {
             return Err(singular(self.keys[frontals[0] as usize]));
         }
-        let mut cache_h = vec![0.0f64; ns * ns];
+        // the lower triangle is what the parent's extend-add reads
+        let mut cache_h = Vec::with_capacity(ns * ns);
         for j in 0..ns {
-            for i in j..ns {
-                let x = front[(nf + j) * n + nf + i];
-                cache_h[j * ns + i] = x;
-                cache_h[i * ns + j] = x;
-            }
+            cache_h.extend_from_slice(&front[(nf + j) * n + nf..(nf + j + 1) * n]);
         }
+        self.front_buf = front;
         let y = rhs[..nf].to_vec();
         let cache_g = rhs[nf..].to_vec();
         let c = Clique {
@@ -771,7 +775,9 @@ impl BayesTree {
                 if diff > wildfire {
                     self.changed[v as usize] = pass;
                 }
-                updated.push(v);
+                if diff > 0.0 {
+                    updated.push(v);
+                }
                 o += d;
             }
             stack.extend_from_slice(&cl.children);
