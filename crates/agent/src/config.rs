@@ -332,6 +332,14 @@ impl AgentConfig {
             ("navigation.turn_step_deg", self.navigation.turn_step_deg),
             ("navigation.arrive_m", self.navigation.arrive_m),
             (
+                "navigation.bump_mark_distance_m",
+                self.navigation.bump_mark_distance_m,
+            ),
+            (
+                "navigation.bump_mark_radius_m",
+                self.navigation.bump_mark_radius_m,
+            ),
+            (
                 "navigation.planning_resolution_m",
                 self.navigation.planning_resolution_m,
             ),

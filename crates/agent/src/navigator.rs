@@ -8,7 +8,11 @@
 //! cells down the field, not a new search. The controller then turns toward the first path point
 //! at least [`NavigatorConfig::lookahead_m`] away when the heading error exceeds half a turn step,
 //! and goes forward otherwise. After a collision it turns toward the path for
-//! [`NavigatorConfig::collision_recovery_turns`] steps before going forward again.
+//! [`NavigatorConfig::collision_recovery_turns`] steps before going forward again, and (bump
+//! memory) marks the planning cell it ran into as blocked for
+//! [`NavigatorConfig::bump_memory_steps`] steps, so that the next plan goes around it: with an
+//! *estimated* pose the known map and the robot disagree where the robot actually is, and without
+//! this a localisation error of a few decimetres can pin the robot against a wall for good.
 //!
 //! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
 
@@ -146,6 +150,23 @@ impl NavGrid {
     }
     fn idx(&self, c: Cell) -> usize {
         c.1 * self.width + c.0
+    }
+    /// Whether every point of the segment `a`–`b` lies in a navigable cell (sampled every half
+    /// cell; the end points included).
+    pub fn segment_is_navigable(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let n = (2.0 * len / self.resolution_m).ceil().max(1.0) as usize;
+        (0..=n).all(|k| {
+            let t = k as f64 / n as f64;
+            self.is_navigable_point([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])])
+        })
+    }
+    /// Sets a cell's navigability (no-op outside the grid).
+    fn set_navigable(&mut self, c: Cell, navigable: bool) {
+        if c.0 < self.width && c.1 < self.height {
+            let k = self.idx(c);
+            self.navigable[k] = navigable;
+        }
     }
     /// Whether a cell is navigable (false outside the grid).
     pub fn is_navigable(&self, c: Cell) -> bool {
@@ -502,6 +523,15 @@ pub struct NavigatorConfig {
     /// How far (m) to look for a navigable cell when the robot or the target lies in an obstacle
     /// cell. Default 3 m.
     pub snap_radius_m: f64,
+    /// Bump memory: after a collision the planning cell this far ahead of the pose (m; the
+    /// forward step that failed) is taken as blocked. Default 0.25 m (VLN-CE's forward step).
+    pub bump_mark_distance_m: f64,
+    /// Bump memory: cells whose centres lie within this radius (m) of that point are blocked
+    /// (the robot's own cell never). Default 0.15 m.
+    pub bump_mark_radius_m: f64,
+    /// How many navigator steps a bump-blocked cell stays blocked (0 disables bump memory).
+    /// Default 200.
+    pub bump_memory_steps: usize,
 }
 
 impl Default for NavigatorConfig {
@@ -514,6 +544,9 @@ impl Default for NavigatorConfig {
             cached_fields: 4,
             collision_recovery_turns: 2,
             snap_radius_m: 3.0,
+            bump_mark_distance_m: 0.25,
+            bump_mark_radius_m: 0.15,
+            bump_memory_steps: 200,
         }
     }
 }
@@ -533,7 +566,14 @@ pub enum NavDecision {
 /// The geodesic planner + discrete-action controller (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Navigator {
+    /// The planning grid with bump-blocked cells.
     grid: Arc<NavGrid>,
+    /// The planning grid as built (bump marks are undone from it).
+    base: Arc<NavGrid>,
+    /// Bump-blocked cells and the step at which each expires.
+    bumps: Vec<(Cell, u64)>,
+    /// Calls to [`Navigator::step`] so far.
+    steps: u64,
     config: NavigatorConfig,
     /// Most recently used last.
     cache: Vec<LazyField>,
@@ -557,7 +597,10 @@ impl Navigator {
     /// A navigator on a grid used as is.
     pub fn on_grid(grid: Arc<NavGrid>, config: NavigatorConfig) -> Navigator {
         Navigator {
+            base: grid.clone(),
             grid,
+            bumps: Vec::new(),
+            steps: 0,
             config,
             cache: Vec::new(),
             recovery_left: 0,
@@ -612,7 +655,9 @@ impl Navigator {
         }
     }
     /// The point the controller steers toward: the first cell centre along the shortest path at
-    /// least `lookahead_m` from `p` (the target cell's centre when the path is shorter).
+    /// least `lookahead_m` from `p` (the target cell's centre when the path is shorter), or the
+    /// last path cell before it that `p` sees along a straight navigable segment, so the robot
+    /// does not cut a corner into an obstacle (a bump-blocked cell, or a wall corner).
     pub fn lookahead_point(&mut self, p: [f64; 2], target: [f64; 2]) -> Option<[f64; 2]> {
         let fi = self.field_to(target)?;
         let mut cur = self.start_cell(p)?;
@@ -622,11 +667,16 @@ impl Navigator {
             return None;
         }
         let l2 = self.config.lookahead_m.powi(2);
+        let mut last_seen: Option<[f64; 2]> = None;
         loop {
             let c = grid.center(cur);
+            if last_seen.is_some() && !grid.segment_is_navigable(p, c) {
+                return last_seen;
+            }
             if (c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2) >= l2 {
                 return Some(c);
             }
+            last_seen = Some(c);
             match field.descend(&grid, cur) {
                 Some(n) => cur = n,
                 // At the target cell: steer to the exact target if it is navigable.
@@ -640,10 +690,81 @@ impl Navigator {
             }
         }
     }
+    /// Cells currently blocked by bump memory.
+    pub fn bumped_cells(&self) -> Vec<Cell> {
+        self.bumps.iter().map(|b| b.0).collect()
+    }
+    /// Blocks the planning cell `bump_mark_distance_m` ahead of `pose` (never the robot's own
+    /// cell) and drops the cached fields, which no longer hold.
+    fn mark_bump(&mut self, pose: [f64; 3]) {
+        if self.config.bump_memory_steps == 0 {
+            return;
+        }
+        let d = self.config.bump_mark_distance_m;
+        let ahead = [pose[0] + d * pose[2].cos(), pose[1] + d * pose[2].sin()];
+        let own = self.grid.cell_of([pose[0], pose[1]]);
+        let res = self.grid.resolution_m;
+        let r = self.config.bump_mark_radius_m;
+        let reach = (r / res).ceil() as i64 + 1;
+        let Some(centre) = self.grid.cell_of(ahead) else {
+            return;
+        };
+        let until = self.steps + self.config.bump_memory_steps as u64;
+        let mut marked = Vec::new();
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let (i, j) = (centre.0 as i64 + di, centre.1 as i64 + dj);
+                if i < 0 || j < 0 {
+                    continue;
+                }
+                let c = (i as usize, j as usize);
+                let m = self.grid.center(c);
+                if Some(c) == own
+                    || !self.grid.is_navigable(c)
+                    || (m[0] - ahead[0]).hypot(m[1] - ahead[1]) > r.max(0.5 * res)
+                {
+                    continue;
+                }
+                marked.push(c);
+            }
+        }
+        if marked.is_empty() {
+            return;
+        }
+        let grid = Arc::make_mut(&mut self.grid);
+        for &c in &marked {
+            grid.set_navigable(c, false);
+            self.bumps.push((c, until));
+        }
+        self.cache.clear();
+    }
+    /// Restores the cells whose bump memory ran out.
+    fn expire_bumps(&mut self) {
+        let now = self.steps;
+        if !self.bumps.iter().any(|b| b.1 <= now) {
+            return;
+        }
+        let base = self.base.clone();
+        let grid = Arc::make_mut(&mut self.grid);
+        self.bumps.retain(|&(c, until)| {
+            if until <= now {
+                grid.set_navigable(c, base.is_navigable(c));
+                false
+            } else {
+                true
+            }
+        });
+        self.cache.clear();
+    }
     /// One decision from `pose` (`[x_m, y_m, theta_rad]`, world frame) toward `target`.
     /// `collided` is the bump sensor of the last action.
     pub fn step(&mut self, pose: [f64; 3], target: [f64; 2], collided: bool) -> NavDecision {
         let p = [pose[0], pose[1]];
+        self.steps += 1;
+        self.expire_bumps();
+        if collided {
+            self.mark_bump(pose);
+        }
         if (target[0] - p[0]).hypot(target[1] - p[1]) <= self.config.arrive_m {
             self.recovery_left = 0;
             return NavDecision::Arrived;
@@ -861,7 +982,11 @@ mod tests {
     #[test]
     fn collision_triggers_recovery_turns() {
         let g = room();
-        let cfg = NavigatorConfig::default();
+        // Recovery turns alone (bump memory would also re-plan around the spot).
+        let cfg = NavigatorConfig {
+            bump_memory_steps: 0,
+            ..NavigatorConfig::default()
+        };
         let mut nav = Navigator::oracle(&g, cfg.clone());
         let a = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], true);
         assert!(matches!(a, NavDecision::Act(Action::TurnLeft)));
@@ -869,5 +994,50 @@ mod tests {
         assert!(matches!(b, NavDecision::Act(Action::TurnLeft)));
         let c = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], false);
         assert_eq!(c, NavDecision::Act(Action::Forward));
+    }
+
+    #[test]
+    fn bump_memory_blocks_the_cell_ahead_then_forgets_it() {
+        let g = room();
+        let cfg = NavigatorConfig {
+            collision_recovery_turns: 0,
+            bump_memory_steps: 5,
+            ..NavigatorConfig::default()
+        };
+        let mut nav = Navigator::oracle(&g, cfg);
+        let pose = [1.0, 1.0, 0.0];
+        assert_eq!(
+            nav.step(pose, [1.6, 1.0], false),
+            NavDecision::Act(Action::Forward)
+        );
+        // Bumped going forward: the cell 0.25 m ahead is blocked, the plan goes around it.
+        let blocked = g.cell_of([1.25, 1.0]).unwrap();
+        let a = nav.step(pose, [1.6, 1.0], true);
+        assert!(nav.bumped_cells().contains(&blocked));
+        assert!(!nav.grid().is_navigable(blocked));
+        assert!(
+            matches!(a, NavDecision::Act(Action::TurnLeft | Action::TurnRight)),
+            "{a:?} {:?} {:?}",
+            nav.bumped_cells(),
+            nav.lookahead_point([1.0, 1.0], [1.6, 1.0])
+        );
+        // The robot's own cell is never blocked.
+        nav.step([1.0, 1.0, std::f64::consts::PI], [1.6, 1.0], true);
+        assert!(nav.grid().is_navigable(g.cell_of([1.0, 1.0]).unwrap()));
+        for _ in 0..5 {
+            nav.step(pose, [1.6, 1.0], false);
+        }
+        assert!(nav.bumped_cells().is_empty());
+        assert_eq!(nav.grid(), &g);
+        // Disabled: nothing is marked.
+        let mut off = Navigator::oracle(
+            &g,
+            NavigatorConfig {
+                bump_memory_steps: 0,
+                ..NavigatorConfig::default()
+            },
+        );
+        off.step(pose, [1.6, 1.0], true);
+        assert!(off.bumped_cells().is_empty());
     }
 }
