@@ -20,6 +20,7 @@ pub mod fixture;
 pub mod method;
 pub mod metrics;
 pub mod picture;
+mod plot;
 pub mod record;
 pub mod report;
 pub mod rundir;

@@ -66,118 +66,74 @@ const CAP_PX: i32 = 3;
 /// A grouped bar chart (SVG) of [`PLOTTED`] per run, with bootstrap-interval whiskers. Text is
 /// SVG `<text>` with no font metrics, so no system font is needed.
 pub fn plot_methods(runs: &[(String, MetricsFile)]) -> Result<String, String> {
+    use crate::plot::{Frame, PALETTE, err, text, whisker};
     use plotters::prelude::*;
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
-    let (pl, pr) = (MARGIN_L, PLOT_W as i32 - MARGIN_R);
-    let (pt, pb) = (MARGIN_T, PLOT_H as i32 - MARGIN_B);
-    let py = |y: f64| pb - (y.clamp(0.0, 1.0) * (pb - pt) as f64).round() as i32;
+    use plotters::style::text_anchor::{HPos, VPos};
+    let f = Frame::new((PLOT_W, PLOT_H), [MARGIN_L, MARGIN_R, MARGIN_T, MARGIN_B]);
     let groups = PLOTTED.len() as i32;
-    let group_w = (pr - pl) / groups.max(1);
+    let group_w = (f.r - f.l) / groups.max(1);
     let n = runs.len().max(1) as i32;
     let bar_w = ((group_w - 16) / n).max(2);
-    let colours = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-    ];
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (PLOT_W, PLOT_H)).into_drawing_area();
-        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let text = |s: String, x: i32, y: i32, h: HPos, v: VPos| {
-            Text::new(
-                s,
-                (x, y),
-                ("sans-serif", 12)
-                    .into_font()
-                    .color(&BLACK)
-                    .pos(Pos::new(h, v)),
-            )
-        };
-        for k in 0..=5 {
-            let y = k as f64 / 5.0;
-            root.draw(&PathElement::new(
-                vec![(pl, py(y)), (pr, py(y))],
-                RGBColor(220, 220, 220).stroke_width(1),
-            ))
-            .map_err(e)?;
-            root.draw(&text(
-                format!("{y:.1}"),
-                pl - 6,
-                py(y),
-                HPos::Right,
-                VPos::Center,
-            ))
-            .map_err(e)?;
-        }
-        root.draw(&PathElement::new(
-            vec![(pl, pt), (pl, pb), (pr, pb)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(e)?;
+        f.draw_unit_axes(&root)?;
         for (g, metric) in PLOTTED.iter().enumerate() {
-            let gx = pl + g as i32 * group_w + 8;
+            let gx = f.l + g as i32 * group_w + 8;
             root.draw(&text(
                 metric.to_string(),
                 gx + (bar_w * n) / 2,
-                pb + 8,
+                f.b + 8,
                 HPos::Center,
                 VPos::Top,
             ))
-            .map_err(e)?;
+            .map_err(err)?;
             for (r, (_, m)) in runs.iter().enumerate() {
-                let colour = colours[r % colours.len()];
+                let colour = PALETTE[r % PALETTE.len()];
                 let x0 = gx + r as i32 * bar_w;
                 let v = m.means.get(*metric).copied().unwrap_or(f64::NAN);
                 if v.is_finite() {
                     root.draw(&Rectangle::new(
-                        [(x0, py(v)), (x0 + bar_w - 1, pb)],
+                        [(x0, f.py(v)), (x0 + bar_w - 1, f.b)],
                         colour.filled(),
                     ))
-                    .map_err(e)?;
+                    .map_err(err)?;
                 }
-                if let Some([lo, hi]) = m.ci95.get(*metric) {
-                    let xc = x0 + bar_w / 2;
-                    for seg in [
-                        vec![(xc, py(*lo)), (xc, py(*hi))],
-                        vec![(xc - CAP_PX, py(*lo)), (xc + CAP_PX, py(*lo))],
-                        vec![(xc - CAP_PX, py(*hi)), (xc + CAP_PX, py(*hi))],
-                    ] {
-                        root.draw(&PathElement::new(seg, BLACK.stroke_width(1)))
-                            .map_err(e)?;
-                    }
+                if let Some(ci) = m.ci95.get(*metric) {
+                    whisker(
+                        &root,
+                        &f,
+                        x0 + bar_w / 2,
+                        *ci,
+                        CAP_PX,
+                        BLACK.stroke_width(1),
+                    )?;
                 }
             }
         }
         // Legend along the bottom.
-        let mut lx = pl;
+        let mut lx = f.l;
         for (r, (name, _)) in runs.iter().enumerate() {
-            let colour = colours[r % colours.len()];
+            let colour = PALETTE[r % PALETTE.len()];
             let ly = PLOT_H as i32 - 18;
             root.draw(&Rectangle::new(
                 [(lx, ly - 5), (lx + 10, ly + 5)],
                 colour.filled(),
             ))
-            .map_err(e)?;
+            .map_err(err)?;
             root.draw(&text(name.clone(), lx + 14, ly, HPos::Left, VPos::Center))
-                .map_err(e)?;
+                .map_err(err)?;
             lx += 24 + 8 * name.chars().count() as i32;
         }
         root.draw(&text(
             "mean per method, whiskers: 95% bootstrap interval".into(),
-            (pl + pr) / 2,
+            (f.l + f.r) / 2,
             16,
             HPos::Center,
             VPos::Center,
         ))
-        .map_err(e)?;
-        root.present().map_err(e)?;
+        .map_err(err)?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }

@@ -492,8 +492,9 @@ const CAP_PX: i32 = 4;
 /// fonts needed). Numeric values are placed on a linear axis; otherwise values are evenly spaced
 /// in the order given.
 pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
+    use crate::plot::{Frame, PALETTE, err, text, whisker};
     use plotters::prelude::*;
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    use plotters::style::text_anchor::{HPos, VPos};
 
     let numeric: Option<Vec<f64>> = points
         .iter()
@@ -514,78 +515,39 @@ pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
     }
     let pad = 0.05 * (x1 - x0);
     let (x0, x1) = (x0 - pad, x1 + pad);
-    let (pl, pr) = (MARGIN_L, PLOT_W as i32 - MARGIN_R);
-    let (pt, pb) = (MARGIN_T, PLOT_H as i32 - MARGIN_B);
-    let px = |x: f64| pl + ((x - x0) / (x1 - x0) * (pr - pl) as f64).round() as i32;
-    let py = |y: f64| pb - (y.clamp(0.0, 1.0) * (pb - pt) as f64).round() as i32;
+    let f = Frame::new((PLOT_W, PLOT_H), [MARGIN_L, MARGIN_R, MARGIN_T, MARGIN_B]);
+    let px = |x: f64| f.l + ((x - x0) / (x1 - x0) * (f.r - f.l) as f64).round() as i32;
 
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (PLOT_W, PLOT_H)).into_drawing_area();
-        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
         let axis = BLACK.stroke_width(1);
-        let text = |s: String, x: i32, y: i32, h: HPos, v: VPos| {
-            Text::new(
-                s,
-                (x, y),
-                ("sans-serif", 12)
-                    .into_font()
-                    .color(&BLACK)
-                    .pos(Pos::new(h, v)),
-            )
-        };
-        // y axis: 0 .. 1 in steps of 0.2, with light grid lines.
-        for k in 0..=5 {
-            let y = k as f64 / 5.0;
-            let yy = py(y);
-            root.draw(&PathElement::new(
-                vec![(pl, yy), (pr, yy)],
-                RGBColor(220, 220, 220).stroke_width(1),
-            ))
-            .map_err(e)?;
-            root.draw(&text(
-                format!("{y:.1}"),
-                pl - 6,
-                yy,
-                HPos::Right,
-                VPos::Center,
-            ))
-            .map_err(e)?;
-        }
-        // Axes over the grid lines.
-        root.draw(&PathElement::new(vec![(pl, pt), (pl, pb), (pr, pb)], axis))
-            .map_err(e)?;
+        f.draw_unit_axes(&root)?;
         // x axis ticks at the swept values.
         for (p, &x) in points.iter().zip(&xs) {
             let xx = px(x);
-            root.draw(&PathElement::new(vec![(xx, pb), (xx, pb + 4)], axis))
-                .map_err(e)?;
-            root.draw(&text(p.value.clone(), xx, pb + 8, HPos::Center, VPos::Top))
-                .map_err(e)?;
+            root.draw(&PathElement::new(vec![(xx, f.b), (xx, f.b + 4)], axis))
+                .map_err(err)?;
+            root.draw(&text(p.value.clone(), xx, f.b + 8, HPos::Center, VPos::Top))
+                .map_err(err)?;
         }
         root.draw(&text(
             key.to_string(),
-            (pl + pr) / 2,
+            (f.l + f.r) / 2,
             PLOT_H as i32 - 14,
             HPos::Center,
             VPos::Center,
         ))
-        .map_err(e)?;
+        .map_err(err)?;
         root.draw(&text(
             format!("SR / SPL / nDTW vs {key} (bars: interval)"),
-            (pl + pr) / 2,
+            (f.l + f.r) / 2,
             16,
             HPos::Center,
             VPos::Center,
         ))
-        .map_err(e)?;
-        let colours = [
-            RGBColor(31, 119, 180),
-            RGBColor(255, 127, 14),
-            RGBColor(44, 160, 44),
-        ];
-        for (m, (name, colour)) in PLOTTED_METRICS.iter().zip(colours).enumerate() {
+        .map_err(err)?;
+        for (m, (name, colour)) in PLOTTED_METRICS.iter().zip(PALETTE).enumerate() {
             let series: Vec<(i32, f64, [f64; 2])> = points
                 .iter()
                 .zip(&xs)
@@ -600,41 +562,36 @@ pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
             root.draw(&PathElement::new(
                 series
                     .iter()
-                    .map(|&(x, y, _)| (x + dx, py(y)))
+                    .map(|&(x, y, _)| (x + dx, f.py(y)))
                     .collect::<Vec<_>>(),
                 style,
             ))
-            .map_err(e)?;
+            .map_err(err)?;
             for &(x, y, ci) in &series {
                 let x = x + dx;
                 if ci[0].is_finite() && ci[1].is_finite() {
-                    let (lo, hi) = (py(ci[0]), py(ci[1]));
-                    for seg in [
-                        vec![(x, lo), (x, hi)],
-                        vec![(x - CAP_PX, lo), (x + CAP_PX, lo)],
-                        vec![(x - CAP_PX, hi), (x + CAP_PX, hi)],
-                    ] {
-                        root.draw(&PathElement::new(seg, colour.stroke_width(1)))
-                            .map_err(e)?;
-                    }
+                    whisker(&root, &f, x, ci, CAP_PX, colour.stroke_width(1))?;
                 }
-                root.draw(&Circle::new((x, py(y)), 3, colour.filled()))
-                    .map_err(e)?;
+                root.draw(&Circle::new((x, f.py(y)), 3, colour.filled()))
+                    .map_err(err)?;
             }
             // Legend.
-            let ly = pt + 10 + 20 * m as i32;
-            root.draw(&PathElement::new(vec![(pr + 15, ly), (pr + 40, ly)], style))
-                .map_err(e)?;
+            let ly = f.t + 10 + 20 * m as i32;
+            root.draw(&PathElement::new(
+                vec![(f.r + 15, ly), (f.r + 40, ly)],
+                style,
+            ))
+            .map_err(err)?;
             root.draw(&text(
                 name.to_string(),
-                pr + 46,
+                f.r + 46,
                 ly,
                 HPos::Left,
                 VPos::Center,
             ))
-            .map_err(e)?;
+            .map_err(err)?;
         }
-        root.present().map_err(e)?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }
