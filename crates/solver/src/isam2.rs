@@ -38,6 +38,10 @@ use std::collections::HashMap;
 
 const NONE: u32 = u32::MAX;
 
+/// Fronts with at most this many frontal scalars are back-substituted by a hand-written loop
+/// (faer's dispatch costs more than the arithmetic there).
+const SMALL_FRONT: usize = 24;
+
 /// A factor's whitened Hessian blocks and gradient at the linearisation point.
 #[derive(Clone, Copy)]
 struct Lin {
@@ -756,13 +760,25 @@ impl BayesTree {
                 }
                 *xq -= acc;
             }
-            let l = MatRef::from_column_major_slice(&cl.cond, n, nf);
-            let l = l.submatrix(0, 0, nf, nf);
-            solve_upper_triangular_in_place(
-                l.transpose(),
-                MatMut::from_column_major_slice_mut(&mut x, nf, 1),
-                Par::Seq,
-            );
+            if nf <= SMALL_FRONT {
+                // Lᵀ x = rhs by hand: column i of L (rows i..nf) is contiguous in `cond`
+                for i in (0..nf).rev() {
+                    let col = &cl.cond[i * n..i * n + nf];
+                    let mut acc = x[i];
+                    for k in i + 1..nf {
+                        acc -= col[k] * x[k];
+                    }
+                    x[i] = acc / col[i];
+                }
+            } else {
+                let l = MatRef::from_column_major_slice(&cl.cond, n, nf);
+                let l = l.submatrix(0, 0, nf, nf);
+                solve_upper_triangular_in_place(
+                    l.transpose(),
+                    MatMut::from_column_major_slice_mut(&mut x, nf, 1),
+                    Par::Seq,
+                );
+            }
             let mut o = 0usize;
             for &v in &cl.frontals {
                 let d = self.dims[v as usize] as usize;
