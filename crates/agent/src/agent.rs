@@ -223,8 +223,30 @@ impl NlSlamAgent {
             .landmarks
             .iter()
             .map(|l| {
-                self.embeddings
-                    .landmark_detection_similarity(l, &d.label, &d.attributes)
+                let full =
+                    self.embeddings
+                        .landmark_detection_similarity(l, &d.label, &d.attributes);
+                if !self.config.attribute_containment {
+                    return full;
+                }
+                // The detection has every attribute the instruction names: its other
+                // attributes do not count against it ("black bathtub" vs a detection
+                // "large black bathtub").
+                let has = |a: &String| d.attributes.iter().any(|b| b.eq_ignore_ascii_case(a));
+                if l.attributes.iter().all(has) {
+                    let named: Vec<String> = d
+                        .attributes
+                        .iter()
+                        .filter(|b| l.attributes.iter().any(|a| a.eq_ignore_ascii_case(b)))
+                        .cloned()
+                        .collect();
+                    full.max(
+                        self.embeddings
+                            .landmark_detection_similarity(l, &d.label, &named),
+                    )
+                } else {
+                    full
+                }
             })
             .collect();
         self.sim_memo.insert(phrase, v.clone());

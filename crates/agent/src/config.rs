@@ -189,6 +189,14 @@ pub struct AgentConfig {
     pub similarity_threshold: f64,
     /// Association mode. Default `pairwise` (the paper).
     pub association: AssociationMode,
+    /// Attribute containment in the text similarity: when a detection carries every attribute
+    /// the instruction's landmark names, its similarity is the larger of the plain cosine and
+    /// the cosine with only those attributes kept, so a detector that reports more attributes
+    /// than the instruction mentions ("large black bathtub" for "the black bathtub") is not
+    /// penalised; a detection missing a named attribute gets the plain cosine. With `false`:
+    /// the plain cosine of the full phrases (the paper's rule taken literally). Default `true`
+    /// (measured: results/table3.md, oracle detector).
+    pub attribute_containment: bool,
     /// How the language-inferred graph is combined with SLAM. Default `factored` (the paper's
     /// decomposition).
     pub estimation: Estimation,
@@ -266,6 +274,7 @@ impl Default for AgentConfig {
             uncertainty: Uncertainty::Covariance,
             similarity_threshold: 0.8,
             association: AssociationMode::Pairwise,
+            attribute_containment: true,
             estimation: Estimation::Factored,
             inferred_observation_pose_cov: true,
             language_solver_iterations: 5,
