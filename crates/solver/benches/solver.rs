@@ -172,9 +172,10 @@ fn clone_solver(steps: &[(Vec<Factor>, Values)]) -> IncrementalSolver {
         }
         c.clone().unwrap()
     });
+    // one tree update over the whole graph builds the Bayes tree (outside the timed part)
     let mut s = IncrementalSolver::new(IncrementalParams {
         leaf_shortcut: false,
-        max_iterations: 0,
+        max_iterations: 1,
         ..Default::default()
     });
     s.update(graph.factors(), &values).unwrap();
