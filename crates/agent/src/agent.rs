@@ -9,7 +9,7 @@
 
 use crate::association::{
     DetectionCandidate, Gaussian2, InferredCandidate, InstanceMemory, JointParams, Match,
-    SlamLandmarks, associate_joint, associate_pairwise,
+    SlamLandmarks, associate_joint, associate_pairwise, text_similarity,
 };
 use crate::config::{AgentConfig, AssociationMode, Estimation, NavigatorKind};
 use crate::estimator::{Estimator, EstimatorError, detection_in_world, slam_key};
@@ -223,30 +223,13 @@ impl NlSlamAgent {
             .landmarks
             .iter()
             .map(|l| {
-                let full =
-                    self.embeddings
-                        .landmark_detection_similarity(l, &d.label, &d.attributes);
-                if !self.config.attribute_containment {
-                    return full;
-                }
-                // The detection has every attribute the instruction names: its other
-                // attributes do not count against it ("black bathtub" vs a detection
-                // "large black bathtub").
-                let has = |a: &String| d.attributes.iter().any(|b| b.eq_ignore_ascii_case(a));
-                if l.attributes.iter().all(has) {
-                    let named: Vec<String> = d
-                        .attributes
-                        .iter()
-                        .filter(|b| l.attributes.iter().any(|a| a.eq_ignore_ascii_case(b)))
-                        .cloned()
-                        .collect();
-                    full.max(
-                        self.embeddings
-                            .landmark_detection_similarity(l, &d.label, &named),
-                    )
-                } else {
-                    full
-                }
+                text_similarity(
+                    self.embeddings,
+                    l,
+                    &d.label,
+                    &d.attributes,
+                    self.config.attribute_containment,
+                )
             })
             .collect();
         self.sim_memo.insert(phrase, v.clone());

@@ -21,7 +21,43 @@
 //!   same label within a Mahalanobis gate, or start a new one.
 
 use nalgebra::{Matrix2, Vector2};
+use nlslam_language::LandmarkSpec;
+use nlslam_language::embeddings::TextEmbeddings;
 use serde::{Deserialize, Serialize};
+
+/// Text similarity of a detection (`label` + `attributes`) to an inferred landmark: the cosine
+/// of their phrase embeddings. With `containment`, when the detection carries every attribute
+/// the landmark names, the larger of that cosine and the cosine with only the named attributes
+/// kept: extra attributes reported by the detector ("large black bathtub" for "the black
+/// bathtub") do not count against it; a detection missing a named attribute keeps the plain
+/// cosine (see `AgentConfig::attribute_containment`).
+pub fn text_similarity(
+    embeddings: &TextEmbeddings,
+    landmark: &LandmarkSpec,
+    label: &str,
+    attributes: &[String],
+    containment: bool,
+) -> f64 {
+    let full = embeddings.landmark_detection_similarity(landmark, label, attributes);
+    if !containment {
+        return full;
+    }
+    let has = |a: &String| attributes.iter().any(|b| b.eq_ignore_ascii_case(a));
+    if !landmark.attributes.iter().all(has) {
+        return full;
+    }
+    let named: Vec<String> = attributes
+        .iter()
+        .filter(|b| {
+            landmark
+                .attributes
+                .iter()
+                .any(|a| a.eq_ignore_ascii_case(b))
+        })
+        .cloned()
+        .collect();
+    full.max(embeddings.landmark_detection_similarity(landmark, label, &named))
+}
 
 /// A 2D Gaussian in the world frame: mean (m) and covariance (m², row-major).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -312,6 +348,36 @@ impl InstanceMemory {
 
 #[cfg(test)]
 mod tests {
+    use nlslam_language::LandmarkSpec;
+    use nlslam_language::embeddings::TextEmbeddings;
+
+    #[test]
+    fn attribute_containment_ignores_extra_attributes_only() {
+        let e = TextEmbeddings::builtin();
+        let lm = LandmarkSpec {
+            id: "l0".into(),
+            phrase: "black bathtub".into(),
+            category: "bathtub".into(),
+            attributes: vec!["black".into()],
+            ordinal: None,
+        };
+        let strs = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let extra = strs(&["large", "black"]);
+        let plain = super::text_similarity(e, &lm, "bathtub", &extra, false);
+        let contained = super::text_similarity(e, &lm, "bathtub", &extra, true);
+        assert!(plain < 0.99, "plain cosine {plain}");
+        assert!((contained - 1.0).abs() < 1e-6, "{contained}");
+        // A detection missing the named attribute keeps the plain cosine.
+        let other = strs(&["large", "white"]);
+        assert_eq!(
+            super::text_similarity(e, &lm, "bathtub", &other, true),
+            super::text_similarity(e, &lm, "bathtub", &other, false)
+        );
+        // Another category stays far whatever the attributes.
+        let sofa = super::text_similarity(e, &lm, "sofa", &strs(&["black"]), true);
+        assert!(sofa < contained - 0.2, "{sofa}");
+    }
+
     use super::*;
 
     fn g(x: f64, y: f64, var: f64) -> Gaussian2 {
