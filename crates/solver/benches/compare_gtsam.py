@@ -173,7 +173,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--nlslam", default=os.path.join(ROOT, "target", "release", "nlslam"))
     ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds (GTSAM run, nlslam run)")
-    ap.add_argument("--inner", type=int, default=3, help="in-process repeats of nlslam per round")
+    ap.add_argument("--inner", type=int, default=10,
+                    help="in-process repeats of nlslam per round (median; 10 keeps a preempted run "
+                         "on a loaded machine from setting a small dataset's figure)")
     ap.add_argument("--datasets", nargs="*")
     ap.add_argument("--incremental", action="store_true")
     ap.add_argument("--no-batch", action="store_true")
