@@ -1109,7 +1109,7 @@ mod tests {
                     ));
                     let k = Key::pose((rng.next() * i as f64) as u64);
                     let qk = poses[k.index() as usize].transform_to(&w);
-                    fs.push(Factor::pose_point(k, l, qk, det.clone()));
+                    fs.push(Factor::pose_point(k, l, qk, det));
                 }
                 let mut marked = Vec::new();
                 for f in fs {

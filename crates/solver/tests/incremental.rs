@@ -80,7 +80,7 @@ fn random_graph(seed: u64, n: u64) -> (FactorGraph, Values) {
                 l,
                 0.5f64.atan2(1.0),
                 5f64.sqrt(),
-                det.clone(),
+                det,
             ))
             .unwrap();
             let k = rng.random_range(0..=i);
@@ -88,7 +88,7 @@ fn random_graph(seed: u64, n: u64) -> (FactorGraph, Values) {
                 Key::pose(k),
                 l,
                 truth[k as usize].transform_to(&w),
-                det.clone(),
+                det,
             ))
             .unwrap();
         }
