@@ -103,7 +103,7 @@ fn bad_input_is_one_line_and_exit_2() {
         dir.path(),
         &["parse", &big, "--set", "max_input_bytes=200000"],
     );
-    assert!(graph(&ok(o))["landmarks"].as_array().unwrap().len() >= 1);
+    assert!(!graph(&ok(o))["landmarks"].as_array().unwrap().is_empty());
 }
 
 #[test]

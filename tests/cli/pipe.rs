@@ -27,7 +27,7 @@ fn with_closed_stdout(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
 fn closed_stdout_is_not_a_panic() {
     let t = tempfile::tempdir().unwrap();
     nlslam_episodes::write_jsonl(
-        &t.path().join("eps.jsonl"),
+        t.path().join("eps.jsonl"),
         &nlslam_eval::fixture::room_episodes(9.0, 7.0, 3, 11),
     )
     .unwrap();

@@ -52,8 +52,8 @@ fn sweep_writes_a_well_formed_csv_and_plots_and_resumes() {
     for r in &rows {
         assert_eq!(r.len(), width, "{csv}");
         assert_eq!(r[2], "4");
-        for k in 3..15 {
-            let x: f64 = r[k].parse().unwrap();
+        for v in &r[3..15] {
+            let x: f64 = v.parse().unwrap();
             assert!((0.0..=1.0).contains(&x), "{csv}");
         }
         // mean inside its interval

@@ -491,15 +491,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, e))?;
     let mut id = ids[0].clone();
     id.shard = None;
-    if let Some(existing) = rundir::read_identity(out)? {
-        if let Some((field, a, b)) = existing.mismatch(&id) {
-            return Err(EvalError::RunMismatch {
-                dir: out.to_path_buf(),
-                field,
-                existing: a,
-                requested: b,
-            });
-        }
+    if let Some(existing) = rundir::read_identity(out)?
+        && let Some((field, a, b)) = existing.mismatch(&id)
+    {
+        return Err(EvalError::RunMismatch {
+            dir: out.to_path_buf(),
+            field,
+            existing: a,
+            requested: b,
+        });
     }
     let ep_path = out.join(rundir::EPISODES_FILE);
     let records = rundir::sort_unique(records, |r| r.index, &ep_path)?;

@@ -102,7 +102,7 @@ fn metrics_recomputed_from_records_agree() {
         let stopped = r.failure != Some(nlslam_eval::Failure::StepLimit);
         let success = stopped && ne < 3.0;
         assert_eq!(success, r.success, "{}", r.id);
-        assert_eq!(r.steps <= 40, true);
+        assert!(r.steps <= 40);
         let t = path_length(&r.path);
         assert!((t - r.tl).abs() < 1e-9);
         let n = ndtw(&r.path, &r.reference_path, 3.0);
@@ -217,7 +217,7 @@ fn shards_merge_into_the_unsharded_run() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("given twice"), "{e}");
-    let e = merge(&[whole.clone()], &tmp.path().join("m4"))
+    let e = merge(std::slice::from_ref(&whole), &tmp.path().join("m4"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("not a shard"), "{e}");
