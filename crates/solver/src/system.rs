@@ -3,8 +3,10 @@
 //! Built once per graph structure: variables are ordered by AMD on the *block* pattern
 //! (one node per variable), the scalar lower-triangular CSC pattern of `H` is laid out in that
 //! order, and every factor learns where its Hessian blocks live in the value array. Each
-//! linearisation then writes values straight into that fixed pattern, and faer's supernodal
-//! Cholesky reuses one symbolic analysis and preallocated buffers (`Par::Seq`).
+//! linearisation then writes values straight into that fixed pattern. faer's symbolic analysis
+//! lays out a supernodal `L` once; our own left-looking supernodal numeric factorisation and
+//! triangular solves (`Supernodes`) fill and use that layout every iteration with preallocated
+//! buffers; the marginals read the same factor through faer's supernodal forward solve.
 
 use crate::error::SolverError;
 use crate::factor::{Factor, Linearization, Measurement};
