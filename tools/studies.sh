@@ -13,6 +13,8 @@
 #   N_TABLE2 [1000], N_TABLE3 [400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
 #   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
+#   SCREEN [1]: 0 skips the step-0 screen (see screen(); the panic it works around was fixed in
+#              82182da, so with a binary from that commit or later the screen excludes nothing)
 # Needs bash, jq and python3 (standard library only).
 #
 # Runs are resumable (`nlslam eval` skips finished episodes of an existing --out with the same
@@ -31,6 +33,7 @@ N_TABLE3=${N_TABLE3:-400}
 N_ALPHA=${N_ALPHA:-250}
 N_NOISE=${N_NOISE:-200}
 N_FAIL=${N_FAIL:-150}
+SCREEN=${SCREEN:-1}
 BIN_COMMIT=${BIN_COMMIT:-$(git -C "$DATA_ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
 EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
 WORLDS=$DATA_ROOT/worlds
@@ -65,9 +68,10 @@ screen() {
     local method=$1 in=$2 outf=$3
     shift 3
     local work=$RUNS/screen/$(basename "$outf" .jsonl)
-    rm -rf "$work" && mkdir -p "$work"
     cp "$in" "$outf"
     : >"$outf.excluded"
+    [ "$SCREEN" = 1 ] || return 0
+    rm -rf "$work" && mkdir -p "$work"
     local round=0
     while ! "$NLSLAM" eval --episodes "$outf" --worlds "$WORLDS" --method "$method" --seed "$SEED" \
         --threads "$THREADS" --out "$work/r$round" --set max_steps=1 "$@" >/dev/null 2>"$work/r$round.err"; do
@@ -203,8 +207,8 @@ study_table2() {
             echo "panics on a one-point path (\`crates/eval/src/metrics.rs\`, \`path[1..len-1]\`), so every"
             echo "method runs on the same $(wc -l <"$d/episodes.jsonl") episodes. Default config of each method; 95 % intervals."
         else
-            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds; none dropped by the"
-            echo "step-0 screen). Default config of each method; 95 % intervals."
+            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds; none dropped)."
+            echo "Default config of each method; 95 % intervals."
         fi
         echo
         echo "## Ours"
@@ -369,7 +373,37 @@ noise_defaults() {
         --threads 1 --out "$d" --set max_steps=1 >/dev/null 2>&1
     jq -c '.config.sim | {a1: .odometry.alpha1, a2: .odometry.alpha2, a3: .odometry.alpha3, a4: .odometry.alpha4,
         r: .detector.range_sigma_m, rp: .detector.range_sigma_per_m, b: .detector.bearing_sigma_deg,
-        bp: .detector.bearing_sigma_deg_per_m}' "$d/run.json"
+        bp: .detector.bearing_sigma_deg_per_m, pn: .detector.p_near, pf: .detector.p_far,
+        fp: .detector.false_positives_per_step, mc: .detector.misclassification_prob}' "$d/run.json"
+}
+
+# The noise kinds and the scales s of each (s = 1 is the default run, shared by every kind).
+NOISE_KINDS=(odometry detector miss false_positives misclassification)
+declare -A NOISE_SCALES=(
+    [odometry]="0.5 1 2"
+    [detector]="0.5 1 2"
+    [miss]="0.5 1 2"
+    [false_positives]="0 1 4 10"
+    [misclassification]="0 1 3"
+)
+
+# noise_sets DEFAULTS_JSON KIND S: the --set overrides of KIND scaled by S (empty for S = 1).
+# odometry: α1..α4 are variance coefficients (× s²); detector: the range/bearing σ terms (× s);
+# miss: the miss probabilities 1 − p_near and 1 − p_far (× s); false_positives and
+# misclassification: the rate / probability (× s). Values rounded to 1e-9.
+noise_sets() {
+    [ "$3" = 1 ] && return 0
+    jq -r --argjson s "$3" --arg k "$2" 'def r: (. * 1e9 | round) / 1e9;
+        if $k == "odometry" then "--set odometry_alpha1=\(.a1*$s*$s|r) --set odometry_alpha2=\(.a2*$s*$s|r) --set odometry_alpha3=\(.a3*$s*$s|r) --set odometry_alpha4=\(.a4*$s*$s|r)"
+        elif $k == "detector" then "--set sim.detector.range_sigma_m=\(.r*$s|r) --set sim.detector.range_sigma_per_m=\(.rp*$s|r) --set sim.detector.bearing_sigma_deg=\(.b*$s|r) --set sim.detector.bearing_sigma_deg_per_m=\(.bp*$s|r)"
+        elif $k == "miss" then "--set sim.detector.p_near=\(1-(1-.pn)*$s|r) --set sim.detector.p_far=\(1-(1-.pf)*$s|r)"
+        elif $k == "false_positives" then "--set sim.detector.false_positives_per_step=\(.fp*$s|r)"
+        else "--set sim.detector.misclassification_prob=\(.mc*$s|r)" end' <<<"$1"
+}
+
+# noise_dir KIND S: the run directory of KIND at scale S.
+noise_dir() {
+    if [ "$3" = 1 ]; then echo "$RUNS/noise/${1}_default"; else echo "$RUNS/noise/${1}_${2}_x$3"; fi
 }
 
 study_noise() {
@@ -378,23 +412,17 @@ study_noise() {
     first "$N_NOISE" "$d/all.jsonl"
     local def
     def=$(noise_defaults)
-    # Noise σ scaled by s ∈ {0.5, 1, 2}: the odometry α1..α4 are variance coefficients (× s²), the
-    # detector's range/bearing σ terms are standard deviations (× s).
-    set_odo() { jq -r --argjson s "$1" '"--set odometry_alpha1=\(.a1*$s*$s) --set odometry_alpha2=\(.a2*$s*$s) --set odometry_alpha3=\(.a3*$s*$s) --set odometry_alpha4=\(.a4*$s*$s)"' <<<"$def"; }
-    set_det() { jq -r --argjson s "$1" '"--set sim.detector.range_sigma_m=\(.r*$s) --set sim.detector.range_sigma_per_m=\(.rp*$s) --set sim.detector.bearing_sigma_deg=\(.b*$s) --set sim.detector.bearing_sigma_deg_per_m=\(.bp*$s)"' <<<"$def"; }
-    local m s kind rows=() f
+    local m s kind rows=() f sets
     for m in nlslam objectnav planner; do
-        for kind in odometry detector; do
-            for s in 0.5 1 2; do
-                [ "$kind" = detector ] && [ "$s" = 1 ] && continue # the same run as odometry ×1
-                local sets
-                if [ "$kind" = odometry ]; then sets=$(set_odo "$s"); else sets=$(set_det "$s"); fi
-                [ "$s" = 1 ] && sets=""
-                f=$d/${m}_${kind}_${s}.jsonl
+        for kind in "${NOISE_KINDS[@]}"; do
+            for s in ${NOISE_SCALES[$kind]}; do
+                [ "$s" = 1 ] && [ "$kind" != odometry ] && continue # the default run, made once
+                sets=$(noise_sets "$def" "$kind" "$s")
+                f=$d/$(basename "$(noise_dir "$m" "$kind" "$s")").jsonl
                 # shellcheck disable=SC2086
                 screen "$m" "$d/all.jsonl" "$f" $sets
                 # shellcheck disable=SC2086
-                run_eval "$m" "$f" "$d/${m}_${kind}_x$s" $sets
+                run_eval "$m" "$f" "$(noise_dir "$m" "$kind" "$s")" $sets
             done
         done
     done
@@ -403,31 +431,37 @@ study_noise() {
         echo
         provenance noise "N_NOISE=$N_NOISE"
         echo
-        echo "First $N_NOISE episodes of \`oc2d.jsonl\`; each method at its default config except the simulator's"
-        echo "noise, with the noise standard deviations scaled by s ∈ {0.5, 1, 2}:"
-        echo "- odometry: \`sim.odometry.alpha1..alpha4\` (Thrun's model; variance coefficients) × s²;"
+        echo "First $N_NOISE episodes of \`oc2d.jsonl\`; each method at its default config except one group of"
+        echo "the simulator's noise keys, scaled by s (s = 1: the default run, the same in every table):"
+        echo "- odometry: \`sim.odometry.alpha1..alpha4\` (Thrun's model; variance coefficients) × s², i.e. σ × s;"
         echo "- detector: \`sim.detector.range_sigma_m\`, \`range_sigma_per_m\`, \`bearing_sigma_deg\`,"
-        echo "  \`bearing_sigma_deg_per_m\` × s (misses, false positives and misclassification unchanged)."
+        echo "  \`bearing_sigma_deg_per_m\` (standard deviations) × s;"
+        echo "- miss: the miss probabilities \`1 − sim.detector.p_near\` and \`1 − p_far\` × s;"
+        echo "- false_positives: \`sim.detector.false_positives_per_step\` (Poisson mean) × s;"
+        echo "- misclassification: \`sim.detector.misclassification_prob\` × s."
         echo
         echo "Defaults at this commit: \`$def\`. The agent's *assumed* noise (\`agent.odometry_noise\`,"
         echo "\`agent.landmark_noise\`) is left at its default, as a deployed robot would not know its sensors degraded."
-        echo "Episodes in which a method stops at step 0 are dropped for that row (count in the table)."
+        echo "95 % intervals; paired differences on the same episodes (bootstrap over episodes)."
         echo
-        for kind in odometry detector; do
-            echo "## $kind noise"
+        for kind in "${NOISE_KINDS[@]}"; do
+            echo "## $kind"
+            echo
+            local scales=(${NOISE_SCALES[$kind]}) lo hi
+            lo=${scales[0]}
+            hi=${scales[${#scales[@]} - 1]}
+            echo "Overrides: $(for s in "${scales[@]}"; do [ "$s" = 1 ] && continue; printf 's = %s: `%s`; ' "$s" "$(noise_sets "$def" "$kind" "$s" | sed 's/--set //g')"; done)"
             echo
             rows=()
             for m in nlslam objectnav planner; do
-                for s in 0.5 1 2; do
-                    local dir=$d/${m}_odometry_x1
-                    [ "$s" != 1 ] && dir=$d/${m}_${kind}_x$s
-                    rows+=("$m, σ × $s::$dir")
+                for s in "${scales[@]}"; do
+                    rows+=("$m, s = $s::$(noise_dir "$m" "$kind" "$s")")
                 done
             done
             table "${rows[@]}"
             echo
             for m in nlslam objectnav planner; do
-                echo "- $m, σ × 2 − σ × 0.5: $(paired "$d/${m}_${kind}_x2" "$d/${m}_${kind}_x0.5")"
+                echo "- $m, s = $hi − s = $lo: $(paired "$(noise_dir "$m" "$kind" "$hi")" "$(noise_dir "$m" "$kind" "$lo")")"
             done
             echo
         done
