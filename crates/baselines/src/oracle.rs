@@ -121,8 +121,24 @@ impl OracleAgent {
             }
         }
         self.progress = i;
-        if self.progress == last && dist(p, self.goal) <= self.config.stop_radius_m {
+        let r = self.config.stop_radius_m;
+        if self.progress == last && dist(p, self.goal) <= r {
             return Action::Stop;
+        }
+        // A goal the robot cannot get within `stop_radius_m` of (it lies in the inflated
+        // obstacle margin): stop within that radius of the navigable point nearest to it, once
+        // the path is followed to its last segment.
+        if self.progress + 1 >= last {
+            if let Some(nav) = self.navigator.as_ref() {
+                let g = nav.grid();
+                if !g.is_navigable_point(self.goal) {
+                    if let Some(c) = g.nearest_navigable(self.goal, r + dist(p, self.goal)) {
+                        if dist(p, g.center(c)) <= r {
+                            return Action::Stop;
+                        }
+                    }
+                }
+            }
         }
         if let Some(nav) = self.navigator.as_mut() {
             let k = ((self.progress + stride) / stride + 1) * stride;
