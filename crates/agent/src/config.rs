@@ -248,7 +248,11 @@ pub struct AgentConfig {
     /// Chi-square gate (2 dof) for associating a detection with an existing SLAM landmark of the
     /// same label; otherwise it starts a new one. Default 9.21 (99 %).
     pub slam_gate_chi2: f64,
-    /// Gauss-Newton iterations per step (warm-started from the last solution). Default 2.
+    /// Solver iterations per keyframe: 1 = one iSAM2 update (partial re-elimination, fluid
+    /// relinearisation: the standard per-step use); each extra one adds a full Gauss-Newton
+    /// step and a relinearisation before the marginals. Default 1. Measured on the first 200
+    /// oc2d episodes (seed 1, 2 threads, same run): 1 vs 2 gave SR 0.68 vs 0.68, SPL 0.43 vs
+    /// 0.45, nDTW 0.53 vs 0.56 (intervals ±0.04–0.07) for 3.66 vs 13.6 s of CPU (3.7× less).
     pub solver_iterations: usize,
     /// A new pose variable (keyframe) is added at a step with detections only when at least
     /// this many steps passed since the last one; the detections of the steps in between are
@@ -289,7 +293,7 @@ impl Default for AgentConfig {
             odometry_noise: OdometryNoise::default(),
             landmark_noise: LandmarkNoise::default(),
             slam_gate_chi2: 9.21,
-            solver_iterations: 2,
+            solver_iterations: 1,
             min_steps_between_keyframes: 2,
             max_detection_range_m: 8.0,
             joint: JointAssociationConfig::default(),
