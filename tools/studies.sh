@@ -304,6 +304,8 @@ study_table3() {
         echo
         echo "- oracle navigator − planner (noisy detector): $(paired "$c/detector=noisy__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
         echo "- oracle detector − noisy (planner navigator): $(paired "$c/detector=oracle__navigator=planner__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
+        echo "- oracle detector − noisy (oracle navigator): $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=oracle__seed=$SEED")"
+        echo "- oracle navigator − planner (oracle detector): $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=oracle__navigator=planner__seed=$SEED")"
         echo "- both oracles − default: $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
         echo
         echo "## The paper (Table III)"
