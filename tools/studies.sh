@@ -13,6 +13,8 @@
 #   N_TABLE2 [1000], N_TABLE3 [400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
 #   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
+#   SEEDS2 [0]: 1 makes table3 and alpha also run seed SEED+1 and report it and the pooled differences
+#   ALPHA_EXT ["8 16"]: the extra α of the alpha study's covariance-only extension sweep
 #   SCREEN [1]: 0 skips the step-0 screen (see screen(); the panic it works around was fixed in
 #              82182da, so with a binary from that commit or later the screen excludes nothing)
 # Needs bash, jq and python3 (standard library only).
@@ -34,6 +36,8 @@ N_ALPHA=${N_ALPHA:-250}
 N_NOISE=${N_NOISE:-200}
 N_FAIL=${N_FAIL:-150}
 SCREEN=${SCREEN:-1}
+SEEDS2=${SEEDS2:-0}
+ALPHA_EXT=${ALPHA_EXT:-8 16}
 BIN_COMMIT=${BIN_COMMIT:-$(git -C "$DATA_ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
 EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
 WORLDS=$DATA_ROOT/worlds
@@ -138,12 +142,16 @@ for label, d in rows:
 EOF
 }
 
-# paired A_DIR B_DIR: SR and SPL differences A − B on the episodes both ran (paired bootstrap).
+# paired A_DIR B_DIR: SR, SPL and nDTW differences A − B on the episodes both ran (paired bootstrap
+# over episodes). A_DIR and B_DIR may be comma-separated lists (one run per seed, same order): the
+# pairs are then (seed, episode) and the count is of episode-runs.
 paired() {
     python3 - "$1" "$2" <<'EOF'
 import json, random, sys
-def load(d):
-    return {e["id"]: e for e in map(json.loads, open(f"{d}/episodes.jsonl"))}
+def load(ds):
+    # DIR[,DIR...]: runs of the same episodes at different seeds, paired by (position, id).
+    return {(k, e["id"]): e for k, d in enumerate(ds.split(","))
+            for e in map(json.loads, open(f"{d}/episodes.jsonl"))}
 a, b = load(sys.argv[1]), load(sys.argv[2])
 ids = sorted(set(a) & set(b))
 out = []
@@ -154,7 +162,7 @@ for key in ("success", "spl", "ndtw"):
     reps = sorted(sum(rng.choice(diff) for _ in range(n)) / n for _ in range(1000))
     name = {"success": "SR", "spl": "SPL", "ndtw": "nDTW"}[key]
     out.append(f"{name} {sum(diff)/n:+.3f} [{reps[24]:+.3f}, {reps[974]:+.3f}]")
-print(f"{len(ids)} episodes: " + ", ".join(out))
+print(f"{len(ids)} {'episode-runs' if ',' in sys.argv[1] else 'episodes'}: " + ", ".join(out))
 EOF
 }
 
@@ -279,6 +287,13 @@ study_table3() {
     "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
         --grid detector=oracle,noisy --grid navigator=oracle,planner --seeds 1 --seed "$SEED" \
         --threads "$THREADS" --out "$d/sweep" >"$LOG/table3.out" 2>"$LOG/table3.err"
+    local s2=$((SEED + 1))
+    if [ "$SEEDS2" = 1 ]; then
+        say "sweep table3, seed $s2"
+        "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
+            --grid detector=oracle,noisy --grid navigator=oracle,planner --seeds 1 --seed "$s2" \
+            --threads "$THREADS" --out "$d/sweep_s2" >"$LOG/table3_s2.out" 2>"$LOG/table3_s2.err"
+    fi
     mkdir -p "$RESULTS/table3"
     cp "$d/sweep/"*.svg "$d/sweep/"*.csv "$RESULTS/table3/"
     local c="$d/sweep/cells"
@@ -308,6 +323,27 @@ study_table3() {
         echo "- oracle navigator − planner (oracle detector): $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=oracle__navigator=planner__seed=$SEED")"
         echo "- both oracles − default: $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
         echo
+        if [ "$SEEDS2" = 1 ]; then
+            local c2="$d/sweep_s2/cells"
+            echo "## Second seed ($s2)"
+            echo
+            echo "The same episodes and cells at run seed $s2 (every simulator and agent draw differs):"
+            echo
+            table "oracle detector, oracle navigator::$c2/detector=oracle__navigator=oracle__seed=$s2" \
+                "noisy detector, oracle navigator::$c2/detector=noisy__navigator=oracle__seed=$s2" \
+                "oracle detector, planner navigator::$c2/detector=oracle__navigator=planner__seed=$s2" \
+                "noisy detector, planner navigator (default)::$c2/detector=noisy__navigator=planner__seed=$s2"
+            echo
+            echo "Paired differences pooled over seeds $SEED and $s2 (pairs: episode × seed):"
+            echo
+            k2() { echo "$c/detector=$1__navigator=$2__seed=$SEED,$c2/detector=$1__navigator=$2__seed=$s2"; }
+            echo "- oracle navigator − planner (noisy detector): $(paired "$(k2 noisy oracle)" "$(k2 noisy planner)")"
+            echo "- oracle detector − noisy (planner navigator): $(paired "$(k2 oracle planner)" "$(k2 noisy planner)")"
+            echo "- oracle detector − noisy (oracle navigator): $(paired "$(k2 oracle oracle)" "$(k2 noisy oracle)")"
+            echo "- oracle navigator − planner (oracle detector): $(paired "$(k2 oracle oracle)" "$(k2 oracle planner)")"
+            echo "- both oracles − default: $(paired "$(k2 oracle oracle)" "$(k2 noisy planner)")"
+            echo
+        fi
         echo "## The paper (Table III)"
         echo
         echo "| detector | navigator | SR | SPL | OSR | nDTW |"
@@ -330,6 +366,18 @@ study_alpha() {
     "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
         --grid alpha=0,0.25,0.5,1,2,4 --grid uncertainty=information,covariance --seeds 1 --seed "$SEED" \
         --threads "$THREADS" --out "$d/sweep" >"$LOG/alpha.out" 2>"$LOG/alpha.err"
+    local s2=$((SEED + 1))
+    if [ "$SEEDS2" = 1 ]; then
+        say "sweep alpha, seed $s2"
+        "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
+            --grid alpha=0,0.25,0.5,1,2,4 --grid uncertainty=information,covariance --seeds 1 --seed "$s2" \
+            --threads "$THREADS" --out "$d/sweep_s2" >"$LOG/alpha_s2.out" 2>"$LOG/alpha_s2.err"
+    fi
+    # Larger α for the covariance form only (its response had not levelled off at α = 4).
+    say "sweep alpha, covariance, α ∈ {$ALPHA_EXT}"
+    "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
+        --grid "alpha=${ALPHA_EXT// /,}" --grid uncertainty=covariance --seeds $((1 + SEEDS2)) --seed "$SEED" \
+        --threads "$THREADS" --out "$d/sweep_ext" >"$LOG/alpha_ext.out" 2>"$LOG/alpha_ext.err"
     mkdir -p "$RESULTS/alpha"
     cp "$d/sweep/"*.svg "$d/sweep/"*.csv "$RESULTS/alpha/"
     local c="$d/sweep/cells" args=() a u
@@ -360,7 +408,50 @@ study_alpha() {
         echo "- α = 1: information − covariance: $(paired "$c/alpha=1__uncertainty=information__seed=$SEED" "$c/alpha=1__uncertainty=covariance__seed=$SEED")"
         echo "- α = 4: information − covariance: $(paired "$c/alpha=4__uncertainty=information__seed=$SEED" "$c/alpha=4__uncertainty=covariance__seed=$SEED")"
         echo
-        echo "Plots (pooled over the other key): [SR/SPL/nDTW against α](alpha/sweep_alpha.svg),"
+        local ce="$d/sweep_ext/cells" sd args3=()
+        echo "### Larger α, covariance form (\`alpha=${ALPHA_EXT// /,}\`, \`uncertainty=covariance\`)"
+        echo
+        for sd in $(seq "$SEED" $((SEED + SEEDS2))); do
+            for a in $ALPHA_EXT; do
+                args3+=("α = $a, u = covariance, seed $sd::$ce/alpha=${a}__uncertainty=covariance__seed=$sd")
+            done
+        done
+        table "${args3[@]}"
+        echo
+        for a in $ALPHA_EXT; do
+            if [ "$SEEDS2" = 1 ]; then
+                echo "- α = $a, covariance − α = 0, seeds $SEED and $((SEED + 1)) pooled: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED,$ce/alpha=${a}__uncertainty=covariance__seed=$((SEED + 1))" "$c/alpha=0__uncertainty=covariance__seed=$SEED,$d/sweep_s2/cells/alpha=0__uncertainty=covariance__seed=$((SEED + 1))")"
+                echo "- α = $a − α = 4, covariance, seeds pooled: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED,$ce/alpha=${a}__uncertainty=covariance__seed=$((SEED + 1))" "$c/alpha=4__uncertainty=covariance__seed=$SEED,$d/sweep_s2/cells/alpha=4__uncertainty=covariance__seed=$((SEED + 1))")"
+            else
+                echo "- α = $a, covariance − α = 0: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED" "$c/alpha=0__uncertainty=covariance__seed=$SEED")"
+                echo "- α = $a − α = 4, covariance: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED" "$c/alpha=4__uncertainty=covariance__seed=$SEED")"
+            fi
+        done
+        echo
+        if [ "$SEEDS2" = 1 ]; then
+            local c2="$d/sweep_s2/cells" args2=()
+            echo "### Second seed ($s2)"
+            echo
+            for u in information covariance; do
+                for a in 0 0.25 0.5 1 2 4; do
+                    args2+=("α = $a, u = $u, seed $s2::$c2/alpha=${a}__uncertainty=${u}__seed=$s2")
+                done
+            done
+            table "${args2[@]}"
+            echo
+            echo "Paired differences pooled over seeds $SEED and $s2 (pairs: episode × seed):"
+            echo
+            ab() { echo "$c/alpha=$1__uncertainty=$2__seed=$SEED,$c2/alpha=$1__uncertainty=$2__seed=$s2"; }
+            for u in information covariance; do
+                for a in 0.25 0.5 1 4; do
+                    echo "- α = $a, $u − α = 0: $(paired "$(ab "$a" "$u")" "$(ab 0 "$u")")"
+                done
+            done
+            echo "- α = 1: information − covariance: $(paired "$(ab 1 information)" "$(ab 1 covariance)")"
+            echo "- α = 4: information − covariance: $(paired "$(ab 4 information)" "$(ab 4 covariance)")"
+            echo
+        fi
+        echo "Plots (pooled over the other key, seed $SEED): [SR/SPL/nDTW against α](alpha/sweep_alpha.svg),"
         echo "[against u](alpha/sweep_uncertainty.svg); per-cell CSV: [alpha/sweep.csv](alpha/sweep.csv)."
         reading "$RESULTS/alpha.md"
     } | write "$RESULTS/alpha.md"
