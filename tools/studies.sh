@@ -14,7 +14,7 @@
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
 #   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
 #   SEEDS2 [0]: 1 makes table3 and alpha also run seed SEED+1 and report it and the pooled differences
-#   ALPHA_EXT ["8 16"]: the extra α of the alpha study's covariance-only extension sweep
+#   ALPHA_EXT ["8 16 32 64"]: the extra α of the alpha study's covariance-only extension sweep
 #   SCREEN [1]: 0 skips the step-0 screen (see screen(); the panic it works around was fixed in
 #              82182da, so with a binary from that commit or later the screen excludes nothing)
 # Needs bash, jq and python3 (standard library only).
@@ -37,7 +37,7 @@ N_NOISE=${N_NOISE:-200}
 N_FAIL=${N_FAIL:-150}
 SCREEN=${SCREEN:-1}
 SEEDS2=${SEEDS2:-0}
-ALPHA_EXT=${ALPHA_EXT:-8 16}
+ALPHA_EXT=${ALPHA_EXT:-8 16 32 64}
 BIN_COMMIT=${BIN_COMMIT:-$(git -C "$DATA_ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
 EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
 WORLDS=$DATA_ROOT/worlds
@@ -426,6 +426,20 @@ study_alpha() {
                 echo "- α = $a, covariance − α = 0: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED" "$c/alpha=0__uncertainty=covariance__seed=$SEED")"
                 echo "- α = $a − α = 4, covariance: $(paired "$ce/alpha=${a}__uncertainty=covariance__seed=$SEED" "$c/alpha=4__uncertainty=covariance__seed=$SEED")"
             fi
+        done
+        echo
+        # cov_runs A: the covariance runs at α = A (seed SEED, and SEED+1 with SEEDS2), comma-joined.
+        cov_runs() {
+            local base=$c base2=$d/sweep_s2/cells
+            case " $ALPHA_EXT " in *" $1 "*) base=$ce base2=$ce ;; esac
+            local r="$base/alpha=$1__uncertainty=covariance__seed=$SEED"
+            [ "$SEEDS2" = 1 ] && r="$r,$base2/alpha=$1__uncertainty=covariance__seed=$((SEED + 1))"
+            echo "$r"
+        }
+        echo "Against the current default (\`agent.alpha\` = 0.5, covariance), seed $SEED$([ "$SEEDS2" = 1 ] && echo " and $((SEED + 1)) pooled"):"
+        echo
+        for a in 1 2 4 $ALPHA_EXT; do
+            echo "- α = $a − α = 0.5, covariance: $(paired "$(cov_runs "$a")" "$(cov_runs 0.5)")"
         done
         echo
         if [ "$SEEDS2" = 1 ]; then
