@@ -49,7 +49,7 @@ say() { echo "[studies $(date -u +%H:%M:%S)] $*" >&2; }
 # The provenance block every results file starts with: $1 = the study name, $2 = its sizes.
 provenance() {
     cat <<EOF
-Made by \`$2 tools/studies.sh $1\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
+Made by \`$2$([ "$SCREEN" = 1 ] || echo " SCREEN=$SCREEN")$([ "$SEEDS2" = 1 ] && echo " SEEDS2=1") tools/studies.sh $1\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
 (\`cargo build --release --bin nlslam\`) from commit \`$BIN_COMMIT\`, on $(date -u '+%Y-%m-%d %H:%M UTC'),
 on the shared 2-core machine, in $(($(date +%s) - STUDY_T0)) s of runs. Episodes: \`instructions/oc2d.jsonl\` of that commit.
 EOF
