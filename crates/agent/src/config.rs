@@ -180,7 +180,11 @@ impl Default for TargetConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct AgentConfig {
     /// α of the waypoint-selection rule `‖w_j ⊖ x_i‖² + α·u(w_j)` (m² per unit of `u`).
-    /// Default 0.5.
+    /// Default 10, set from the α study (results/alpha.md, `uncertainty = covariance`): on the
+    /// first 250 oc2d episodes × 2 seeds α ∈ [8, 16] beat the earlier default 0.5 by
+    /// SR +0.03–0.04 and SPL +0.04–0.05 (intervals exclude 0); on the disjoint episodes
+    /// 250–1399 (seed 0) α = 10 vs 0.5 gave SR +0.010 [−0.010, +0.030], SPL +0.030
+    /// [+0.014, +0.045], nDTW +0.018 [+0.005, +0.031].
     pub alpha: f64,
     /// The measure `u`. Default `covariance` (see the crate README for the study).
     pub uncertainty: Uncertainty,
@@ -274,7 +278,7 @@ pub struct AgentConfig {
 impl Default for AgentConfig {
     fn default() -> Self {
         AgentConfig {
-            alpha: 0.5,
+            alpha: 10.0,
             uncertainty: Uncertainty::Covariance,
             similarity_threshold: 0.8,
             association: AssociationMode::Pairwise,
