@@ -235,3 +235,45 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
         .expect("the red chair is associated");
     assert!(tr(&trace.steps[k], 1) < 0.5 * prior[1]);
 }
+
+/// "stop at the table" puts the last waypoint at the table's centre (the `at` relation has
+/// zero mean). A 1.6 m × 1.2 m table keeps the robot at least 0.78 m from it, so the literal
+/// 0.5 m test never fires; `reach_nearest_navigable` reaches it at the navigable point nearest
+/// to the centre instead.
+#[test]
+fn a_waypoint_inside_a_large_table_is_reached_beside_it() {
+    let mut scene = BoxScene::room(10.0, 8.0, 0.2);
+    let table = [6.0, 4.0];
+    scene
+        .objects
+        .push((1, Aabb::centred(table, [1.6, 1.2]), true));
+    let w = World {
+        scene,
+        landmarks: vec![Landmark {
+            id: 1,
+            category: "table".into(),
+            attributes: vec!["wooden".into()],
+            position: table,
+        }],
+    };
+    let text = "go forward to the wooden table and stop.";
+    let start = [1.5, 4.0, 0.0];
+    let with = |reach| AgentConfig {
+        reach_nearest_navigable: reach,
+        ..Default::default()
+    };
+    for seed in 0..2 {
+        let (end, stopped, steps, _) = run(&w, text, start, with(true), DetectorMode::Oracle, seed);
+        assert!(stopped, "seed {seed}: did not stop ({steps} steps)");
+        assert!(
+            dist(end, table) < 1.5,
+            "seed {seed}: stopped at {end:?}, table at {table:?}"
+        );
+        let (_, stopped_literal, steps_literal, _) =
+            run(&w, text, start, with(false), DetectorMode::Oracle, seed);
+        assert!(
+            !stopped_literal && steps_literal == 500,
+            "seed {seed}: the literal 0.5 m rule stopped after {steps_literal} steps"
+        );
+    }
+}
