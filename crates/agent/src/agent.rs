@@ -12,7 +12,9 @@ use crate::association::{
     SlamLandmarks, associate_joint, associate_pairwise, text_similarity,
 };
 use crate::config::{AgentConfig, AssociationMode, Estimation, NavigatorKind};
-use crate::estimator::{Estimator, EstimatorError, detection_in_world, slam_key};
+use crate::estimator::{
+    Estimator, EstimatorError, SolveTimes, detection_in_world, ns_since, slam_key,
+};
 use crate::navigator::{NavDecision, NavGrid, Navigator};
 use crate::policy::{TargetSource, WaypointBelief, sample_target, select_waypoint};
 use crate::trace::{
@@ -82,10 +84,6 @@ struct StageClock {
     total_ns: u64,
 }
 
-fn ns_since(t: Instant) -> u64 {
-    t.elapsed().as_nanos().min(u64::MAX as u128) as u64
-}
-
 /// The NL-SLAM agent of one episode.
 pub struct NlSlamAgent {
     config: AgentConfig,
@@ -108,6 +106,9 @@ pub struct NlSlamAgent {
     latencies_us: Vec<f64>,
     last_error: Option<String>,
     clock: StageClock,
+    /// The estimator's solve times after its first solve (in `new`, outside `act`), so that
+    /// the stage profile counts `act` only.
+    setup_solve: SolveTimes,
 }
 
 impl NlSlamAgent {
@@ -124,6 +125,7 @@ impl NlSlamAgent {
     ) -> Result<NlSlamAgent, AgentError> {
         config.validate()?;
         let estimator = Estimator::new(&spec, &config.factor_table, start, &config)?;
+        let setup_solve = estimator.solve_times();
         let navigator = match config.navigator {
             NavigatorKind::Planner => Navigator::planner(grid, config.navigation.clone()),
             NavigatorKind::Oracle => Navigator::oracle(grid, config.navigation.clone()),
@@ -147,6 +149,7 @@ impl NlSlamAgent {
             latencies_us: Vec::new(),
             last_error: None,
             clock: StageClock::default(),
+            setup_solve,
             config,
         })
     }
@@ -273,6 +276,7 @@ impl NlSlamAgent {
             || (self.step > 0
                 && self.estimator.steps_since_keyframe() < self.config.min_steps_between_keyframes)
         {
+            self.clock.sensing_ns += ns_since(t_sense);
             return Vec::new();
         }
         let world: Vec<Gaussian2> = dets.iter().map(|d| self.detection_world(d)).collect();
@@ -672,9 +676,7 @@ impl Agent for NlSlamAgent {
         let assoc = self.sense(obs);
         let sense_ns = ns_since(t_sense);
         let solve_after = self.estimator.solve_times();
-        let solve_ns = (solve_after.update_ns - solve_before.update_ns)
-            + (solve_after.marginals_ns - solve_before.marginals_ns)
-            + (solve_after.language_ns - solve_before.language_ns);
+        let solve_ns = solve_after.since(&solve_before).total_ns();
         let sensing_part = self.clock.sensing_ns - sensing_before;
         self.clock.sensing_ns += predicted_ns;
         self.clock.association_ns += sense_ns.saturating_sub(sensing_part + solve_ns);
@@ -698,7 +700,7 @@ impl Agent for NlSlamAgent {
 
     fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
         let c = self.clock;
-        let e = self.estimator.solve_times();
+        let e = self.estimator.solve_times().since(&self.setup_solve);
         let parts = [
             ("sensing", c.sensing_ns),
             ("association", c.association_ns),
@@ -708,7 +710,6 @@ impl Agent for NlSlamAgent {
             ("policy", c.policy_ns),
             ("navigation", c.navigation_ns),
         ];
-        // The estimator's first solve (in `new`) is outside `act`: leave it out of `other`.
         let counted: u64 = parts.iter().map(|p| p.1).sum();
         let mut v = parts.to_vec();
         v.push(("other", c.total_ns.saturating_sub(counted)));

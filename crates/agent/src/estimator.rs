@@ -52,8 +52,25 @@ pub struct SolveTimes {
     pub language_ns: u64,
 }
 
-fn ns_since(t: Instant) -> u64 {
+/// Nanoseconds elapsed since `t` (saturating), for the stage clocks.
+pub(crate) fn ns_since(t: Instant) -> u64 {
     t.elapsed().as_nanos().min(u64::MAX as u128) as u64
+}
+
+impl SolveTimes {
+    /// The time spent since `earlier` (a reading of the same estimator).
+    pub fn since(&self, earlier: &SolveTimes) -> SolveTimes {
+        SolveTimes {
+            update_ns: self.update_ns.saturating_sub(earlier.update_ns),
+            marginals_ns: self.marginals_ns.saturating_sub(earlier.marginals_ns),
+            language_ns: self.language_ns.saturating_sub(earlier.language_ns),
+        }
+    }
+
+    /// All three parts together.
+    pub fn total_ns(&self) -> u64 {
+        self.update_ns + self.marginals_ns + self.language_ns
+    }
 }
 
 /// Errors building or solving the agent's factor graph.
