@@ -500,30 +500,12 @@ impl NlSlamAgent {
     /// [`AgentConfig::reach_nearest_navigable`]).
     fn is_reached(&self, w: [f64; 2], xy: [f64; 2]) -> bool {
         let r = self.config.waypoint_reached_m;
-        if (w[0] - xy[0]).hypot(w[1] - xy[1]) <= r {
-            return true;
-        }
         if !self.config.reach_nearest_navigable {
-            return false;
+            return (w[0] - xy[0]).hypot(w[1] - xy[1]) <= r;
         }
-        let grid = self.navigator.grid();
-        if grid.is_navigable_point(w) {
-            return false;
-        }
-        // Cheap reject before the ring search: the nearest navigable point is at most one cell
-        // diagonal outside the snap radius.
-        if (w[0] - xy[0]).hypot(w[1] - xy[1])
-            > r + self.config.navigation.snap_radius_m + 2.0 * grid.resolution_m()
-        {
-            return false;
-        }
-        match grid.nearest_navigable(w, self.config.navigation.snap_radius_m) {
-            Some(c) => {
-                let n = grid.center(c);
-                (n[0] - xy[0]).hypot(n[1] - xy[1]) <= r
-            }
-            None => false,
-        }
+        self.navigator
+            .grid()
+            .within_reach(xy, w, r, self.config.navigation.snap_radius_m)
     }
 
     fn decide(&mut self, obs: &Observation) -> (Action, Option<usize>) {

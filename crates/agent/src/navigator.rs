@@ -161,6 +161,31 @@ impl NavGrid {
             self.is_navigable_point([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])])
         })
     }
+    /// Whether `p` is within `r_m` of `w`, or, when `w` lies off the navigable cells (inside
+    /// furniture or the inflated margin of a wall), within `r_m` of the centre of the navigable
+    /// cell nearest to `w` (searched up to `search_m`): "reaching" a point the robot cannot
+    /// stand on.
+    pub fn within_reach(&self, p: [f64; 2], w: [f64; 2], r_m: f64, search_m: f64) -> bool {
+        let d = (w[0] - p[0]).hypot(w[1] - p[1]);
+        if d <= r_m {
+            return true;
+        }
+        if self.is_navigable_point(w) {
+            return false;
+        }
+        // Cheap reject before the ring search: the nearest navigable cell centre lies within
+        // `search_m` plus a cell diagonal of `w`.
+        if d > r_m + search_m + 2.0 * self.resolution_m {
+            return false;
+        }
+        match self.nearest_navigable(w, search_m) {
+            Some(c) => {
+                let n = self.center(c);
+                (n[0] - p[0]).hypot(n[1] - p[1]) <= r_m
+            }
+            None => false,
+        }
+    }
     /// Sets a cell's navigability (no-op outside the grid).
     fn set_navigable(&mut self, c: Cell, navigable: bool) {
         if c.0 < self.width && c.1 < self.height {

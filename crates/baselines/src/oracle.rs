@@ -131,12 +131,10 @@ impl OracleAgent {
         if self.progress + 1 >= last {
             if let Some(nav) = self.navigator.as_ref() {
                 let g = nav.grid();
-                if !g.is_navigable_point(self.goal) {
-                    if let Some(c) = g.nearest_navigable(self.goal, r + dist(p, self.goal)) {
-                        if dist(p, g.center(c)) <= r {
-                            return Action::Stop;
-                        }
-                    }
+                if !g.is_navigable_point(self.goal)
+                    && g.within_reach(p, self.goal, r, r + dist(p, self.goal))
+                {
+                    return Action::Stop;
                 }
             }
         }
