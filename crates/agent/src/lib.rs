@@ -11,7 +11,6 @@ pub mod agent;
 pub mod association;
 pub mod config;
 pub mod estimator;
-pub mod navigator;
 pub mod policy;
 pub mod runner;
 pub mod trace;
@@ -22,7 +21,9 @@ pub use config::{
     OdometryNoise, TargetConfig, Uncertainty,
 };
 pub use estimator::{Estimator, EstimatorError};
-pub use navigator::{
+/// The navigation layer (moved to `nlslam-nav`; re-exported for the agent's users).
+pub use nlslam_nav::navigator;
+pub use nlslam_nav::{
     Cell, DistanceField, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
 };
 pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};

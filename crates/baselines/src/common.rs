@@ -1,7 +1,7 @@
 //! Pieces both baselines share: dead reckoning, the object memory, the view footprint, the
 //! text-similarity adapter, and helpers on the agent crate's [`NavGrid`].
 
-use nlslam_agent::NavGrid;
+use nlslam_nav::NavGrid;
 use nlslam_sim::{Detection, DetectorConfig, Observation, Odometry};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

@@ -9,7 +9,7 @@
 //! as VLFM does: `v ← (c_old v_old + c v)/(c_old + c)`, `c_old ← (c_old² + c²)/(c_old + c)`.
 
 use crate::common::ViewConfig;
-use nlslam_agent::{Cell, DistanceField, NavGrid};
+use nlslam_nav::{Cell, DistanceField, NavGrid};
 use std::f64::consts::PI;
 use std::sync::Arc;
 

@@ -16,7 +16,7 @@
 //!
 //! Frames: world frame, metres, radians counter-clockwise from +x.
 
-use nlslam_agent::{NavDecision, Navigator};
+use nlslam_nav::{NavDecision, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

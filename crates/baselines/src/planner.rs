@@ -17,7 +17,7 @@ use crate::common::{
     AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
     TextSimilarity, match_text, nearest_navigable_point,
 };
-use nlslam_agent::{NavDecision, NavGrid, Navigator};
+use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use nlslam_sim::{Action, Agent, Observation};

@@ -1,7 +1,7 @@
 //! Diagnostics on a real world file (ignored by default): `BASELINE_DEBUG=FILE:ID cargo test
 //! -p nlslam-baselines --test debug_world -- --ignored --nocapture`.
 
-use nlslam_agent::{NavGrid, Navigator, NavigatorConfig};
+use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig};
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
 use nlslam_episodes::Episode;

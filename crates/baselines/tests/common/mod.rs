@@ -2,7 +2,7 @@
 //! simulator (oracle or noisy detector), the agent crate's navigator.
 #![allow(dead_code)]
 
-use nlslam_agent::{NavGrid, Navigator, NavigatorConfig};
+use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
 use nlslam_sim::{

@@ -1,0 +1,12 @@
+//! The navigation layer shared by NL-SLAM and the baselines: the navigable grid a method plans
+//! on ([`NavGrid`]), shortest paths over it ([`DistanceField`]) and the controller that turns a
+//! pose and a target into one VLN-CE action ([`Navigator`]).
+//!
+//! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
+#![warn(missing_docs)]
+
+pub mod navigator;
+
+pub use navigator::{
+    Cell, DistanceField, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
+};
