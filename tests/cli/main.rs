@@ -6,6 +6,7 @@ mod generate;
 mod parse;
 mod pipe;
 mod run;
+mod rundir;
 mod sim;
 mod solve;
 mod sweep;

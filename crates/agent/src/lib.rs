@@ -12,7 +12,6 @@ pub mod association;
 pub mod config;
 pub mod estimator;
 pub mod policy;
-pub mod runner;
 pub mod trace;
 
 pub use agent::{AgentError, AgentStats, NlSlamAgent};
@@ -27,5 +26,4 @@ pub use nlslam_nav::{
     Cell, DistanceField, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
 };
 pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};
-pub use runner::{EpisodeRun, run_episode};
 pub use trace::{StepTrace, TRACE_FORMAT, Trace, TraceFile};

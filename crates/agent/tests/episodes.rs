@@ -1,6 +1,7 @@
 //! Closed-loop episodes in small hand-built worlds with fixed seeds.
 
-use nlslam_agent::{AgentConfig, AssociationMode, Estimation, NavGrid, NlSlamAgent, run_episode};
+use nlslam_agent::{AgentConfig, AssociationMode, Estimation, NavGrid, NlSlamAgent};
+use nlslam_rollout::roll_out;
 use nlslam_sim::{Aabb, BoxScene, DetectorMode, Landmark, SimConfig, Simulator};
 use nlslam_world::Vocabulary;
 
@@ -60,11 +61,11 @@ fn run(
         "ep",
     )
     .unwrap();
-    let out = run_episode(&mut sim, &mut agent, 500);
+    let out = roll_out(&mut sim, &mut agent, 500);
     (
         *out.path.last().unwrap(),
-        out.stopped,
-        out.actions.len(),
+        out.called_stop,
+        out.steps(),
         agent,
     )
 }
@@ -208,7 +209,7 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
             c[0][0] + c[1][1]
         })
         .collect();
-    run_episode(&mut sim, &mut agent, 500);
+    roll_out(&mut sim, &mut agent, 500);
     let trace = agent.take_trace().unwrap();
     let tr = |s: &nlslam_agent::StepTrace, j: usize| {
         let c = s.waypoints[j].cov_xy;

@@ -20,9 +20,9 @@ use crate::common::{
     TextSimilarity, ViewConfig, match_text, nearest_navigable_point,
 };
 use crate::explore::ExplorationMap;
-use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
+use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;

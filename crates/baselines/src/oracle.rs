@@ -52,6 +52,33 @@ impl Default for OracleConfig {
     }
 }
 
+impl OracleConfig {
+    /// Check every value is in range (keys named `oracle.*`).
+    pub fn validate(&self) -> Result<(), crate::BaselineError> {
+        let positive = [
+            ("lookahead_m", self.lookahead_m),
+            ("reached_m", self.reached_m),
+            ("stop_radius_m", self.stop_radius_m),
+            ("turn_deg", self.turn_deg),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(crate::BaselineError::BadConfig {
+                    key: format!("oracle.{k}"),
+                    reason: format!("must be finite and positive, got {v}"),
+                });
+            }
+        }
+        if self.stride_points == 0 {
+            return Err(crate::BaselineError::BadConfig {
+                key: "oracle.stride_points".into(),
+                reason: "must be at least 1".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Follows a reference path with the true pose; see the module docs.
 #[derive(Debug, Clone)]
 pub struct OracleAgent {

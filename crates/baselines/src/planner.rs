@@ -17,9 +17,9 @@ use crate::common::{
     AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
     TextSimilarity, match_text, nearest_navigable_point,
 };
-use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
+use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};

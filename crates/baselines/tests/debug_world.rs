@@ -1,10 +1,10 @@
 //! Diagnostics on a real world file (ignored by default): `BASELINE_DEBUG=FILE:ID cargo test
 //! -p nlslam-baselines --test debug_world -- --ignored --nocapture`.
 
-use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig};
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
 use nlslam_episodes::Episode;
+use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
 use nlslam_sim::{Action, Agent, DetectorMode, SimConfig, Simulator};
 use nlslam_world::{GridConfig, NavigableGrid, Scene, World};
 use std::sync::Arc;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{Fixture, grid_and_navigator, run, single_room, two_rooms};
+use common::{Fixture, Outcome, grid_and_navigator, run, single_room, two_rooms};
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStop};
 use nlslam_baselines::planner::{PlanStep, PlannerAgent, PlannerConfig, compile_plan};
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
@@ -46,7 +46,11 @@ fn objectnav_reaches_the_table_in_one_room() {
     let mut a = objectnav(&f, [8.0, 6.0]);
     assert_eq!(a.targets(), ["blue chair", "wooden table"]);
     let out = run(&f, &mut a, 1, 500);
-    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert!(
+        out.called_stop,
+        "did not stop in {} steps",
+        out.actions.len()
+    );
     assert_eq!(a.stop_reason(), Some(ObjectNavStop::ReachedLastTarget));
     let d = out.final_distance(f.episode.goal);
     assert!(d < 1.5, "ended {d:.2} m from the goal");
@@ -62,7 +66,11 @@ fn objectnav_explores_through_the_door() {
     };
     let mut a = objectnav_with(&f, [10.0, 6.0], config);
     let out = run(&f, &mut a, 1, 500);
-    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert!(
+        out.called_stop,
+        "did not stop in {} steps",
+        out.actions.len()
+    );
     assert_eq!(a.stop_reason(), Some(ObjectNavStop::ReachedLastTarget));
     assert!(
         out.path.iter().any(|p| p[0] > 5.5),
@@ -94,7 +102,11 @@ fn planner_compiles_and_follows_the_instruction() {
     );
     let mut a = planner(&f, [8.0, 6.0]);
     let out = run(&f, &mut a, 1, 500);
-    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert!(
+        out.called_stop,
+        "did not stop in {} steps",
+        out.actions.len()
+    );
     assert_eq!(a.stats().landmarks_reached, 2, "{:?}", a.stats());
     let d = out.final_distance(f.episode.goal);
     assert!(d < 1.5, "ended {d:.2} m from the goal");
@@ -105,7 +117,11 @@ fn planner_searches_for_an_unseen_landmark() {
     let f = two_rooms();
     let mut a = planner(&f, [10.0, 6.0]);
     let out = run(&f, &mut a, 1, 500);
-    assert!(out.stopped, "did not stop in {} steps", out.actions.len());
+    assert!(
+        out.called_stop,
+        "did not stop in {} steps",
+        out.actions.len()
+    );
     // The greedy search is allowed to fail here, but it must scan before giving up.
     let turns = out
         .actions
@@ -125,12 +141,21 @@ fn runs_are_deterministic_with_the_noisy_detector() {
         } else {
             [8.0, 6.0]
         };
-        let a = run(&f, &mut objectnav(&f, size), 7, 300);
-        let b = run(&f, &mut objectnav(&f, size), 7, 300);
-        assert_eq!(a, b);
-        let a = run(&f, &mut planner(&f, size), 7, 300);
-        let b = run(&f, &mut planner(&f, size), 7, 300);
-        assert_eq!(a, b);
+        // Same actions and true path (the loop's wall-clock timings aside).
+        let same = |a: Outcome, b: Outcome| {
+            assert_eq!(
+                (&a.actions, &a.path, a.called_stop),
+                (&b.actions, &b.path, b.called_stop)
+            );
+        };
+        same(
+            run(&f, &mut objectnav(&f, size), 7, 300),
+            run(&f, &mut objectnav(&f, size), 7, 300),
+        );
+        same(
+            run(&f, &mut planner(&f, size), 7, 300),
+            run(&f, &mut planner(&f, size), 7, 300),
+        );
     }
 }
 

@@ -45,6 +45,16 @@ pub enum ConfigError {
         /// What serde said.
         message: String,
     },
+    /// A value has the right type but lies outside the key's range.
+    #[error("config key `{key}` = {value}: {problem}")]
+    OutOfRange {
+        /// The full dotted key (`agent.alpha`).
+        key: String,
+        /// The value, formatted.
+        value: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// A config file could not be read or parsed.
     #[error("{path}: {message}")]
     File {
@@ -122,6 +132,14 @@ pub fn load_file<T: Serialize + DeserializeOwned>(
     path: &Path,
     defaults: &T,
 ) -> Result<T, ConfigError> {
+    load_file_with_patch(path, defaults).map(|(c, _)| c)
+}
+
+/// [`load_file`], also returning the file's own tree (its explicit keys).
+fn load_file_with_patch<T: Serialize + DeserializeOwned>(
+    path: &Path,
+    defaults: &T,
+) -> Result<(T, Value), ConfigError> {
     let file_err = |message: String| ConfigError::File {
         path: path.display().to_string(),
         message,
@@ -136,7 +154,80 @@ pub fn load_file<T: Serialize + DeserializeOwned>(
     };
     let mut tree = to_value(defaults);
     merge(&mut tree, &patch, "").map_err(|key| file_err(format!("unknown config key `{key}`")))?;
-    serde_json::from_value(tree).map_err(|e| file_err(e.to_string()))
+    let config = serde_json::from_value(tree).map_err(|e| file_err(e.to_string()))?;
+    Ok((config, patch))
+}
+
+/// A config with the dotted keys the user set explicitly (in the file or with `--set`), so
+/// that settings derived from others never overwrite an explicit choice.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loaded<T> {
+    /// The config: defaults, then the file, then the overrides in order.
+    pub config: T,
+    /// Dotted paths given explicitly: every leaf of the file, and every override's path after
+    /// alias resolution (an override of a whole section names the section).
+    pub explicit: std::collections::BTreeSet<String>,
+}
+
+impl<T> Loaded<T> {
+    /// Whether `key` (a dotted leaf path) was set explicitly, itself or through a section
+    /// that contains it.
+    pub fn is_explicit(&self, key: &str) -> bool {
+        self.explicit.iter().any(|k| {
+            k == key || (key.starts_with(k.as_str()) && key.as_bytes().get(k.len()) == Some(&b'.'))
+        })
+    }
+}
+
+/// Defaults, then the config file (if any), then the overrides in order, with the explicit
+/// keys recorded (see [`Loaded`]).
+pub fn load<T: Serialize + DeserializeOwned>(
+    file: Option<&Path>,
+    defaults: &T,
+    overrides: &[Override],
+    aliases: &[(&str, &str)],
+) -> Result<Loaded<T>, ConfigError> {
+    let mut explicit = std::collections::BTreeSet::new();
+    let base = match file {
+        Some(p) => {
+            let (config, patch) = load_file_with_patch(p, defaults)?;
+            let mut keys = Vec::new();
+            patch_leaves(&patch, "", &mut keys);
+            explicit.extend(keys);
+            config
+        }
+        None => serde_json::from_value(to_value(defaults)).map_err(|e| ConfigError::BadValue {
+            key: "<defaults>".into(),
+            message: e.to_string(),
+        })?,
+    };
+    for o in overrides {
+        let path = aliases
+            .iter()
+            .find(|(a, _)| *a == o.key)
+            .map(|(_, p)| *p)
+            .unwrap_or(&o.key);
+        explicit.insert(path.to_string());
+    }
+    let config = apply(&base, overrides, aliases)?;
+    Ok(Loaded { config, explicit })
+}
+
+fn patch_leaves(v: &Value, prefix: &str, out: &mut Vec<String>) {
+    match v {
+        Value::Object(m) if !m.is_empty() => {
+            for (k, child) in m {
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                patch_leaves(child, &p, out);
+            }
+        }
+        _ if !prefix.is_empty() => out.push(prefix.to_string()),
+        _ => {}
+    }
 }
 
 /// Every leaf key of a config with its value, in a stable order: for documentation and for
@@ -333,5 +424,49 @@ mod tests {
         assert_ne!(fingerprint(&cfg()), fingerprint(&c));
         let keys: Vec<String> = leaves(&cfg()).into_iter().map(|(k, _)| k).collect();
         assert_eq!(keys, ["alpha", "inner.fov_deg", "inner.mode"]);
+    }
+
+    #[test]
+    fn explicit_keys_come_from_the_file_and_the_overrides() {
+        #[derive(Debug, Serialize, Deserialize, PartialEq, Clone)]
+        struct Inner {
+            a: f64,
+            b: f64,
+        }
+        #[derive(Debug, Serialize, Deserialize, PartialEq, Clone)]
+        struct Cfg {
+            x: Inner,
+            y: f64,
+        }
+        let d = Cfg {
+            x: Inner { a: 1.0, b: 2.0 },
+            y: 3.0,
+        };
+        let dir = std::env::temp_dir().join(format!("nlslam-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("c.toml");
+        std::fs::write(&f, "[x]\na = 5.0\n").unwrap();
+        let l = load(
+            Some(&f),
+            &d,
+            &[Override::parse("why=4").unwrap()],
+            &[("why", "y")],
+        )
+        .unwrap();
+        assert_eq!(l.config.x.a, 5.0);
+        assert_eq!(l.config.y, 4.0);
+        assert!(l.is_explicit("x.a") && l.is_explicit("y"));
+        assert!(!l.is_explicit("x.b") && !l.is_explicit("x"));
+        // A section override makes every key inside it explicit, and nothing beside it.
+        let l = load(
+            None,
+            &d,
+            &[Override::parse("x={\"a\":0,\"b\":0}").unwrap()],
+            &[],
+        )
+        .unwrap();
+        assert!(l.is_explicit("x.a") && l.is_explicit("x.b") && !l.is_explicit("y"));
+        assert!(!l.is_explicit("xa"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -2,25 +2,16 @@
 //! `--set key=value` (dotted paths, or the short aliases of [`ALIASES`]) and config files, and
 //! fingerprinted into `run.json` so that a resumed run cannot mix configurations.
 
-use crate::metrics::MetricsConfig;
 use crate::summary::SummaryConfig;
 use nlslam_agent::AgentConfig;
 use nlslam_baselines::{ObjectNavConfig, OracleConfig, PlannerConfig};
 use nlslam_config::{ConfigError, Override};
+pub use nlslam_rollout::GraphSource;
+use nlslam_rollout::MetricsConfig;
 use nlslam_sim::SimConfig;
 use nlslam_world::GridConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// Where methods take the instruction's language-inferred graph from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GraphSource {
-    /// Parsed from the instruction text by the language crate's parser (the real task).
-    Parsed,
-    /// The episode's gold graph (an oracle parser, for ablations).
-    Gold,
-}
 
 /// The episode loop and the metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,8 +61,8 @@ pub struct RunConfig {
     /// The simulator: robot, odometry, detector.
     pub sim: SimConfig,
     /// The NL-SLAM agent (its `navigation` section also drives the baselines' navigator;
-    /// `navigation.turn_step_deg` and `max_steps` are synchronised with `sim.robot.turn_deg` and
-    /// `eval.max_steps` at run time).
+    /// `navigation.turn_step_deg` and `max_steps` follow `sim.robot.turn_deg` and
+    /// `eval.max_steps` unless set explicitly: see [`RunConfig::resolve`]).
     pub agent: AgentConfig,
     /// Episode loop and metrics.
     pub eval: EvalConfig,
@@ -106,30 +97,138 @@ pub const ALIASES: &[(&str, &str)] = &[
 ];
 
 impl RunConfig {
-    /// Defaults, then the config file (if any), then the overrides in order.
-    pub fn load(file: Option<&Path>, overrides: &[Override]) -> Result<RunConfig, ConfigError> {
-        let base = match file {
-            Some(p) => nlslam_config::load_file(p, &RunConfig::default())?,
-            None => RunConfig::default(),
-        };
-        let mut c: RunConfig = nlslam_config::apply(&base, overrides, ALIASES)?;
-        c.synchronise();
+    /// The run's configuration, resolved once before any episode: defaults, then the config
+    /// file (if any), then the overrides in order; then the derived settings
+    /// ([`RunConfig::derive`]) for every key the user did not set; then every range checked
+    /// ([`RunConfig::validate`]). An error names the full dotted key.
+    pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<RunConfig, ConfigError> {
+        let loaded = nlslam_config::load(file, &RunConfig::default(), overrides, ALIASES)?;
+        let mut c = loaded.config.clone();
+        c.derive(|key| loaded.is_explicit(key));
+        c.validate()?;
         Ok(c)
     }
 
-    /// Keep dependent keys consistent: the navigator turns by the simulator's step, the agent
-    /// gives up with the runner, the grid inflates by the robot radius.
-    pub fn synchronise(&mut self) {
-        self.agent.navigation.turn_step_deg = self.sim.robot.turn_deg;
-        self.agent.max_steps = self.agent.max_steps.min(self.eval.max_steps);
-        self.eval.grid.robot_radius_m = self.sim.robot.radius_m;
-        self.baselines.oracle.turn_deg = self.sim.robot.turn_deg;
+    /// Settings that follow others unless set explicitly (`explicit(key)` says which were):
+    /// the navigator turns by the simulator's step (`agent.navigation.turn_step_deg` and
+    /// `baselines.oracle.turn_deg` ← `sim.robot.turn_deg`), the agent gives up with the runner
+    /// (`agent.max_steps` ← `eval.max_steps`), the metrics' grid inflates by the robot radius
+    /// (`eval.grid.robot_radius_m` ← `sim.robot.radius_m`). An explicit value is kept as given,
+    /// even when it disagrees (an ablation may want a mismatched controller).
+    pub fn derive(&mut self, explicit: impl Fn(&str) -> bool) {
+        if !explicit("agent.navigation.turn_step_deg") {
+            self.agent.navigation.turn_step_deg = self.sim.robot.turn_deg;
+        }
+        if !explicit("baselines.oracle.turn_deg") {
+            self.baselines.oracle.turn_deg = self.sim.robot.turn_deg;
+        }
+        if !explicit("agent.max_steps") {
+            self.agent.max_steps = self.eval.max_steps;
+        }
+        if !explicit("eval.grid.robot_radius_m") {
+            self.eval.grid.robot_radius_m = self.sim.robot.radius_m;
+        }
+    }
+
+    /// Check every value of every section is finite and in range; the error names the full
+    /// dotted key (`agent.alpha`, `sim.detector.p_far`, `baselines.objectnav.reach_m`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let range = |key: String, value: String, problem: String| ConfigError::OutOfRange {
+            key,
+            value,
+            problem,
+        };
+        self.sim.validate().map_err(|e| match e {
+            nlslam_sim::SimError::Config { key, problem } => {
+                let value = leaf_value(self, &key);
+                range(key, value, problem)
+            }
+            other => range("sim".into(), String::new(), other.to_string()),
+        })?;
+        self.agent
+            .validate()
+            .map_err(|e| range(format!("agent.{}", e.key), e.value, e.problem))?;
+        let baseline = |e: nlslam_baselines::BaselineError| match e {
+            nlslam_baselines::BaselineError::BadConfig { key, reason } => {
+                let key = format!("baselines.{key}");
+                let value = leaf_value(self, &key);
+                range(key, value, reason)
+            }
+            other => range("baselines".into(), String::new(), other.to_string()),
+        };
+        self.baselines.objectnav.validate().map_err(baseline)?;
+        self.baselines.planner.validate().map_err(baseline)?;
+        self.baselines.oracle.validate().map_err(baseline)?;
+        let e = &self.eval;
+        if e.max_steps == 0 {
+            return Err(range(
+                "eval.max_steps".into(),
+                "0".into(),
+                "must be at least 1".into(),
+            ));
+        }
+        let positive = [
+            (
+                "eval.metrics.success_distance_m",
+                e.metrics.success_distance_m,
+            ),
+            (
+                "eval.metrics.strict_success_distance_m",
+                e.metrics.strict_success_distance_m,
+            ),
+            ("eval.metrics.ndtw_threshold_m", e.metrics.ndtw_threshold_m),
+            ("eval.grid.resolution_m", e.grid.resolution_m),
+            ("eval.grid.robot_radius_m", e.grid.robot_radius_m),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(range(
+                    key.into(),
+                    v.to_string(),
+                    "must be finite and positive".into(),
+                ));
+            }
+        }
+        if !(e.grid.margin_m.is_finite() && e.grid.margin_m >= 0.0) {
+            return Err(range(
+                "eval.grid.margin_m".into(),
+                e.grid.margin_m.to_string(),
+                "must be finite and non-negative".into(),
+            ));
+        }
+        let c = e.summary.confidence;
+        if !(c.is_finite() && c > 0.0 && c < 1.0) {
+            return Err(range(
+                "eval.summary.confidence".into(),
+                c.to_string(),
+                "must lie in (0, 1)".into(),
+            ));
+        }
+        Ok(())
     }
 
     /// The config's stable fingerprint (16 hex digits), recorded in `run.json`.
     pub fn fingerprint(&self) -> String {
         nlslam_config::fingerprint(self)
     }
+
+    /// The settings of one episode of this run.
+    pub fn episode_settings(&self) -> nlslam_rollout::EpisodeSettings<'_> {
+        nlslam_rollout::EpisodeSettings {
+            sim: &self.sim,
+            max_steps: self.eval.max_steps,
+            metrics: &self.eval.metrics,
+        }
+    }
+}
+
+/// The value of a dotted leaf of `config`, formatted (empty when there is no such leaf).
+fn leaf_value(config: &RunConfig, key: &str) -> String {
+    nlslam_config::leaves(config)
+        .into_iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.to_string())
+        .unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -145,7 +244,7 @@ mod tests {
         for (alias, path) in ALIASES {
             assert!(keys.iter().any(|k| k == path), "alias {alias} → {path}");
         }
-        let c = RunConfig::load(
+        let c = RunConfig::resolve(
             None,
             &[
                 Override::parse("detector=oracle").unwrap(),
@@ -156,6 +255,51 @@ mod tests {
         assert_eq!(c.eval.metrics.success_distance_m, 1.5);
         assert_eq!(c.sim.detector.mode, nlslam_sim::DetectorMode::Oracle);
         assert_ne!(c.fingerprint(), RunConfig::default().fingerprint());
-        assert!(RunConfig::load(None, &[Override::parse("eval.max_step=3").unwrap()]).is_err());
+        assert!(RunConfig::resolve(None, &[Override::parse("eval.max_step=3").unwrap()]).is_err());
+    }
+
+    fn resolve(sets: &[&str]) -> Result<RunConfig, ConfigError> {
+        let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+        RunConfig::resolve(None, &o)
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused_naming_the_full_key() {
+        for (set, key) in [
+            ("alpha=-1", "agent.alpha"),
+            ("similarity_threshold=2", "agent.similarity_threshold"),
+            ("sim.detector.p_far=1.5", "sim.detector.p_far"),
+            ("max_steps=0", "eval.max_steps"),
+            ("eval.summary.confidence=1", "eval.summary.confidence"),
+            (
+                "baselines.objectnav.reach_m=-2",
+                "baselines.objectnav.reach_m",
+            ),
+            (
+                "baselines.oracle.stop_radius_m=0",
+                "baselines.oracle.stop_radius_m",
+            ),
+        ] {
+            let e = resolve(&[set]).unwrap_err().to_string();
+            assert!(e.contains(&format!("`{key}`")), "{set}: {e}");
+        }
+        assert!(resolve(&["alpha=0", "similarity_threshold=0.9"]).is_ok());
+    }
+
+    #[test]
+    fn derived_settings_never_overwrite_an_explicit_choice() {
+        // Derived: the navigator follows the simulator's turn step and radius.
+        let c = resolve(&["sim.robot.turn_deg=30", "sim.robot.radius_m=0.2"]).unwrap();
+        assert_eq!(c.agent.navigation.turn_step_deg, 30.0);
+        assert_eq!(c.baselines.oracle.turn_deg, 30.0);
+        assert_eq!(c.eval.grid.robot_radius_m, 0.2);
+        let c = resolve(&["max_steps=200"]).unwrap();
+        assert_eq!(c.agent.max_steps, 200);
+        // Explicit: kept as given, whatever the order of the overrides.
+        let c = resolve(&["agent.navigation.turn_step_deg=10", "sim.robot.turn_deg=30"]).unwrap();
+        assert_eq!(c.agent.navigation.turn_step_deg, 10.0);
+        assert_eq!(c.baselines.oracle.turn_deg, 30.0);
+        let c = resolve(&["agent.max_steps=100", "max_steps=300"]).unwrap();
+        assert_eq!((c.agent.max_steps, c.eval.max_steps), (100, 300));
     }
 }

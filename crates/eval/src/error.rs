@@ -14,7 +14,7 @@ pub enum EvalError {
         source: std::io::Error,
     },
     /// A file of the run directory is malformed.
-    #[error("{}: line {line}: {message}", path.display())]
+    #[error("{}{}: {message}", path.display(), line_part(*line))]
     Malformed {
         /// The file.
         path: PathBuf,
@@ -53,14 +53,13 @@ pub enum EvalError {
         /// What went wrong.
         message: String,
     },
-    /// A method cannot build its agent for an episode (e.g. the instruction does not parse):
-    /// the runner records the episode as failed (`failure: agent_setup`) and goes on.
-    #[error("episode `{episode}`: agent set-up: {message}")]
-    AgentSetup {
-        /// Episode id.
-        episode: String,
-        /// What went wrong.
-        message: String,
+    /// The run directory is owned by another process.
+    #[error("{}: in use by {holder}; wait for it to finish or use another --out", dir.display())]
+    Busy {
+        /// The run directory.
+        dir: PathBuf,
+        /// Who holds it (`pid P on host H`, as its lock file says).
+        holder: String,
     },
     /// An existing run directory was made with another configuration.
     #[error(
@@ -86,6 +85,24 @@ pub enum EvalError {
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
     ThreadPool(String),
+}
+
+/// `: line N` for a line number, nothing for a whole-file problem (`line == 0`).
+fn line_part(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(": line {line}")
+    }
+}
+
+impl From<nlslam_rollout::WorldError> for EvalError {
+    fn from(e: nlslam_rollout::WorldError) -> Self {
+        EvalError::World {
+            world: e.world,
+            message: e.message,
+        }
+    }
 }
 
 impl EvalError {

@@ -5,20 +5,18 @@
 //! and agent per episode, on a rayon pool) → [`record::EpisodeRecord`] lines of
 //! `episodes.jsonl` → [`summary`] (means and seeded bootstrap intervals) → `metrics.json`.
 //!
-//! - [`metrics`]: the VLN-CE metrics as pure functions (formulas in the module docs).
-//! - [`config::RunConfig`]: everything a run uses, `--set`-overridable, fingerprinted.
-//! - [`method::Method`]: what `--method` runs (builds one `Agent` per episode).
-//! - [`env::EnvWorld`] / [`env::WorldSource`]: worlds as the runner needs them.
+//! - [`config::RunConfig`]: everything a run uses, `--set`-overridable, resolved and checked
+//!   once ([`RunConfig::resolve`]), fingerprinted.
+//! - [`method`]: the methods `--method` runs, each behind `nlslam-rollout`'s `Method` trait;
+//!   the episode loop, the worlds and the VLN-CE metrics live in `nlslam-rollout` (re-exported
+//!   here as [`env`], [`metrics`], [`fixture`]).
 //! - [`rundir`]: the run directory files, resumable appends, atomic rewrites.
 //! - [`runner`]: [`runner::evaluate`], [`runner::merge`].
 #![warn(missing_docs)]
 
 pub mod config;
-pub mod env;
 pub mod error;
-pub mod fixture;
 pub mod method;
-pub mod metrics;
 pub mod picture;
 mod plot;
 pub mod record;
@@ -29,10 +27,15 @@ pub mod summary;
 pub mod sweep;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
-pub use env::{EnvWorld, RoomWorld, WorldSource};
 pub use error::EvalError;
-pub use method::{EpisodeContext, METHODS, Method, method_by_name};
-pub use metrics::{EpisodeMetrics, MetricsConfig, MetricsError, Trajectory, episode_metrics};
+pub use method::{METHODS, method_by_name};
+/// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
+pub use nlslam_rollout::world as env;
+/// The episode loop's world, method and metric vocabulary, re-exported from `nlslam-rollout`.
+pub use nlslam_rollout::{
+    EnvWorld, EpisodeContext, EpisodeMetrics, Method, MetricsConfig, MetricsError, RoomWorld,
+    Trajectory, WorldSource, episode_metrics, fixture, metrics,
+};
 pub use record::{EpisodeRecord, Failure, TimingRecord};
 pub use rundir::{RunIdentity, Shard};
 pub use runner::{MetricsFile, RunReport, RunRequest, evaluate, merge, run_episode};

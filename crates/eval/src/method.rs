@@ -1,149 +1,169 @@
-//! Methods: what `--method NAME` runs. A [`Method`] builds one [`Agent`] per episode from the
-//! episode, its (shared) world, the run config and the run seed; the runner owns the loop.
+//! The methods `--method NAME` runs, each behind the episode loop's [`Method`] trait
+//! (`nlslam-rollout`). A method is built once per run from the resolved [`RunConfig`] and keeps
+//! the sections it uses; [`method_by_name`] is the registry.
 
-use crate::config::GraphSource;
 use crate::config::RunConfig;
-use crate::env::EnvWorld;
 use crate::error::EvalError;
-use nlslam_agent::{Navigator, NlSlamAgent};
+use nlslam_agent::{AgentConfig, Navigator, NavigatorConfig, NlSlamAgent};
 use nlslam_baselines::{
-    EmbeddingSimilarity, ObjectNavAgent, OracleAgent, PlannerAgent, ViewConfig,
+    EmbeddingSimilarity, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig, PlannerAgent,
+    PlannerConfig, ViewConfig,
 };
-use nlslam_episodes::Episode;
-use nlslam_language::InferredGraph;
+use nlslam_rollout::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
 use nlslam_sim::Agent;
 use std::sync::Arc;
 
-/// What a method sees when it builds the agent of one episode.
-pub struct EpisodeContext<'a> {
-    /// The episode (instruction, start, gold graph, reference path).
-    pub episode: &'a Episode,
-    /// Its world, shared by every episode in it.
-    pub world: &'a dyn EnvWorld,
-    /// The run configuration.
-    pub config: &'a RunConfig,
-    /// The run seed: agents draw from `Stream::new(run_seed, &episode.id, Purpose::Policy)`.
-    pub run_seed: u64,
-}
-
-/// A navigation method evaluated by the runner.
-pub trait Method: Send + Sync {
-    /// Its `--method` name.
-    fn name(&self) -> &str;
-    /// The agent for one episode.
-    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, EvalError>;
-}
-
 /// The ground-truth upper bound: follows the reference path with the true pose
 /// ([`nlslam_baselines::OracleAgent`]).
-pub struct Oracle;
+pub struct Oracle {
+    config: OracleConfig,
+    navigation: NavigatorConfig,
+}
+
+impl Oracle {
+    /// The method with `config`'s `baselines.oracle` and `agent.navigation` sections.
+    pub fn new(config: &RunConfig) -> Self {
+        Oracle {
+            config: config.baselines.oracle.clone(),
+            navigation: config.agent.navigation.clone(),
+        }
+    }
+}
 
 impl Method for Oracle {
     fn name(&self) -> &str {
         "oracle"
     }
-    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, EvalError> {
-        let nav = Navigator::planner(ctx.world.nav_grid(), ctx.config.agent.navigation.clone());
+    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
+        let nav = Navigator::planner(ctx.world.nav_grid(), self.navigation.clone());
         Ok(Box::new(
             OracleAgent::new(
                 &ctx.episode.reference_path,
                 ctx.episode.goal,
-                ctx.config.baselines.oracle.clone(),
+                self.config.clone(),
             )
             .with_navigator(nav),
         ))
     }
 }
 
-/// The instruction's inferred graph, per `eval.inferred_graph`. A parse failure is an
-/// [`EvalError::AgentSetup`]: the episode is recorded as failed, the run goes on.
-pub fn inferred_graph(ctx: &EpisodeContext<'_>) -> Result<InferredGraph, EvalError> {
-    match ctx.config.eval.inferred_graph {
-        GraphSource::Gold => Ok(ctx.episode.gold.clone()),
-        GraphSource::Parsed => nlslam_language::parse(&ctx.episode.instruction)
-            .map(|p| p.graph)
-            .map_err(|e| EvalError::AgentSetup {
-                episode: ctx.episode.id.clone(),
-                message: format!("instruction does not parse: {e}"),
-            }),
-    }
-}
-
-fn setup_err(ctx: &EpisodeContext<'_>, e: impl std::fmt::Display) -> EvalError {
-    EvalError::AgentSetup {
-        episode: ctx.episode.id.clone(),
-        message: e.to_string(),
-    }
-}
-
 /// NL-SLAM: the language-inferred factor graph fused with landmark SLAM
 /// ([`nlslam_agent::NlSlamAgent`]).
-pub struct NlSlam;
+pub struct NlSlam {
+    agent: AgentConfig,
+    graph: GraphSource,
+}
 
-impl Method for NlSlam {
-    fn name(&self) -> &str {
-        "nlslam"
+impl NlSlam {
+    /// The method with `config`'s `agent` section and `eval.inferred_graph`.
+    pub fn new(config: &RunConfig) -> Self {
+        NlSlam {
+            agent: config.agent.clone(),
+            graph: config.eval.inferred_graph,
+        }
     }
-    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, EvalError> {
-        let graph = inferred_graph(ctx)?;
-        let agent = NlSlamAgent::new(
-            ctx.config.agent.clone(),
+
+    /// The agent of one episode, as the concrete type (`nlslam run` reads its trace).
+    pub fn build(&self, ctx: &EpisodeContext<'_>) -> Result<NlSlamAgent, SetupError> {
+        let graph = inferred_graph(ctx, self.graph)?;
+        NlSlamAgent::new(
+            self.agent.clone(),
             graph,
             ctx.episode.start,
             ctx.world.nav_grid(),
             ctx.run_seed,
             &ctx.episode.id,
         )
-        .map_err(|e| setup_err(ctx, e))?;
-        Ok(Box::new(agent))
+        .map_err(|e| SetupError::new(ctx, e))
+    }
+}
+
+impl Method for NlSlam {
+    fn name(&self) -> &str {
+        "nlslam"
+    }
+    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
+        Ok(Box::new(self.build(ctx)?))
     }
 }
 
 /// VLFM-like sequential object search ([`nlslam_baselines::ObjectNavAgent`]).
-pub struct ObjectNav;
+pub struct ObjectNav {
+    config: ObjectNavConfig,
+    navigation: NavigatorConfig,
+    view: ViewConfig,
+    graph: GraphSource,
+}
+
+impl ObjectNav {
+    /// The method with `config`'s `baselines.objectnav`, `agent.navigation` and detector view.
+    pub fn new(config: &RunConfig) -> Self {
+        ObjectNav {
+            config: config.baselines.objectnav.clone(),
+            navigation: config.agent.navigation.clone(),
+            view: ViewConfig::from_detector(&config.sim.detector),
+            graph: config.eval.inferred_graph,
+        }
+    }
+}
 
 impl Method for ObjectNav {
     fn name(&self) -> &str {
         "objectnav"
     }
-    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, EvalError> {
-        let graph = inferred_graph(ctx)?;
+    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
+        let graph = inferred_graph(ctx, self.graph)?;
         let grid = ctx.world.nav_grid().clone();
-        let nav = Navigator::planner(&grid, ctx.config.agent.navigation.clone());
+        let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = ObjectNavAgent::new(
-            ctx.config.baselines.objectnav.clone(),
+            self.config.clone(),
             ctx.episode,
             &graph,
             grid,
             nav,
-            ViewConfig::from_detector(&ctx.config.sim.detector),
+            self.view.clone(),
             Arc::new(EmbeddingSimilarity),
         )
-        .map_err(|e| setup_err(ctx, e))?;
+        .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
     }
 }
 
 /// InstructNav-like step-by-step planner ([`nlslam_baselines::PlannerAgent`]).
-pub struct Planner;
+pub struct Planner {
+    config: PlannerConfig,
+    navigation: NavigatorConfig,
+    graph: GraphSource,
+}
+
+impl Planner {
+    /// The method with `config`'s `baselines.planner` and `agent.navigation` sections.
+    pub fn new(config: &RunConfig) -> Self {
+        Planner {
+            config: config.baselines.planner.clone(),
+            navigation: config.agent.navigation.clone(),
+            graph: config.eval.inferred_graph,
+        }
+    }
+}
 
 impl Method for Planner {
     fn name(&self) -> &str {
         "planner"
     }
-    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, EvalError> {
-        let graph = inferred_graph(ctx)?;
+    fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
+        let graph = inferred_graph(ctx, self.graph)?;
         let grid = ctx.world.nav_grid().clone();
-        let nav = Navigator::planner(&grid, ctx.config.agent.navigation.clone());
+        let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = PlannerAgent::new(
-            ctx.config.baselines.planner.clone(),
+            self.config.clone(),
             ctx.episode,
             &graph,
             grid,
             nav,
             Arc::new(EmbeddingSimilarity),
         )
-        .map_err(|e| setup_err(ctx, e))?;
+        .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
     }
 }
@@ -151,13 +171,14 @@ impl Method for Planner {
 /// The names `--method` accepts, in the order reports list them.
 pub const METHODS: &[&str] = &["nlslam", "objectnav", "planner", "oracle"];
 
-/// The method called `name`.
-pub fn method_by_name(name: &str) -> Result<Box<dyn Method>, EvalError> {
+/// The method called `name`, configured from `config` (resolved and validated:
+/// [`RunConfig::resolve`]).
+pub fn method_by_name(name: &str, config: &RunConfig) -> Result<Box<dyn Method>, EvalError> {
     match name {
-        "nlslam" => Ok(Box::new(NlSlam)),
-        "objectnav" => Ok(Box::new(ObjectNav)),
-        "planner" => Ok(Box::new(Planner)),
-        "oracle" => Ok(Box::new(Oracle)),
+        "nlslam" => Ok(Box::new(NlSlam::new(config))),
+        "objectnav" => Ok(Box::new(ObjectNav::new(config))),
+        "planner" => Ok(Box::new(Planner::new(config))),
+        "oracle" => Ok(Box::new(Oracle::new(config))),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),
             known: METHODS.join(", "),

@@ -1,7 +1,8 @@
 //! The per-episode lines of a run: `episodes.jsonl` (deterministic) and `timings.jsonl`
 //! (wall-clock, kept apart so that `episodes.jsonl` is byte-identical across thread counts).
 
-use crate::metrics::{EpisodeMetrics, Point};
+use nlslam_episodes::Episode;
+use nlslam_rollout::{EpisodeMetrics, Point};
 use serde::{Deserialize, Serialize};
 
 /// Why an episode failed.
@@ -19,6 +20,10 @@ pub enum Failure {
     /// The method could not build its agent for the episode (e.g. the instruction did not
     /// parse); the robot stayed at the start.
     AgentSetup,
+    /// The episode cannot be run as written (start inside an obstacle, unreachable goal,
+    /// unusable reference path): a dataset bug, left out of every metric and counted apart
+    /// (`invalid_reason` says why).
+    InvalidEpisode,
 }
 
 /// One line of `episodes.jsonl`: the outcome and metrics of one episode.
@@ -59,6 +64,9 @@ pub struct EpisodeRecord {
     pub goal: Point,
     /// Why the episode failed; `null` on success.
     pub failure: Option<Failure>,
+    /// Why the episode is invalid (only with `failure: invalid_episode`; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub invalid_reason: Option<String>,
 }
 
 impl EpisodeRecord {
@@ -99,7 +107,24 @@ impl EpisodeRecord {
             reference_path,
             goal,
             failure,
+            invalid_reason: None,
         }
+    }
+
+    /// The record of an episode that cannot be run as written, with the reason.
+    pub fn invalid(index: usize, episode: &Episode, reason: &str) -> Self {
+        let mut r = Self::placeholder(&episode.id);
+        r.index = index;
+        r.reference_path = episode.reference_path.clone();
+        r.goal = episode.goal;
+        r.failure = Some(Failure::InvalidEpisode);
+        r.invalid_reason = Some(reason.to_string());
+        r
+    }
+
+    /// Whether this is the record of an invalid episode (left out of the metrics).
+    pub fn is_invalid(&self) -> bool {
+        self.failure == Some(Failure::InvalidEpisode)
     }
 
     /// An all-zero record with the given id (for tests and fixtures).
@@ -122,6 +147,7 @@ impl EpisodeRecord {
             reference_path: Vec::new(),
             goal: [0.0, 0.0],
             failure: None,
+            invalid_reason: None,
         }
     }
 }

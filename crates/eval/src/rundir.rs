@@ -22,6 +22,152 @@ pub const TIMINGS_FILE: &str = "timings.jsonl";
 pub const METRICS_FILE: &str = "metrics.json";
 /// Format tag of `run.json`.
 pub const RUN_FORMAT: &str = "nlslam-run/1";
+/// The lock file that says which process owns the directory (`pid P on host H`).
+pub const LOCK_FILE: &str = ".lock";
+/// The fallback lock, created with `O_EXCL`, on file systems that do not honour locks.
+pub const EXCL_LOCK_FILE: &str = ".lock.excl";
+
+/// Ownership of a run directory by this process, for as long as the value lives.
+///
+/// The first choice is an OS advisory lock on [`LOCK_FILE`] (`flock`; released by the OS when
+/// the process dies, so a `SIGKILL` leaves nothing that blocks). Where the file system does not
+/// support locks (some NFS mounts), an [`EXCL_LOCK_FILE`] created with `O_EXCL` holds
+/// `pid P on host H`; such a file left by a dead process of this host is taken over. A second
+/// process is refused at once with [`EvalError::Busy`] naming the holder.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: std::fs::File,
+    excl: Option<PathBuf>,
+}
+
+impl RunLock {
+    /// Take ownership of `dir` (which must exist).
+    pub fn acquire(dir: &Path) -> Result<RunLock, EvalError> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| EvalError::io(&path, e))?;
+        match file.try_lock() {
+            Ok(()) => {
+                // Say who holds it, for the error of a second process.
+                use std::io::Seek;
+                let me = holder_line();
+                file.set_len(0)
+                    .and_then(|_| file.seek(std::io::SeekFrom::Start(0)))
+                    .and_then(|_| file.write_all(me.as_bytes()))
+                    .and_then(|_| file.flush())
+                    .map_err(|e| EvalError::io(&path, e))?;
+                Ok(RunLock {
+                    _file: file,
+                    excl: None,
+                })
+            }
+            Err(std::fs::TryLockError::WouldBlock) => Err(EvalError::Busy {
+                dir: dir.to_path_buf(),
+                holder: read_holder(&path),
+            }),
+            Err(std::fs::TryLockError::Error(e)) if lock_unsupported(&e) => {
+                Self::acquire_excl(dir, file)
+            }
+            Err(std::fs::TryLockError::Error(e)) => Err(EvalError::io(&path, e)),
+        }
+    }
+
+    fn acquire_excl(dir: &Path, file: std::fs::File) -> Result<RunLock, EvalError> {
+        let path = dir.join(EXCL_LOCK_FILE);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    f.write_all(holder_line().as_bytes())
+                        .and_then(|_| f.sync_all())
+                        .map_err(|e| EvalError::io(&path, e))?;
+                    return Ok(RunLock {
+                        _file: file,
+                        excl: Some(path),
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = read_holder(&path);
+                    if holder_is_dead(&holder) {
+                        // Left by a killed process of this host: take it over.
+                        let _ = std::fs::remove_file(&path);
+                        continue;
+                    }
+                    return Err(EvalError::Busy {
+                        dir: dir.to_path_buf(),
+                        holder,
+                    });
+                }
+                Err(e) => return Err(EvalError::io(&path, e)),
+            }
+        }
+        Err(EvalError::Busy {
+            dir: dir.to_path_buf(),
+            holder: read_holder(&path),
+        })
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        if let Some(p) = &self.excl {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+fn lock_unsupported(e: &std::io::Error) -> bool {
+    // ENOLCK (37 on Linux) is what NFS without a lock manager answers.
+    e.kind() == std::io::ErrorKind::Unsupported || e.raw_os_error() == Some(37)
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn holder_line() -> String {
+    format!("pid {} on host {}\n", std::process::id(), host_name())
+}
+
+fn read_holder(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "another process".into())
+}
+
+/// Whether a `pid P on host H` holder is a process of this host that no longer exists.
+fn holder_is_dead(holder: &str) -> bool {
+    let mut words = holder.split_whitespace();
+    let (Some("pid"), Some(pid), Some("on"), Some("host"), Some(host)) = (
+        words.next(),
+        words.next(),
+        words.next(),
+        words.next(),
+        words.next(),
+    ) else {
+        return false;
+    };
+    host == host_name()
+        && pid.parse::<u32>().is_ok()
+        && Path::new("/proc/self").exists()
+        && !Path::new("/proc").join(pid).exists()
+}
 
 /// A deterministic slice of an episode file: episodes whose index `i` has `i % count == index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -160,6 +306,8 @@ pub fn write_identity(dir: &Path, id: &RunIdentity) -> Result<(), EvalError> {
 pub struct Line<T> {
     /// Exactly the bytes of the line, so that it is rewritten byte for byte.
     pub raw: String,
+    /// 1-based line number in the file it was read from.
+    pub line: usize,
     /// The parsed record.
     pub value: T,
 }
@@ -200,7 +348,11 @@ pub fn read_lines<T: serde::de::DeserializeOwned>(
                     .map_err(|e| e.to_string())
             });
         match parsed {
-            Ok((raw, value)) => out.push(Line { raw, value }),
+            Ok((raw, value)) => out.push(Line {
+                raw,
+                line: line_no,
+                value,
+            }),
             Err(message) => {
                 return Err(EvalError::Malformed {
                     path: path.to_path_buf(),
@@ -276,23 +428,44 @@ impl Appender {
     }
 }
 
-/// Sort record lines by episode index and check that no index repeats.
+/// Sort record lines by episode index. An exact duplicate (the same bytes: the same episode
+/// recorded twice, as a requeued job does) is dropped; two different records of one index are
+/// an error naming both lines.
 pub fn sort_unique<T>(
     mut lines: Vec<Line<T>>,
     index: impl Fn(&T) -> usize,
     what: &Path,
 ) -> Result<Vec<Line<T>>, EvalError> {
-    lines.sort_by_key(|l| index(&l.value));
-    for w in lines.windows(2) {
-        if index(&w[0].value) == index(&w[1].value) {
+    lines.sort_by_key(|l| (index(&l.value), l.line));
+    let mut out: Vec<Line<T>> = Vec::with_capacity(lines.len());
+    for l in lines {
+        if let Some(prev) = out.last()
+            && index(&prev.value) == index(&l.value)
+        {
+            if prev.raw == l.raw {
+                continue;
+            }
             return Err(EvalError::Malformed {
                 path: what.to_path_buf(),
-                line: 0,
-                message: format!("episode index {} appears twice", index(&w[0].value)),
+                line: l.line,
+                message: format!(
+                    "episode index {} is recorded differently on line {} (run `nlslam eval --repair`)",
+                    index(&l.value),
+                    prev.line
+                ),
             });
         }
+        out.push(l);
     }
-    Ok(lines)
+    Ok(out)
+}
+
+/// Sort timing lines by episode index, keeping the first of each index (timings are
+/// wall-clock, so two runs of one episode never agree byte for byte).
+pub fn sort_timings(mut lines: Vec<Line<TimingRecord>>) -> Vec<Line<TimingRecord>> {
+    lines.sort_by_key(|l| (l.value.index, l.line));
+    lines.dedup_by_key(|l| l.value.index);
+    lines
 }
 
 /// Rewrite a JSON Lines file from raw lines, atomically.
@@ -303,6 +476,113 @@ pub fn write_lines<T>(path: &Path, lines: &[Line<T>]) -> Result<(), EvalError> {
         text.push('\n');
     }
     write_atomic(path, text.as_bytes())
+}
+
+/// What [`repair`] did to a run directory.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RepairReport {
+    /// Episode records kept.
+    pub kept: usize,
+    /// Line numbers of `episodes.jsonl` dropped because they did not parse (a torn last line
+    /// included).
+    pub malformed: Vec<usize>,
+    /// Line numbers dropped because an earlier line already recorded that episode index.
+    pub duplicates: Vec<usize>,
+    /// Line numbers dropped because their (index, id) is not an episode of the episode file.
+    pub foreign: Vec<usize>,
+    /// Timing lines dropped (unparseable, duplicated, or of a dropped record).
+    pub timings_dropped: usize,
+}
+
+impl RepairReport {
+    /// Whether anything was dropped.
+    pub fn changed(&self) -> bool {
+        !(self.malformed.is_empty() && self.duplicates.is_empty() && self.foreign.is_empty())
+            || self.timings_dropped > 0
+    }
+}
+
+/// Every line of a JSON Lines file that parses as `T` (with its line number), and the line
+/// numbers of those that do not (a last line without its newline counts as not parsing).
+fn read_lines_lenient<T: serde::de::DeserializeOwned>(
+    path: &Path,
+) -> Result<(Vec<Line<T>>, Vec<usize>), EvalError> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), Vec::new())),
+        Err(e) => return Err(EvalError::io(path, e)),
+    };
+    let mut good = Vec::new();
+    let mut bad = Vec::new();
+    let mut rest: &[u8] = &bytes;
+    let mut line_no = 0;
+    while !rest.is_empty() {
+        line_no += 1;
+        let (raw, complete, next) = match rest.iter().position(|&b| b == b'\n') {
+            Some(n) => (&rest[..n], true, &rest[n + 1..]),
+            None => (rest, false, &rest[rest.len()..]),
+        };
+        rest = next;
+        let parsed = complete
+            .then(|| std::str::from_utf8(raw).ok())
+            .flatten()
+            .and_then(|t| {
+                serde_json::from_str::<T>(t)
+                    .ok()
+                    .map(|v| (t.to_string(), v))
+            });
+        match parsed {
+            Some((raw, value)) => good.push(Line {
+                raw,
+                line: line_no,
+                value,
+            }),
+            None => bad.push(line_no),
+        }
+    }
+    Ok((good, bad))
+}
+
+/// Rewrite a damaged run directory to its valid records: every `episodes.jsonl` line that
+/// parses, names the episode at its index of `episode_ids` (the episode file, in order) and is
+/// the first record of that index; the timings of the records kept. Files are rewritten
+/// atomically; `run.json` is left as it is. Dropped episodes are simply missing afterwards, so
+/// a resumed run runs them again.
+pub fn repair(dir: &Path, episode_ids: &[String]) -> Result<RepairReport, EvalError> {
+    let ep_path = dir.join(EPISODES_FILE);
+    let tm_path = dir.join(TIMINGS_FILE);
+    let (records, malformed) = read_lines_lenient::<EpisodeRecord>(&ep_path)?;
+    let mut report = RepairReport {
+        malformed,
+        ..RepairReport::default()
+    };
+    let mut kept: Vec<Line<EpisodeRecord>> = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for l in records {
+        if episode_ids.get(l.value.index) != Some(&l.value.id) {
+            report.foreign.push(l.line);
+        } else if !seen.insert(l.value.index) {
+            report.duplicates.push(l.line);
+        } else {
+            kept.push(l);
+        }
+    }
+    kept.sort_by_key(|l| l.value.index);
+    report.kept = kept.len();
+    let (timings, bad_timings) = read_lines_lenient::<TimingRecord>(&tm_path)?;
+    let n_timings = timings.len() + bad_timings.len();
+    let timings: Vec<_> = sort_timings(timings)
+        .into_iter()
+        .filter(|t| {
+            seen.contains(&t.value.index) && episode_ids.get(t.value.index) == Some(&t.value.id)
+        })
+        .collect();
+    report.timings_dropped = n_timings - timings.len();
+    if report.changed() {
+        write_lines(&ep_path, &kept)?;
+        write_lines(&tm_path, &timings)?;
+    }
+    Ok(report)
 }
 
 /// Read the records of a run directory (torn last lines dropped).

@@ -16,18 +16,14 @@
 //! and for a merged sharded run.
 
 use crate::config::RunConfig;
-use crate::env::{EnvWorld, WorldSource};
 use crate::error::EvalError;
-use crate::method::{EpisodeContext, Method};
-use crate::metrics::{Point, Trajectory, episode_metrics};
 use crate::record::{EpisodeRecord, TimingRecord};
-use crate::rundir::{self, Appender, Line, RunIdentity, Shard};
+use crate::rundir::{self, Appender, Line, RunIdentity, RunLock, Shard};
 use crate::summary::{
     LatencySummary, MetricsSummary, StageProfile, latency_summary, stage_profile, summarise,
 };
-use nalgebra::{Isometry2, Vector2};
 use nlslam_episodes::Episode;
-use nlslam_sim::{Action, Simulator};
+use nlslam_rollout::{EnvWorld, InvalidEpisode, Method, WorldSource, elapsed_ns};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -44,7 +40,9 @@ pub struct EpisodeOutput {
     pub timing: TimingRecord,
 }
 
-/// Run episode number `index` of its file with `method`.
+/// Run episode number `index` of its file with `method`, through the one episode loop
+/// ([`nlslam_rollout::run_episode`]). An episode that cannot be run as written becomes an
+/// `invalid_episode` record (kept out of the metrics), not an error.
 pub fn run_episode(
     index: usize,
     episode: &Episode,
@@ -52,118 +50,56 @@ pub fn run_episode(
     method: &dyn Method,
     config: &RunConfig,
     run_seed: u64,
-) -> Result<EpisodeOutput, EvalError> {
+) -> EpisodeOutput {
     let t0 = Instant::now();
-    let ep_err = |message: String| EvalError::Episode {
-        episode: episode.id.clone(),
-        message,
-    };
-    let [x, y, theta] = episode.start;
-    let start = Isometry2::new(Vector2::new(x, y), theta);
-    let mut sim = Simulator::from_parts(
-        world.geometry(),
-        world.landmarks().to_vec(),
-        world.vocabulary(),
-        start,
-        &config.sim,
-        run_seed,
-        &episode.id,
-    )
-    .map_err(|e| ep_err(e.to_string()))?;
-    let ctx = EpisodeContext {
-        episode,
-        world,
-        config,
-        run_seed,
-    };
-    let (mut agent, setup_failed): (Box<dyn nlslam_sim::Agent + '_>, bool) =
-        match method.agent(&ctx) {
-            Ok(a) => (a, false),
-            Err(EvalError::AgentSetup { .. }) => (Box::new(StopAgent), true),
-            Err(e) => return Err(e),
-        };
-    let setup_ns = elapsed_ns(t0);
-    let max_steps = config.eval.max_steps;
-    let mut step_ns = Vec::with_capacity(max_steps.min(1024));
-    let mut simulator_ns = 0u64;
-    let mut obs = sim.observe();
-    let mut called_stop = false;
-    let mut steps = 0;
-    while steps < max_steps {
-        let t = Instant::now();
-        let action = agent.act(&obs);
-        step_ns.push(elapsed_ns(t));
-        steps += 1;
-        if action == Action::Stop {
-            called_stop = true;
-            break;
+    match nlslam_rollout::run_episode(episode, world, method, config.episode_settings(), run_seed) {
+        Ok(out) => {
+            let r = &out.rollout;
+            let mut stages_ns: Vec<(String, u64)> = vec![
+                ("setup".to_string(), out.setup_ns),
+                ("simulator".to_string(), r.simulator_ns),
+            ];
+            if out.agent_stages_ns.is_empty() {
+                stages_ns.push(("agent".to_string(), r.step_ns.iter().sum()));
+            } else {
+                stages_ns.extend(
+                    out.agent_stages_ns
+                        .iter()
+                        .map(|(n, ns)| (n.to_string(), *ns)),
+                );
+            }
+            stages_ns.push(("metrics".to_string(), out.metrics_ns));
+            let mut record = EpisodeRecord::new(
+                index,
+                &episode.id,
+                &out.metrics,
+                r.called_stop,
+                r.path.clone(),
+                episode.reference_path.clone(),
+                episode.goal,
+            );
+            if out.setup_failure.is_some() {
+                record.failure = Some(crate::record::Failure::AgentSetup);
+            }
+            let timing = TimingRecord {
+                index,
+                id: episode.id.clone(),
+                episode_ns: elapsed_ns(t0),
+                step_ns: out.rollout.step_ns,
+                stages_ns,
+            };
+            EpisodeOutput { record, timing }
         }
-        let t = Instant::now();
-        obs = sim.step(action);
-        simulator_ns += elapsed_ns(t);
-    }
-    let agent_stages = agent.stage_times_ns();
-    drop(agent);
-    let t_metrics = Instant::now();
-    let path: Vec<Point> = sim.trajectory().iter().map(|p| p.position()).collect();
-    let geodesic = world
-        .geodesic_to(episode.goal)
-        .map_err(|e| ep_err(e.to_string()))?;
-    let metrics = episode_metrics(
-        Trajectory {
-            path: &path,
-            called_stop,
-            steps,
+        Err(InvalidEpisode { reason, .. }) => EpisodeOutput {
+            record: EpisodeRecord::invalid(index, episode, &reason),
+            timing: TimingRecord {
+                index,
+                id: episode.id.clone(),
+                episode_ns: elapsed_ns(t0),
+                step_ns: Vec::new(),
+                stages_ns: vec![("setup".to_string(), elapsed_ns(t0))],
+            },
         },
-        &episode.reference_path,
-        &*geodesic,
-        &config.eval.metrics,
-    )
-    .map_err(|e| ep_err(e.to_string()))?;
-    let metrics_ns = elapsed_ns(t_metrics);
-    let mut stages_ns: Vec<(String, u64)> = vec![
-        ("setup".to_string(), setup_ns),
-        ("simulator".to_string(), simulator_ns),
-    ];
-    if agent_stages.is_empty() {
-        stages_ns.push(("agent".to_string(), step_ns.iter().sum()));
-    } else {
-        stages_ns.extend(agent_stages.into_iter().map(|(n, ns)| (n.to_string(), ns)));
-    }
-    stages_ns.push(("metrics".to_string(), metrics_ns));
-    let mut record = EpisodeRecord::new(
-        index,
-        &episode.id,
-        &metrics,
-        called_stop,
-        path,
-        episode.reference_path.clone(),
-        episode.goal,
-    );
-    if setup_failed {
-        record.failure = Some(crate::record::Failure::AgentSetup);
-    }
-    let timing = TimingRecord {
-        index,
-        id: episode.id.clone(),
-        episode_ns: elapsed_ns(t0),
-        step_ns,
-        stages_ns,
-    };
-    Ok(EpisodeOutput { record, timing })
-}
-
-/// Nanoseconds since `t` (saturating at `u64::MAX`, about 584 years).
-fn elapsed_ns(t: Instant) -> u64 {
-    u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
-}
-
-/// Stands in for an agent that could not be built: stops at once.
-struct StopAgent;
-
-impl nlslam_sim::Agent for StopAgent {
-    fn act(&mut self, _: &nlslam_sim::Observation) -> Action {
-        Action::Stop
     }
 }
 
@@ -184,6 +120,8 @@ pub struct RunRequest {
     pub shard: Option<Shard>,
     /// Only the first `limit` episodes of the file (before sharding).
     pub limit: Option<usize>,
+    /// Rewrite a damaged directory to its valid records before resuming (`--repair`).
+    pub repair: bool,
 }
 
 /// `metrics.json`.
@@ -213,6 +151,10 @@ pub struct MetricsFile {
     pub episodes_per_s: f64,
     /// Worker threads of the last invocation (for a merged run, the sum over shards).
     pub threads: usize,
+    /// Episodes recorded as `invalid_episode` (their start, goal or reference path cannot be
+    /// run as written): counted here, left out of every mean and interval.
+    #[serde(default)]
+    pub invalid_episodes: usize,
     /// The full configuration.
     pub config: RunConfig,
 }
@@ -224,6 +166,11 @@ pub struct RunReport {
     pub ran: usize,
     /// Episodes skipped because the directory already had them.
     pub skipped: usize,
+    /// The directory's invalid episodes (id, reason), in episode order: dataset bugs, left
+    /// out of the metrics. The CLI fails the run on any unless `--allow-invalid`.
+    pub invalid: Vec<(String, String)>,
+    /// What `--repair` dropped, when it was asked for.
+    pub repaired: Option<rundir::RepairReport>,
     /// The aggregates written to `metrics.json`.
     pub metrics: MetricsFile,
 }
@@ -257,6 +204,9 @@ pub fn evaluate(
     let episodes = nlslam_episodes::read_jsonl(&req.episodes_file)?;
     let id = identity(req, config, &bytes, episodes.len());
     std::fs::create_dir_all(&req.out).map_err(|e| EvalError::io(&req.out, e))?;
+    // One process owns the directory from here to the end (released on drop, or by the OS
+    // when the process dies).
+    let _lock = RunLock::acquire(&req.out)?;
     if let Some(existing) = rundir::read_identity(&req.out)? {
         if let Some((field, a, b)) = existing.mismatch(&id) {
             return Err(EvalError::RunMismatch {
@@ -269,11 +219,31 @@ pub fn evaluate(
     } else {
         rundir::write_identity(&req.out, &id)?;
     }
-    // Resume: keep every finished record, cut torn last lines.
+    let repaired = if req.repair {
+        let ids: Vec<String> = episodes.iter().map(|e| e.id.clone()).collect();
+        Some(rundir::repair(&req.out, &ids)?)
+    } else {
+        None
+    };
+    // Resume: keep every finished record, cut torn last lines. A record of another episode
+    // file (an index past its end, or an id that is not the episode at that index) means the
+    // directory is damaged: `--repair` rewrites it.
     let ep_path = req.out.join(rundir::EPISODES_FILE);
     let tm_path = req.out.join(rundir::TIMINGS_FILE);
     let (done, ep_len) = rundir::read_lines::<EpisodeRecord>(&ep_path)?;
     let (_, tm_len) = rundir::read_lines::<TimingRecord>(&tm_path)?;
+    for l in &done {
+        if episodes.get(l.value.index).map(|e| e.id.as_str()) != Some(l.value.id.as_str()) {
+            return Err(EvalError::Malformed {
+                path: ep_path.clone(),
+                line: l.line,
+                message: format!(
+                    "record of episode `{}` at index {} does not match the episode file (run `nlslam eval --repair`)",
+                    l.value.id, l.value.index
+                ),
+            });
+        }
+    }
     rundir::truncate_to(&ep_path, ep_len)?;
     rundir::truncate_to(&tm_path, tm_len)?;
     let finished: BTreeSet<String> = done.iter().map(|l| l.value.id.clone()).collect();
@@ -310,20 +280,21 @@ pub fn evaluate(
         todo.par_iter().try_for_each(|&i| {
             let ep = &episodes[i];
             let world = &world_of[ep.world.as_str()];
-            // A panic in a method's code becomes this episode's error, not a torn-down pool.
+            // A panic in a method's code becomes this episode's error, not a torn-down pool;
+            // the episodes finished so far stay in the directory.
             let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 run_episode(i, ep, world.as_ref(), method, config, req.seed)
             }))
-            .unwrap_or_else(|p| {
+            .map_err(|p| {
                 let msg = p
                     .downcast_ref::<String>()
                     .cloned()
                     .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                     .unwrap_or_else(|| "unknown panic".into());
-                Err(EvalError::Episode {
+                EvalError::Episode {
                     episode: ep.id.clone(),
                     message: format!("{} panicked: {msg}", method.name()),
-                })
+                }
             })?;
             appender
                 .lock()
@@ -342,9 +313,20 @@ pub fn evaluate(
         previous_rate.unwrap_or(0.0)
     };
     let metrics = finalize(&req.out, &id, episodes_per_s, req.threads.max(1))?;
+    let invalid = rundir::read_records(&req.out)?
+        .into_iter()
+        .filter_map(|l| {
+            l.value
+                .invalid_reason
+                .clone()
+                .map(|reason| (l.value.id.clone(), reason))
+        })
+        .collect();
     Ok(RunReport {
         ran: total,
         skipped,
+        invalid,
+        repaired,
         metrics,
     })
 }
@@ -372,7 +354,7 @@ pub fn finalize(
     let tm_path = dir.join(rundir::TIMINGS_FILE);
     let records = rundir::sort_unique(rundir::read_records(dir)?, |r| r.index, &ep_path)?;
     rundir::write_lines(&ep_path, &records)?;
-    let timings = rundir::sort_unique(rundir::read_timings(dir)?, |t| t.index, &tm_path)?;
+    let timings = rundir::sort_timings(rundir::read_timings(dir)?);
     rundir::write_lines(&tm_path, &timings)?;
     let metrics = metrics_file(id, &records, &timings, episodes_per_s, threads)?;
     let mut text = serde_json::to_string_pretty(&metrics).expect("plain data serialises");
@@ -390,7 +372,13 @@ fn metrics_file(
 ) -> Result<MetricsFile, EvalError> {
     // Aggregate from the text as written (parsed back), so that a resumed, a merged and a
     // straight run all aggregate exactly the same numbers.
-    let recs: Vec<EpisodeRecord> = records.iter().map(|l| l.value.clone()).collect();
+    // Invalid episodes (dataset bugs) are counted, never averaged.
+    let recs: Vec<EpisodeRecord> = records
+        .iter()
+        .filter(|l| !l.value.is_invalid())
+        .map(|l| l.value.clone())
+        .collect();
+    let invalid_episodes = records.len() - recs.len();
     let s: MetricsSummary = summarise(&recs, id.seed, &id.config.eval.summary);
     let mut steps: Vec<u64> = timings
         .iter()
@@ -414,6 +402,7 @@ fn metrics_file(
         stage_profile: profile,
         episodes_per_s,
         threads,
+        invalid_episodes,
         config: id.config.clone(),
     })
 }
@@ -489,6 +478,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
         }
     }
     std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, e))?;
+    let _lock = RunLock::acquire(out)?;
     let mut id = ids[0].clone();
     id.shard = None;
     if let Some(existing) = rundir::read_identity(out)?
@@ -503,7 +493,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
     }
     let ep_path = out.join(rundir::EPISODES_FILE);
     let records = rundir::sort_unique(records, |r| r.index, &ep_path)?;
-    let timings = rundir::sort_unique(timings, |t| t.index, &out.join(rundir::TIMINGS_FILE))?;
+    let timings = rundir::sort_timings(timings);
     rundir::write_identity(out, &id)?;
     rundir::write_lines(&ep_path, &records)?;
     rundir::write_lines(&out.join(rundir::TIMINGS_FILE), &timings)?;

@@ -225,7 +225,7 @@ fn cell_config(
             value: v.clone(),
         });
     }
-    RunConfig::load(req.config_file.as_deref(), &sets)
+    RunConfig::resolve(req.config_file.as_deref(), &sets)
 }
 
 fn pick(summary: &MetricsSummary) -> Vec<(String, f64, [f64; 2])> {
@@ -258,7 +258,6 @@ pub fn run_sweep(
             return Err(SweepError::DuplicateAxis(a.key.clone()));
         }
     }
-    let method = method_by_name(&req.method)?;
     let all = cells(&req.axes, req.first_seed, req.seeds);
     // Validate every cell's config before running anything.
     let configs: Vec<RunConfig> = all
@@ -270,6 +269,11 @@ pub fn run_sweep(
             })
         })
         .collect::<Result<_, _>>()?;
+    // Each cell's method carries that cell's (validated) configuration.
+    let methods = configs
+        .iter()
+        .map(|c| method_by_name(&req.method, c))
+        .collect::<Result<Vec<_>, _>>()?;
     let cells_dir = req.out.join("cells");
     std::fs::create_dir_all(&cells_dir).map_err(|e| EvalError::io(&cells_dir, e))?;
     let n = all.len();
@@ -286,8 +290,9 @@ pub fn run_sweep(
             out: dir.clone(),
             shard: None,
             limit: req.limit,
+            repair: false,
         };
-        let report = evaluate(&run, config, method.as_ref(), worlds, &|d, t| {
+        let report = evaluate(&run, config, methods[k].as_ref(), worlds, &|d, t| {
             progress(k, n, d, t)
         })
         .map_err(|source| SweepError::Eval {

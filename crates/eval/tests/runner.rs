@@ -23,12 +23,13 @@ fn request(eps: &Path, out: &Path, threads: usize) -> RunRequest {
         out: out.to_path_buf(),
         shard: None,
         limit: None,
+        repair: false,
     }
 }
 
 fn run(req: &RunRequest) -> Result<nlslam_eval::RunReport, EvalError> {
     let cfg = RunConfig::default();
-    let m = method_by_name(&req.method)?;
+    let m = method_by_name(&req.method, &cfg)?;
     evaluate(req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
 }
 
@@ -77,7 +78,7 @@ fn metrics_recomputed_from_records_agree() {
         nlslam_eval::ALIASES,
     )
     .unwrap();
-    let m = method_by_name("oracle").unwrap();
+    let m = method_by_name("oracle", &cfg).unwrap();
     let rep = evaluate(
         &request(&eps, &out, 2),
         &cfg,
@@ -235,8 +236,9 @@ fn mismatched_config_or_seed_is_refused() {
     let e = run(&req).unwrap_err().to_string();
     assert!(e.contains("seed") && e.contains("existing 3"), "{e}");
     req.seed = 3;
-    let cfg = RunConfig::load(None, &[nlslam_config::Override::parse("fov=120").unwrap()]).unwrap();
-    let m = method_by_name("oracle").unwrap();
+    let cfg =
+        RunConfig::resolve(None, &[nlslam_config::Override::parse("fov=120").unwrap()]).unwrap();
+    let m = method_by_name("oracle", &cfg).unwrap();
     let e = evaluate(&req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
         .unwrap_err()
         .to_string();
@@ -251,7 +253,10 @@ fn mismatched_config_or_seed_is_refused() {
 fn bad_inputs_are_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let eps = fixture(tmp.path());
-    let e = method_by_name("nlslamm").err().unwrap().to_string();
+    let e = method_by_name("nlslamm", &RunConfig::default())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(
         e.contains("unknown method `nlslamm`") && e.contains("oracle"),
         "{e}"
@@ -303,7 +308,7 @@ fn smoke_set_on_real_worlds() {
         let out = tmp.path().join(name);
         let mut req = request(&eps, &out, 2);
         req.method = name.into();
-        let m = method_by_name(name).unwrap();
+        let m = method_by_name(name, &cfg).unwrap();
         let r = evaluate(&req, &cfg, m.as_ref(), &worlds, &|_, _| {}).unwrap();
         assert_eq!(r.metrics.episodes, 20);
         if name == "oracle" {

@@ -2,12 +2,10 @@
 //! simulator (oracle or noisy detector), the agent crate's navigator.
 #![allow(dead_code)]
 
-use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
-use nlslam_sim::{
-    Aabb, Action, Agent, BoxScene, DetectorMode, Geometry, Landmark, SimConfig, Simulator,
-};
+use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
+use nlslam_sim::{Aabb, Agent, BoxScene, DetectorMode, Geometry, Landmark, SimConfig, Simulator};
 use nlslam_world::Vocabulary;
 use std::sync::Arc;
 
@@ -162,26 +160,11 @@ pub fn grid_and_navigator(f: &Fixture, size: [f64; 2]) -> (Arc<NavGrid>, Navigat
     (grid, nav)
 }
 
-/// What an episode run produced.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    /// True positions, start first.
-    pub path: Vec<[f64; 2]>,
-    /// Actions taken (the last is `Stop` when the agent stopped).
-    pub actions: Vec<Action>,
-    /// Whether the agent called stop.
-    pub stopped: bool,
-}
+/// What an episode run produced: the episode loop's own record.
+pub type Outcome = nlslam_rollout::Rollout;
 
-impl Outcome {
-    /// Euclidean distance from the final true position to `p`.
-    pub fn final_distance(&self, p: [f64; 2]) -> f64 {
-        let e = self.path.last().unwrap();
-        (e[0] - p[0]).hypot(e[1] - p[1])
-    }
-}
-
-/// Run one episode of `agent` in the fixture with `seed`, at most `max_steps` actions.
+/// Run one episode of `agent` in the fixture with `seed`, at most `max_steps` actions, through
+/// the episode loop every method runs in.
 pub fn run(f: &Fixture, agent: &mut dyn Agent, seed: u64, max_steps: usize) -> Outcome {
     let s = f.episode.start;
     let start = nalgebra::Isometry2::new(nalgebra::Vector2::new(s[0], s[1]), s[2]);
@@ -195,22 +178,5 @@ pub fn run(f: &Fixture, agent: &mut dyn Agent, seed: u64, max_steps: usize) -> O
         &f.episode.id,
     )
     .unwrap();
-    let mut obs = sim.observe();
-    let mut actions = Vec::new();
-    let mut stopped = false;
-    for _ in 0..max_steps {
-        let a = agent.act(&obs);
-        actions.push(a);
-        if a == Action::Stop {
-            stopped = true;
-            break;
-        }
-        obs = sim.step(a);
-    }
-    let path = sim.trajectory().iter().map(|p| p.position()).collect();
-    Outcome {
-        path,
-        actions,
-        stopped,
-    }
+    nlslam_rollout::roll_out(&mut sim, agent, max_steps)
 }

@@ -37,6 +37,12 @@ pub struct Args {
     /// Override a config key for every method (see `nlslam eval --set`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Config file (.json or .toml) over the defaults, for every method.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Exit 0 even when some episodes are invalid (see `nlslam eval --allow-invalid`).
+    #[arg(long)]
+    pub allow_invalid: bool,
 }
 
 /// Run the command.
@@ -47,7 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.episodes.display()
         );
     }
-    let config = RunConfig::load(None, &super::eval::overrides(&args.set)?)?;
+    let config = RunConfig::resolve(args.config.as_deref(), &super::eval::overrides(&args.set)?)?;
     let methods: Vec<String> = if args.methods.is_empty() {
         METHODS.iter().map(|s| s.to_string()).collect()
     } else {
@@ -60,18 +66,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .unwrap_or_else(|| super::eval::default_worlds(&args.episodes)),
         grid: config.eval.grid.clone(),
     };
+    // Every method is built (and so every name checked) before the first episode runs.
+    let built = methods
+        .iter()
+        .map(|name| method_by_name(name, &config).map(|m| (name, m)))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut dirs = Vec::new();
-    for name in &methods {
-        let method = method_by_name(name)?;
+    let mut invalid = Vec::new();
+    for (name, method) in &built {
         let out = args.runs.join(name);
         let req = RunRequest {
             episodes_file: args.episodes.clone(),
-            method: name.clone(),
+            method: name.to_string(),
             seed: args.seed,
             threads: args.threads.max(1),
             out: out.clone(),
             shard: None,
             limit: (args.limit > 0).then_some(args.limit),
+            repair: false,
         };
         let bar = nlslam_eval::indicatif::ProgressBar::new(0);
         bar.set_style(
@@ -92,6 +104,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.metrics.episodes_per_s,
             out.display()
         );
+        if !r.invalid.is_empty() {
+            invalid.push((out.clone(), r));
+        }
         dirs.push(out);
     }
     let command = std::iter::once("nlslam".to_string())
@@ -112,5 +127,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     out!("{table}")?;
     outln!("\nreport: {}/README.md", args.report.display())?;
+    for (out, r) in &invalid {
+        super::eval::check_invalid(r, args.allow_invalid, out)?;
+    }
     Ok(())
 }

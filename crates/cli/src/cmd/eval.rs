@@ -42,6 +42,41 @@ pub struct Args {
     /// file's folder, e.g. `instructions/../worlds`).
     #[arg(long)]
     pub worlds: Option<PathBuf>,
+    /// Rewrite a damaged output directory to its valid records (drops unparseable lines,
+    /// conflicting duplicates and records of other episode files), then resume the run.
+    #[arg(long)]
+    pub repair: bool,
+    /// Exit 0 even when some episodes are invalid (their start, goal or reference path cannot
+    /// be run as written). They are recorded as `invalid_episode` and left out of the metrics
+    /// either way; by default the run then fails, so that a dataset bug never lowers SR silently.
+    #[arg(long)]
+    pub allow_invalid: bool,
+}
+
+/// Fail on invalid episodes unless they are allowed: one line per episode on stderr, then an
+/// error naming how many.
+pub fn check_invalid(
+    report: &nlslam_eval::RunReport,
+    allow_invalid: bool,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    if report.invalid.is_empty() {
+        return Ok(());
+    }
+    for (id, reason) in report.invalid.iter().take(10) {
+        eprintln!("nlslam: invalid episode {id}: {reason}");
+    }
+    if report.invalid.len() > 10 {
+        eprintln!("nlslam: ... and {} more", report.invalid.len() - 10);
+    }
+    if allow_invalid {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "{}: {} invalid episode(s), recorded as invalid_episode and left out of the metrics; fix the episode file or pass --allow-invalid",
+        out.display(),
+        report.invalid.len()
+    )
 }
 
 /// Parse `--set` values.
@@ -67,8 +102,9 @@ pub fn default_threads() -> usize {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let config = RunConfig::load(args.config.as_deref(), &overrides(&args.set)?)?;
-    let method = method_by_name(&args.method)?;
+    // The whole configuration is resolved and checked before anything is written.
+    let config = RunConfig::resolve(args.config.as_deref(), &overrides(&args.set)?)?;
+    let method = method_by_name(&args.method, &config)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     if args.threads == Some(0) {
         anyhow::bail!("--threads must be at least 1");
@@ -81,6 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out: args.out.clone(),
         shard,
         limit: args.limit,
+        repair: args.repair,
     };
     let worlds = FileWorlds {
         dir: args
@@ -102,6 +139,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })
     .with_context(|| format!("eval {}", args.episodes.display()))?;
     bar.finish_and_clear();
+    if let Some(r) = &report.repaired {
+        outln!(
+            "repaired {}: kept {} records; dropped {} malformed, {} duplicate, {} foreign lines and {} timing lines",
+            args.out.display(),
+            r.kept,
+            r.malformed.len(),
+            r.duplicates.len(),
+            r.foreign.len(),
+            r.timings_dropped
+        )?;
+    }
     let m = &report.metrics;
     let l = &m.step_latency_us;
     outln!(
@@ -132,5 +180,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )?;
         out!("{profile}")?;
     }
-    Ok(())
+    check_invalid(&report, args.allow_invalid, &args.out)
 }

@@ -4,13 +4,13 @@
 //! Same episode, seed and overrides ⇒ the same outcome and metrics (latencies vary).
 
 use anyhow::{Context, bail};
-use nalgebra::{Isometry2, Vector2};
-use nlslam_agent::{AgentConfig, NlSlamAgent, TRACE_FORMAT, TraceFile};
+use nlslam_agent::{TRACE_FORMAT, TraceFile};
 use nlslam_config::Override;
-use nlslam_eval::env::FileWorld;
-use nlslam_eval::{EnvWorld, EvalConfig, Trajectory, episode_metrics};
-use nlslam_sim::{Action, Agent, SimConfig, Simulator};
-use serde::{Deserialize, Serialize};
+use nlslam_eval::RunConfig;
+use nlslam_eval::method::NlSlam;
+use nlslam_rollout::GraphSource;
+use nlslam_rollout::{EpisodeContext, FileWorld, run_with_agent};
+use nlslam_sim::Agent;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -23,12 +23,11 @@ pub struct Args {
     /// Write the per-step trace (format `nlslam-trace/1`, see the agent crate README) here.
     #[arg(long)]
     pub trace: Option<PathBuf>,
-    /// Config override `KEY=VALUE` (repeatable): `agent.*`, `sim.*`, `eval.*`, and the aliases
-    /// `alpha`, `uncertainty`, `similarity_threshold`, `association`, `navigator`, `detector`,
-    /// `max_steps`.
+    /// Config override `KEY=VALUE` (repeatable): every key and alias `nlslam eval` takes.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Config file (JSON or TOML) with `agent`, `sim`, `eval` sections, applied before `--set`.
+    /// Config file (JSON or TOML), the same files `nlslam eval --config` takes, applied before
+    /// `--set`.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Run seed (keys the simulator's and the agent's random streams with the episode id).
@@ -37,33 +36,11 @@ pub struct Args {
     /// Folder of world files (default: `worlds/` beside the episode file's folder).
     #[arg(long)]
     pub worlds: Option<PathBuf>,
-    /// Use the episode's gold inferred graph instead of parsing the instruction (diagnostics).
+    /// Use the episode's gold inferred graph instead of parsing the instruction (diagnostics;
+    /// the same as `--set graph=gold`).
     #[arg(long)]
     pub gold: bool,
 }
-
-/// The configuration tree of `nlslam run`.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RunSettings {
-    /// The agent.
-    pub agent: AgentConfig,
-    /// The simulator.
-    pub sim: SimConfig,
-    /// Step limit, metric thresholds and the metrics' grid.
-    pub eval: EvalConfig,
-}
-
-/// Short names for the most used keys.
-pub const ALIASES: &[(&str, &str)] = &[
-    ("alpha", "agent.alpha"),
-    ("uncertainty", "agent.uncertainty"),
-    ("similarity_threshold", "agent.similarity_threshold"),
-    ("association", "agent.association"),
-    ("navigator", "agent.navigator"),
-    ("detector", "sim.detector.mode"),
-    ("max_steps", "eval.max_steps"),
-];
 
 fn split_episode(spec: &str) -> anyhow::Result<(PathBuf, String)> {
     match spec.rsplit_once(':') {
@@ -89,15 +66,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|s| Override::parse(s))
         .collect::<Result<Vec<_>, _>>()?;
-    let base = match &args.config {
-        Some(p) => nlslam_config::load_file(p, &RunSettings::default())?,
-        None => RunSettings::default(),
-    };
-    let mut settings: RunSettings = nlslam_config::apply(&base, &overrides, ALIASES)?;
-    // The navigator turns by the simulator's step, and the agent gives up with the runner.
-    settings.agent.navigation.turn_step_deg = settings.sim.robot.turn_deg;
-    settings.agent.max_steps = settings.agent.max_steps.min(settings.eval.max_steps);
-    settings.agent.validate()?;
+    // The same resolution and checks as `nlslam eval`: one schema, one alias list.
+    let mut config = RunConfig::resolve(args.config.as_deref(), &overrides)?;
+    if args.gold {
+        config.eval.inferred_graph = GraphSource::Gold;
+    }
 
     let episodes = nlslam_episodes::io::read_jsonl(&file)
         .with_context(|| format!("episode file {}", file.display()))?;
@@ -107,77 +80,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("{}: no episode with id `{id}`", file.display()))?;
     let worlds_dir = match &args.worlds {
         Some(d) => d.clone(),
-        None => file
-            .parent()
-            .map(|p| p.join("..").join("worlds"))
-            .unwrap_or_else(|| PathBuf::from("worlds")),
+        None => super::eval::default_worlds(&file),
     };
     let world_path = worlds_dir.join(&episode.world);
-    let mut grid_cfg = settings.eval.grid.clone();
-    grid_cfg.robot_radius_m = settings.sim.robot.radius_m;
     // The runner's world: the same scene, grids, landmarks and geodesic metric as `eval`.
-    let world = FileWorld::load(&episode.world, &world_path, &grid_cfg)?;
+    let world = FileWorld::load(&episode.world, &world_path, &config.eval.grid)?;
 
-    let spec = if args.gold {
-        episode.gold.clone()
-    } else {
-        nlslam_language::parse(&episode.instruction)
-            .with_context(|| format!("episode {id}: instruction"))?
-            .graph
+    let method = NlSlam::new(&config);
+    let ctx = EpisodeContext {
+        episode,
+        world: &world,
+        run_seed: args.seed,
     };
-    let mut agent = NlSlamAgent::new(
-        settings.agent.clone(),
-        spec,
-        episode.start,
-        world.nav_grid(),
-        args.seed,
-        &episode.id,
-    )
-    .with_context(|| format!("episode {id}"))?;
+    let mut agent = method
+        .build(&ctx)
+        .with_context(|| format!("episode {id}"))?;
     if args.trace.is_some() {
         agent = agent.with_trace();
     }
-    let [x, y, th] = episode.start;
-    let start = Isometry2::new(Vector2::new(x, y), th);
-    let mut sim = Simulator::from_parts(
-        world.geometry(),
-        world.landmarks().to_vec(),
-        world.vocabulary(),
-        start,
-        &settings.sim,
+    // The one episode loop, as `eval` runs it.
+    let outcome = run_with_agent(
+        episode,
+        &world,
+        &mut agent,
+        config.episode_settings(),
         args.seed,
-        &episode.id,
-    )
-    .with_context(|| format!("episode {id}: start"))?;
-
-    let mut obs = sim.observe();
-    let mut steps = 0;
-    let mut called_stop = false;
-    while steps < settings.eval.max_steps {
-        let a = agent.act(&obs);
-        steps += 1;
-        if a == Action::Stop {
-            called_stop = true;
-            break;
-        }
-        obs = sim.step(a);
-    }
-    let path: Vec<[f64; 2]> = sim.trajectory().iter().map(|p| [p.x_m, p.y_m]).collect();
-
-    let geodesic = world
-        .geodesic_to(episode.goal)
-        .with_context(|| format!("episode {id}: goal"))?;
-    let m = episode_metrics(
-        Trajectory {
-            path: &path,
-            called_stop,
-            steps,
-        },
-        &episode.reference_path,
-        &*geodesic,
-        &settings.eval.metrics,
-    )
-    .with_context(|| format!("episode {id}: metrics"))?;
+    )?;
+    let m = &outcome.metrics;
+    let path = outcome.rollout.path.clone();
+    let called_stop = outcome.rollout.called_stop;
+    let steps = outcome.rollout.steps();
 
     if let Some(out) = &args.trace {
         let trace = agent.take_trace().expect("trace requested");

@@ -64,7 +64,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|g| SweepAxis::parse(g))
         .collect::<Result<_, _>>()?;
     // The base config decides the grid parameters of the world files.
-    let base = RunConfig::load(args.config.as_deref(), &sets)?;
+    let base = RunConfig::resolve(args.config.as_deref(), &sets)?;
     let req = SweepRequest {
         episodes_file: args.episodes.clone(),
         method: args.method.clone(),

@@ -8,14 +8,23 @@
 //! [`RoomWorld`] is a tiny hand-built world (an empty rectangular room with box objects, whose
 //! geodesic distance is the Euclidean one) for tests, fixtures and benchmarks.
 
-use crate::error::EvalError;
 use crate::metrics::Point;
 use nalgebra::Point2;
-use nlslam_agent::NavGrid;
+use nlslam_nav::NavGrid;
 use nlslam_sim::{Aabb, BoxScene, Geometry, Landmark};
 use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// A world could not be loaded, or a goal in it has no geodesic field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("world `{world}`: {message}")]
+pub struct WorldError {
+    /// The world's name or file.
+    pub world: String,
+    /// What went wrong.
+    pub message: String,
+}
 
 /// The geodesic distance to one goal, metres, as a function of position (world frame).
 pub type GeodesicFn<'a> = Box<dyn Fn(Point) -> f64 + Send + Sync + 'a>;
@@ -32,7 +41,7 @@ pub trait EnvWorld: Send + Sync {
     fn vocabulary(&self) -> &Vocabulary;
     /// The geodesic distance to `goal` (metres, world frame), finite at every point the robot
     /// can reach. Errors when the goal is not reachable.
-    fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, EvalError>;
+    fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, WorldError>;
     /// The navigable grid (occupancy inflated by the robot radius) that agents plan on.
     fn nav_grid(&self) -> &Arc<NavGrid>;
 }
@@ -40,7 +49,7 @@ pub trait EnvWorld: Send + Sync {
 /// Where worlds come from, by name.
 pub trait WorldSource: Sync {
     /// Load (and build the grids of) the world `name`.
-    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError>;
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError>;
 }
 
 /// An empty rectangular room `[0, w] × [0, h]` with box objects: geodesic = Euclidean.
@@ -123,7 +132,7 @@ impl EnvWorld for RoomWorld {
     fn vocabulary(&self) -> &Vocabulary {
         Vocabulary::builtin()
     }
-    fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, EvalError> {
+    fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, WorldError> {
         Ok(Box::new(move |p: Point| {
             (p[0] - goal[0]).hypot(p[1] - goal[1])
         }))
@@ -137,12 +146,12 @@ impl EnvWorld for RoomWorld {
 pub struct StaticWorlds(pub Vec<Arc<dyn EnvWorld>>);
 
 impl WorldSource for StaticWorlds {
-    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
         self.0
             .iter()
             .find(|w| w.name() == name)
             .cloned()
-            .ok_or_else(|| EvalError::World {
+            .ok_or_else(|| WorldError {
                 world: name.to_string(),
                 message: "no such world".into(),
             })
@@ -161,8 +170,8 @@ pub struct FileWorld {
 
 impl FileWorld {
     /// Load `path` (named `name` in episodes) and build its grid with `grid`.
-    pub fn load(name: &str, path: &Path, grid: &GridConfig) -> Result<FileWorld, EvalError> {
-        let err = |message: String| EvalError::World {
+    pub fn load(name: &str, path: &Path, grid: &GridConfig) -> Result<FileWorld, WorldError> {
+        let err = |message: String| WorldError {
             world: path.display().to_string(),
             message,
         };
@@ -209,8 +218,8 @@ impl EnvWorld for FileWorld {
     /// is not navigable). A query
     /// point in a non-navigable cell (the robot disc grazing an inflated obstacle) is measured
     /// from the nearest navigable point plus the straight distance to it.
-    fn geodesic_to(&self, goal: [f64; 2]) -> Result<GeodesicFn<'_>, EvalError> {
-        let err = |message: String| EvalError::World {
+    fn geodesic_to(&self, goal: [f64; 2]) -> Result<GeodesicFn<'_>, WorldError> {
+        let err = |message: String| WorldError {
             world: self.name.clone(),
             message,
         };
@@ -249,7 +258,7 @@ pub struct FileWorlds {
 }
 
 impl WorldSource for FileWorlds {
-    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
         if name.starts_with("room:") {
             return crate::fixture::RoomWorlds {
                 grid: self.grid.clone(),

@@ -5,8 +5,7 @@
 //! A world named `room:WxH` (metres, e.g. `room:10x8`) is resolved by [`RoomWorlds`] to an empty
 //! room `[0, W] × [0, H]`.
 
-use crate::env::{EnvWorld, RoomWorld, WorldSource};
-use crate::error::EvalError;
+use crate::world::{EnvWorld, RoomWorld, WorldError, WorldSource};
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, Transition};
 use nlslam_seed::{Purpose, Stream};
@@ -87,8 +86,8 @@ pub struct RoomWorlds {
 }
 
 impl WorldSource for RoomWorlds {
-    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, EvalError> {
-        let (w, h) = parse_room(name).ok_or_else(|| EvalError::World {
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
+        let (w, h) = parse_room(name).ok_or_else(|| WorldError {
             world: name.to_string(),
             message: "not a room:WxH world".into(),
         })?;

@@ -1,0 +1,35 @@
+//! The one episode loop of nlslam, below every method so that each method's own tests can run
+//! episodes exactly as the benchmark does.
+//!
+//! - [`world`]: worlds as the loop needs them ([`EnvWorld`]: collision geometry and landmarks
+//!   for the simulator, the known navigable grid, the geodesic distance for the metrics;
+//!   [`FileWorld`], [`RoomWorld`], and [`WorldSource`]s that load them by name).
+//! - [`method`]: [`Method`], one trait per `--method`, building one agent per episode from an
+//!   [`EpisodeContext`]; an agent that cannot be built is the episode's [`SetupError`].
+//! - [`episode_loop`]: [`roll_out`] (observe → act → step, the only such loop),
+//!   [`run_episode`] / [`run_with_agent`] (simulator, agent, loop, metrics), and
+//!   [`InvalidEpisode`] for episodes that cannot be run as written.
+//! - [`metrics`]: the VLN-CE metrics as pure functions.
+//! - [`fixture`]: synthetic `room:WxH` episodes for tests and benchmarks.
+//!
+//! The evaluation crate's parallel runner, `nlslam run`, and the agent's and baselines' tests
+//! all run episodes through [`run_episode`], [`run_with_agent`] or [`roll_out`].
+#![warn(missing_docs)]
+
+pub mod episode_loop;
+pub mod fixture;
+pub mod method;
+pub mod metrics;
+pub mod world;
+
+pub use episode_loop::{
+    EpisodeOutcome, EpisodeSettings, InvalidEpisode, Rollout, elapsed_ns, roll_out, run_episode,
+    run_with_agent,
+};
+pub use method::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
+pub use metrics::{
+    EpisodeMetrics, MetricsConfig, MetricsError, Point, Trajectory, episode_metrics,
+};
+pub use world::{
+    EnvWorld, FileWorld, FileWorlds, GeodesicFn, RoomWorld, StaticWorlds, WorldError, WorldSource,
+};
