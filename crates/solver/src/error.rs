@@ -60,6 +60,9 @@ pub enum SolverError {
         /// Iteration at which it happened.
         iteration: usize,
     },
+    /// An optimiser parameter is out of range (the message names the field).
+    #[error("invalid parameter: {0}")]
+    InvalidParameter(String),
     /// A marginal was asked for a key the graph does not optimise.
     #[error("no marginal for {0}: not a variable of the optimised graph")]
     UnknownKey(Key),

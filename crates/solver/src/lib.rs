@@ -3,7 +3,7 @@
 //! A small GTSAM-like nonlinear least-squares library for 2D SLAM and for NL-SLAM's
 //! language-inferred graphs: typed [`Key`]s, [`Values`] of SE(2) poses ([`Pose2`]) and R²
 //! points, [`Factor`]s with [`Gaussian`] noise models and [`RobustKernel`]s, a [`FactorGraph`],
-//! batch [`GaussNewton`] and [`LevenbergMarquardt`], an [`IncrementalSolver`] for the per-step
+//! batch [`GaussNewton`] and [`LevenbergMarquardt`], graduated non-convexity ([`Gnc`]), an [`IncrementalSolver`] for the per-step
 //! loop, and [`Marginals`].
 //!
 //! ## Error
@@ -43,6 +43,7 @@
 pub mod error;
 pub mod factor;
 pub mod geometry;
+pub mod gnc;
 pub mod graph;
 pub mod incremental;
 pub mod io;
@@ -58,6 +59,7 @@ pub mod values;
 pub use error::SolverError;
 pub use factor::{Factor, Linearization, Measurement, VarType};
 pub use geometry::{Point2, Pose2, wrap_angle};
+pub use gnc::{Gnc, GncLoss, GncParams, GncResult, GncTermination, KnownInliers};
 pub use graph::FactorGraph;
 pub use incremental::{IncrementalParams, IncrementalSolver, UpdateReport};
 pub use key::Key;

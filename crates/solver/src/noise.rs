@@ -138,6 +138,15 @@ impl Gaussian {
             .into_owned();
         r.transpose() * r
     }
+    /// The same model with its information scaled by `w ≥ 0` (`R ← √w R`): GNC's per-factor
+    /// weight. `w = 0` switches the factor off (zero information), which only the solver's
+    /// internal weighted systems use.
+    pub(crate) fn weighted(&self, w: f64) -> Gaussian {
+        Gaussian {
+            dim: self.dim,
+            sqrt_info: self.sqrt_info * w.max(0.0).sqrt(),
+        }
+    }
     /// Covariance `Σ` (`dim × dim`).
     pub fn covariance(&self) -> DMatrix<f64> {
         self.information()
@@ -146,10 +155,29 @@ impl Gaussian {
     }
 }
 
-/// A robust kernel (M-estimator) applied to the norm `e = ‖R r‖` of a whitened residual.
-/// Solved by iteratively reweighted least squares with weight `w(e) = ρ'(e)/e`.
+/// A robust kernel (M-estimator) applied to the norm `e = ‖R r‖` of a whitened residual, as
+/// GTSAM's `noiseModel::mEstimator` family (same formulas and default parameters).
+///
+/// Solved by iteratively reweighted least squares the GTSAM way (`Robust::WhitenSystem`): at
+/// each linearisation the whitened residual and Jacobians are scaled by `√w(e)` with
+/// `w(e) = ρ'(e)/e`, so the step's gradient `Jᵀ w r` is the exact gradient of `Σ ρ(‖R r‖)` and
+/// `Jᵀ w J` its Gauss-Newton (IRLS) Hessian. All parameters are in whitened units (a residual
+/// of one sigma has `e = 1`).
+///
+/// | kernel | `ρ(e)` | `w(e)` | GTSAM default `k` |
+/// |---|---|---|---|
+/// | `None` | `e²/2` | `1` | – |
+/// | `Huber` | `e²/2` if `e ≤ k`, else `k e − k²/2` | `1`, else `k/e` | 1.345 |
+/// | `Cauchy` | `k²/2 · ln(1 + e²/k²)` | `k²/(k² + e²)` | 0.1 |
+/// | `GemanMcClure` | `k² e² / (2 (k² + e²))` | `k⁴/(k² + e²)²` | 1.0 |
+/// | `Tukey` | `k²/6 · (1 − (1 − e²/k²)³)` if `e ≤ k`, else `k²/6` | `(1 − e²/k²)²`, else `0` | 4.6851 |
+/// | `Welsch` | `k²/2 · (1 − exp(−e²/k²))` | `exp(−e²/k²)` | 2.9846 |
+///
+/// Tukey gives zero weight beyond `k`: a factor whose residual is that large stops
+/// constraining its variables, so a graph held together only by such factors is singular for
+/// Gauss-Newton (Levenberg-Marquardt's damping keeps the step defined).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RobustKernel {
     /// Plain least squares: `ρ(e) = e²/2`.
     #[default]
@@ -164,50 +192,255 @@ pub enum RobustKernel {
         /// Scale (whitened units).
         k: f64,
     },
+    /// Geman-McClure: `ρ(e) = k² e² / (2 (k² + e²))` (k in whitened units, GTSAM 1.0).
+    #[serde(rename = "geman_mcclure", alias = "gm")]
+    GemanMcClure {
+        /// Scale (whitened units).
+        k: f64,
+    },
+    /// Tukey's biweight: `ρ(e) = k²/6 · (1 − (1 − e²/k²)³)` for `e ≤ k`, `k²/6` beyond
+    /// (k in whitened units, GTSAM 4.6851).
+    Tukey {
+        /// Cut-off (whitened units): residuals beyond it get zero weight.
+        k: f64,
+    },
+    /// Welsch: `ρ(e) = k²/2 · (1 − exp(−e²/k²))` (k in whitened units, GTSAM 2.9846).
+    Welsch {
+        /// Scale (whitened units).
+        k: f64,
+    },
 }
 
 impl RobustKernel {
+    /// Huber with GTSAM's default threshold 1.345.
+    pub const HUBER: RobustKernel = RobustKernel::Huber { k: 1.345 };
+    /// Cauchy with GTSAM's default scale 0.1.
+    pub const CAUCHY: RobustKernel = RobustKernel::Cauchy { k: 0.1 };
+    /// Geman-McClure with GTSAM's default scale 1.0.
+    pub const GEMAN_MCCLURE: RobustKernel = RobustKernel::GemanMcClure { k: 1.0 };
+    /// Tukey with GTSAM's default cut-off 4.6851.
+    pub const TUKEY: RobustKernel = RobustKernel::Tukey { k: 4.6851 };
+    /// Welsch with GTSAM's default scale 2.9846.
+    pub const WELSCH: RobustKernel = RobustKernel::Welsch { k: 2.9846 };
+
+    /// The kernel's name (`none`, `huber`, `cauchy`, `gm`, `tukey`, `welsch`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            RobustKernel::None => "none",
+            RobustKernel::Huber { .. } => "huber",
+            RobustKernel::Cauchy { .. } => "cauchy",
+            RobustKernel::GemanMcClure { .. } => "gm",
+            RobustKernel::Tukey { .. } => "tukey",
+            RobustKernel::Welsch { .. } => "welsch",
+        }
+    }
+
+    /// The kernel's parameter `k` (whitened units; `None` has none).
+    pub fn parameter(&self) -> Option<f64> {
+        match *self {
+            RobustKernel::None => None,
+            RobustKernel::Huber { k }
+            | RobustKernel::Cauchy { k }
+            | RobustKernel::GemanMcClure { k }
+            | RobustKernel::Tukey { k }
+            | RobustKernel::Welsch { k } => Some(k),
+        }
+    }
+
+    /// The same kernel with parameter `k` (unchanged for `None`).
+    pub fn with_parameter(self, k: f64) -> RobustKernel {
+        match self {
+            RobustKernel::None => RobustKernel::None,
+            RobustKernel::Huber { .. } => RobustKernel::Huber { k },
+            RobustKernel::Cauchy { .. } => RobustKernel::Cauchy { k },
+            RobustKernel::GemanMcClure { .. } => RobustKernel::GemanMcClure { k },
+            RobustKernel::Tukey { .. } => RobustKernel::Tukey { k },
+            RobustKernel::Welsch { .. } => RobustKernel::Welsch { k },
+        }
+    }
+
     /// The loss `ρ(e)` of a whitened-residual norm `e`.
     pub fn loss(&self, e: f64) -> f64 {
+        let e = e.abs();
         match *self {
             RobustKernel::None => 0.5 * e * e,
             RobustKernel::Huber { k } => {
-                if e.abs() <= k {
+                if e <= k {
                     0.5 * e * e
                 } else {
-                    k * e.abs() - 0.5 * k * k
+                    k * e - 0.5 * k * k
                 }
             }
             RobustKernel::Cauchy { k } => 0.5 * k * k * (1.0 + e * e / (k * k)).ln(),
+            RobustKernel::GemanMcClure { k } => {
+                let (k2, e2) = (k * k, e * e);
+                0.5 * k2 * e2 / (k2 + e2)
+            }
+            RobustKernel::Tukey { k } => {
+                let k2 = k * k;
+                if e <= k {
+                    let t = 1.0 - e * e / k2;
+                    k2 / 6.0 * (1.0 - t * t * t)
+                } else {
+                    k2 / 6.0
+                }
+            }
+            RobustKernel::Welsch { k } => {
+                let k2 = k * k;
+                0.5 * k2 * -(-e * e / k2).exp_m1()
+            }
         }
     }
-    /// The IRLS weight `w(e) = ρ'(e)/e`.
+
+    /// The IRLS weight `w(e) = ρ'(e)/e` (1 at `e = 0`).
     pub fn weight(&self, e: f64) -> f64 {
+        let e = e.abs();
         match *self {
             RobustKernel::None => 1.0,
             RobustKernel::Huber { k } => {
-                if e.abs() <= k {
+                if e <= k {
                     1.0
                 } else {
-                    k / e.abs()
+                    k / e
                 }
             }
             RobustKernel::Cauchy { k } => 1.0 / (1.0 + e * e / (k * k)),
+            RobustKernel::GemanMcClure { k } => {
+                let k2 = k * k;
+                let d = k2 + e * e;
+                k2 * k2 / (d * d)
+            }
+            RobustKernel::Tukey { k } => {
+                if e <= k {
+                    let t = 1.0 - e * e / (k * k);
+                    t * t
+                } else {
+                    0.0
+                }
+            }
+            RobustKernel::Welsch { k } => (-e * e / (k * k)).exp(),
         }
     }
+
     /// Checks the parameter is finite and positive.
     pub fn validate(&self) -> Result<(), SolverError> {
-        match *self {
-            RobustKernel::None => Ok(()),
-            RobustKernel::Huber { k } | RobustKernel::Cauchy { k } => {
-                if k.is_finite() && k > 0.0 {
-                    Ok(())
-                } else {
-                    Err(SolverError::InvalidNoise(format!(
-                        "robust kernel parameter {k} is not finite and positive"
-                    )))
+        match self.parameter() {
+            None => Ok(()),
+            Some(k) if k.is_finite() && k > 0.0 => Ok(()),
+            Some(k) => Err(SolverError::InvalidNoise(format!(
+                "robust kernel {} parameter {k} is not finite and positive",
+                self.name()
+            ))),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RobustKernel;
+
+    const ALL: [RobustKernel; 6] = [
+        RobustKernel::None,
+        RobustKernel::HUBER,
+        RobustKernel::CAUCHY,
+        RobustKernel::GEMAN_MCCLURE,
+        RobustKernel::TUKEY,
+        RobustKernel::WELSCH,
+    ];
+
+    /// `w(e) = ρ'(e)/e` against a central difference of `ρ`, below and beyond each kernel's
+    /// scale; `ρ(0) = 0`, `w(0) = 1`, `ρ` non-decreasing and `0 ≤ w ≤ 1`.
+    fn check_weight_is_derivative_over_e(kernel: RobustKernel) {
+        let k = kernel.parameter().unwrap_or(1.0);
+        assert_eq!(kernel.loss(0.0), 0.0);
+        assert_eq!(kernel.weight(0.0), 1.0);
+        let h = 1e-6 * k;
+        let mut prev = 0.0;
+        for i in 1..400 {
+            let e = k * i as f64 * 0.02; // 0.02 k .. 8 k
+            // skip the points where Huber's / Tukey's second derivative jumps
+            if (e - k).abs() < 1e-3 * k {
+                continue;
+            }
+            let d = (kernel.loss(e + h) - kernel.loss(e - h)) / (2.0 * h);
+            let w = kernel.weight(e);
+            assert!(
+                (d / e - w).abs() <= 1e-6 * (1.0 + w),
+                "{kernel:?} at e = {e}: ρ'(e)/e = {} but w = {w}",
+                d / e
+            );
+            assert!((0.0..=1.0).contains(&w), "{kernel:?}: w({e}) = {w}");
+            let l = kernel.loss(e);
+            assert!(l >= prev, "{kernel:?}: ρ decreases at {e}");
+            prev = l;
+            // symmetric in e
+            assert_eq!(kernel.loss(-e), l);
+            assert_eq!(kernel.weight(-e), w);
+        }
+        // near zero every kernel is least squares
+        let e = 1e-4 * k;
+        assert!((kernel.loss(e) - 0.5 * e * e).abs() <= 1e-6 * e * e);
+    }
+
+    #[test]
+    fn none_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::None);
+    }
+    #[test]
+    fn huber_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::HUBER);
+        assert_eq!(RobustKernel::Huber { k: 1.0 }.loss(3.0), 2.5);
+    }
+    #[test]
+    fn cauchy_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::CAUCHY);
+        check_weight_is_derivative_over_e(RobustKernel::Cauchy { k: 2.0 });
+    }
+    #[test]
+    fn geman_mcclure_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::GEMAN_MCCLURE);
+        // GTSAM: loss(e) = 0.5 c² e² / (c² + e²); at c = 1, e = 1: 0.25, weight 0.25
+        let gm = RobustKernel::GemanMcClure { k: 1.0 };
+        assert!((gm.loss(1.0) - 0.25).abs() < 1e-15);
+        assert!((gm.weight(1.0) - 0.25).abs() < 1e-15);
+        // bounded: ρ → k²/2
+        assert!((gm.loss(1e8) - 0.5).abs() < 1e-12);
+    }
+    #[test]
+    fn tukey_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::TUKEY);
+        let t = RobustKernel::Tukey { k: 2.0 };
+        assert_eq!(t.weight(2.5), 0.0);
+        assert!((t.loss(2.5) - 4.0 / 6.0).abs() < 1e-15);
+        // continuous at the cut-off
+        assert!((t.loss(2.0 - 1e-9) - t.loss(2.0 + 1e-9)).abs() < 1e-12);
+    }
+    #[test]
+    fn welsch_weight_is_derivative_over_e() {
+        check_weight_is_derivative_over_e(RobustKernel::WELSCH);
+    }
+
+    #[test]
+    fn names_parameters_and_validation() {
+        for k in ALL {
+            assert_eq!(
+                k.with_parameter(0.7).parameter(),
+                k.parameter().map(|_| 0.7)
+            );
+            k.validate().unwrap();
+            if k != RobustKernel::None {
+                for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+                    let msg = k.with_parameter(bad).validate().unwrap_err().to_string();
+                    assert!(msg.contains(k.name()), "{msg}");
                 }
             }
         }
+        // serde: tagged by kind, unknown fields rejected
+        let j = serde_json::to_string(&RobustKernel::TUKEY).unwrap();
+        assert_eq!(j, r#"{"kind":"tukey","k":4.6851}"#);
+        let back: RobustKernel =
+            serde_json::from_str(r#"{"kind":"geman_mcclure","k":2.0}"#).unwrap();
+        assert_eq!(back, RobustKernel::GemanMcClure { k: 2.0 });
+        assert!(serde_json::from_str::<RobustKernel>(r#"{"kind":"huber","k":1.0,"c":2}"#).is_err());
     }
 }

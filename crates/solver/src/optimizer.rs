@@ -308,72 +308,16 @@ impl LevenbergMarquardt {
         keys: &[Key],
     ) -> Result<(OptimizationResult, Vec<DMatrix<f64>>), SolverError> {
         let (mut sys, state) = prepare(graph, initial)?;
-        let p = &self.params;
-        let factors = graph.factors();
-        let e0 = sys.error(factors, &state);
-        if !e0.is_finite() {
-            return Err(SolverError::NonFiniteError { iteration: 0 });
-        }
-        let mut state = state;
-        let mut err = e0;
-        let mut lambda = p.lambda_initial;
-        let mut it = 0;
-        let mut solves = 0;
-        let mut term = Termination::MaxIterations;
-        if err <= p.stopping.error_tol {
-            term = Termination::Converged;
-        }
-        'outer: while term != Termination::Converged && it < p.stopping.max_iterations {
-            sys.linearize(factors, &state);
-            let mut new_err;
-            loop {
-                solves += 1;
-                let ok = sys
-                    .factorize(lambda, p.diagonal_damping, p.min_diagonal, p.max_diagonal)
-                    .is_ok();
-                let mut accepted = false;
-                new_err = err;
-                if ok {
-                    let d = sys.solve();
-                    // predicted decrease of 0.5‖J δ + r‖²: −(gᵀδ + 0.5 δᵀHδ)
-                    let gd: f64 = sys.g.iter().zip(&d).map(|(a, b)| a * b).sum();
-                    let lin_change = -(gd + 0.5 * sys.quad(&d));
-                    if lin_change >= 0.0 {
-                        let cand = sys.retract(&state, &d);
-                        let e = sys.error(factors, &cand);
-                        if e.is_finite() {
-                            let change = err - e;
-                            let fidelity_ok = if lin_change > f64::EPSILON * err {
-                                change / lin_change > p.min_model_fidelity
-                            } else {
-                                change >= 0.0
-                            };
-                            if fidelity_ok {
-                                accepted = true;
-                                new_err = e;
-                                state = cand;
-                            }
-                        }
-                    }
-                }
-                if accepted {
-                    lambda = (lambda / p.lambda_factor).max(p.lambda_lower_bound);
-                    break;
-                }
-                lambda *= p.lambda_factor;
-                if lambda >= p.lambda_upper_bound {
-                    it += 1;
-                    term = Termination::LambdaUpperBound;
-                    break 'outer;
-                }
-            }
-            it += 1;
-            let conv = p.stopping.converged(err, new_err);
-            err = new_err;
-            if conv {
-                term = Termination::Converged;
-            }
-        }
+        let (state, stats) =
+            levenberg_marquardt_core(&mut sys, graph.factors(), state, &self.params)?;
+        let (e0, err, it, solves, lambda, term) = (
+            stats.initial_error,
+            stats.final_error,
+            stats.iterations,
+            stats.linear_solves,
+            stats.lambda,
+            stats.termination,
+        );
         let marg = if keys.is_empty() {
             Vec::new()
         } else {
@@ -393,6 +337,102 @@ impl LevenbergMarquardt {
             marg,
         ))
     }
+}
+
+/// What one Levenberg-Marquardt run on a prepared system reports.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LmStats {
+    pub initial_error: f64,
+    pub final_error: f64,
+    pub iterations: usize,
+    pub linear_solves: usize,
+    pub lambda: f64,
+    pub termination: Termination,
+}
+
+/// The LM loop on a prepared system. `factors` must have the structure `sys` was built for
+/// (same keys in the same order); their noise models may differ (GNC reweights them).
+pub(crate) fn levenberg_marquardt_core(
+    sys: &mut LinearSystem,
+    factors: &[crate::factor::Factor],
+    state: Vec<Variable>,
+    p: &LevenbergMarquardtParams,
+) -> Result<(Vec<Variable>, LmStats), SolverError> {
+    let e0 = sys.error(factors, &state);
+    if !e0.is_finite() {
+        return Err(SolverError::NonFiniteError { iteration: 0 });
+    }
+    let mut state = state;
+    let mut err = e0;
+    let mut lambda = p.lambda_initial;
+    let mut it = 0;
+    let mut solves = 0;
+    let mut term = Termination::MaxIterations;
+    if err <= p.stopping.error_tol {
+        term = Termination::Converged;
+    }
+    'outer: while term != Termination::Converged && it < p.stopping.max_iterations {
+        sys.linearize(factors, &state);
+        let mut new_err;
+        loop {
+            solves += 1;
+            let ok = sys
+                .factorize(lambda, p.diagonal_damping, p.min_diagonal, p.max_diagonal)
+                .is_ok();
+            let mut accepted = false;
+            new_err = err;
+            if ok {
+                let d = sys.solve();
+                // predicted decrease of 0.5‖J δ + r‖²: −(gᵀδ + 0.5 δᵀHδ)
+                let gd: f64 = sys.g.iter().zip(&d).map(|(a, b)| a * b).sum();
+                let lin_change = -(gd + 0.5 * sys.quad(&d));
+                if lin_change >= 0.0 {
+                    let cand = sys.retract(&state, &d);
+                    let e = sys.error(factors, &cand);
+                    if e.is_finite() {
+                        let change = err - e;
+                        let fidelity_ok = if lin_change > f64::EPSILON * err {
+                            change / lin_change > p.min_model_fidelity
+                        } else {
+                            change >= 0.0
+                        };
+                        if fidelity_ok {
+                            accepted = true;
+                            new_err = e;
+                            state = cand;
+                        }
+                    }
+                }
+            }
+            if accepted {
+                lambda = (lambda / p.lambda_factor).max(p.lambda_lower_bound);
+                break;
+            }
+            lambda *= p.lambda_factor;
+            if lambda >= p.lambda_upper_bound {
+                it += 1;
+                term = Termination::LambdaUpperBound;
+                break 'outer;
+            }
+        }
+        it += 1;
+        let conv = p.stopping.converged(err, new_err);
+        err = new_err;
+        if conv {
+            term = Termination::Converged;
+        }
+    }
+    Ok((
+        state,
+        LmStats {
+            initial_error: e0,
+            final_error: err,
+            iterations: it,
+            linear_solves: solves,
+            lambda,
+            termination: term,
+        },
+    ))
 }
 
 /// Wall time (ms) of each phase of one Gauss-Newton iteration on `graph` at `values`:

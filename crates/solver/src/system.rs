@@ -552,6 +552,28 @@ impl LinearSystem {
         e
     }
 
+    /// Each factor's error at `state` (`0.5 ‖R r‖²`, or `ρ(‖R r‖)` when robust), in order.
+    pub fn factor_errors(&self, factors: &[Factor], state: &[Variable]) -> Vec<f64> {
+        let cs = heading_cs(state);
+        factors
+            .iter()
+            .enumerate()
+            .map(|(fi, f)| {
+                let v = self.fvars[fi];
+                match pose_residual(f, self.fcs[fi], state, &cs, v) {
+                    Some(r) => {
+                        let w = f.noise.sqrt_information() * r.xi;
+                        f.robust.loss(w.norm())
+                    }
+                    None => {
+                        let (a, b) = self.vars(state, fi);
+                        f.error(a, b)
+                    }
+                }
+            })
+            .collect()
+    }
+
     /// Linearises every factor at `state`, filling `h` (lower CSC) and `g = Jᵀ r`. Returns the
     /// error at `state`.
     pub fn linearize(&mut self, factors: &[Factor], state: &[Variable]) -> f64 {
@@ -1385,6 +1407,9 @@ mod tests {
             RobustKernel::None,
             RobustKernel::Huber { k: 1.345 },
             RobustKernel::Cauchy { k: 0.1 },
+            RobustKernel::GemanMcClure { k: 1.0 },
+            RobustKernel::Tukey { k: 4.6851 },
+            RobustKernel::Welsch { k: 2.9846 },
         ];
         for draw in 0..600 {
             let small = draw % 3 == 0;
@@ -1396,7 +1421,7 @@ mod tests {
                 pose(&mut rng, false)
             };
             let m = pose(&mut rng, small);
-            let k = kernels[draw % 3];
+            let k = kernels[draw % kernels.len()];
             let fs = [
                 Factor::prior_pose2(Key::pose(0), m, noise).with_robust(k),
                 Factor::between_pose2(Key::pose(0), Key::pose(1), m, noise).with_robust(k),

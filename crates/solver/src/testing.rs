@@ -61,3 +61,31 @@ pub fn variable_from_unit(t: VarType, u: [f64; 3], s: f64) -> Variable {
         },
     }
 }
+
+/// Largest difference between the IRLS gradient `J_wᵀ r_w` of `f` (from
+/// [`Factor::linearize_whitened`], robust weight included) and a central difference of the
+/// factor's (robust) error `ρ(‖R r(x ⊕ δ)‖)` over each variable's tangent, step `h`; scaled by
+/// `max(1, |g|)` entry-wise. IRLS makes this gradient exact for every kernel.
+pub fn robust_gradient_error(f: &Factor, a: &Variable, b: &Variable, h: f64) -> f64 {
+    let (lin, _) = f.linearize_whitened(a, b);
+    let mut worst: f64 = 0.0;
+    for slot in 0..f.keys().len() {
+        let v = if slot == 0 { a } else { b };
+        let g = lin.j[slot].tr_mul(&lin.r);
+        for k in 0..v.dim() {
+            let mut d = [0.0; 3];
+            d[k] = h;
+            let vp = v.retract(&d);
+            d[k] = -h;
+            let vm = v.retract(&d);
+            let (ep, em) = if slot == 0 {
+                (f.error(&vp, b), f.error(&vm, b))
+            } else {
+                (f.error(a, &vp), f.error(a, &vm))
+            };
+            let num = (ep - em) / (2.0 * h);
+            worst = worst.max((g[k] - num).abs() / g[k].abs().max(1.0));
+        }
+    }
+    worst
+}

@@ -2,7 +2,7 @@
 //! linearisation points; and the SE(2) group laws behind the retraction.
 
 use nlslam_seed::{Purpose, Stream};
-use nlslam_solver::testing::{jacobian_error, variable_from_unit};
+use nlslam_solver::testing::{jacobian_error, robust_gradient_error, variable_from_unit};
 use nlslam_solver::{Factor, Gaussian, Key, Point2, Pose2, RobustKernel, Variable};
 use rand::RngExt;
 
@@ -77,6 +77,80 @@ fn every_factor_jacobian_matches_central_differences() {
     }
     assert!(checked > DRAWS * 6);
     eprintln!("worst Jacobian error {worst:e} over {checked} points");
+}
+
+/// Every factor type under every robust kernel: the IRLS gradient `J_wᵀ r_w` (whitened, √w
+/// scaled) equals the central difference of the robust cost `ρ(‖R r‖)`, at points whose
+/// whitened residuals fall below, around and beyond each kernel's scale.
+fn check_robust_gradients(kernel: RobustKernel) {
+    let mut rng = Stream::new(7, "solver-robust-gradients", Purpose::Other(kernel.name()));
+    let mut checked = 0;
+    for draw in 0..DRAWS / 2 {
+        // kernel scale relative to the residuals: 0.3×, 3× and 30× the GTSAM default
+        let scale = [0.3, 3.0, 30.0][draw % 3];
+        let kernel = kernel.with_parameter(kernel.parameter().unwrap_or(1.0) * scale);
+        for f in factors(&mut rng) {
+            let f = f.with_robust(kernel);
+            let types = f.measurement.var_types();
+            let a = variable_from_unit(types[0], u3(&mut rng), 1.0);
+            let b = if types.len() == 2 {
+                variable_from_unit(types[1], u3(&mut rng), 1.0)
+            } else {
+                a
+            };
+            if let (Variable::Pose2(p), Variable::Point2 { x, y }) = (&a, &b)
+                && (p.x - x).hypot(p.y - y) < 0.1
+            {
+                continue;
+            }
+            // the central difference straddles Huber's / Tukey's kink at e = k: skip points
+            // within a step of it
+            let e = (f.noise.sqrt_information() * f.residual(&a, &b)).norm();
+            if let Some(k) = kernel.parameter()
+                && (e - k).abs() < 1e-3 * k.max(1.0)
+            {
+                continue;
+            }
+            let err = robust_gradient_error(&f, &a, &b, 1e-6);
+            assert!(
+                err < 1e-5,
+                "{kernel:?} {} at {a:?}, {b:?} (e = {e}): gradient error {err}",
+                f.measurement.kind()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > DRAWS * 3);
+}
+
+#[test]
+fn huber_gradient_matches_the_robust_cost() {
+    check_robust_gradients(RobustKernel::HUBER);
+}
+
+#[test]
+fn cauchy_gradient_matches_the_robust_cost() {
+    check_robust_gradients(RobustKernel::CAUCHY);
+}
+
+#[test]
+fn geman_mcclure_gradient_matches_the_robust_cost() {
+    check_robust_gradients(RobustKernel::GEMAN_MCCLURE);
+}
+
+#[test]
+fn tukey_gradient_matches_the_robust_cost() {
+    check_robust_gradients(RobustKernel::TUKEY);
+}
+
+#[test]
+fn welsch_gradient_matches_the_robust_cost() {
+    check_robust_gradients(RobustKernel::WELSCH);
+}
+
+#[test]
+fn least_squares_gradient_matches_the_cost() {
+    check_robust_gradients(RobustKernel::None);
 }
 
 #[test]
