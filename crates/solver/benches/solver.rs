@@ -1,6 +1,7 @@
 //! Criterion benches: the per-step update of an NL-SLAM-sized graph (≈500 poses, 40 landmarks,
 //! 8 waypoints, waypoint marginals included; incremental vs a warm batch re-solve measured in the
-//! same run) and batch LM on real datasets. `cargo bench -p nlslam-solver`.
+//! same run), batch LM on real datasets, and robust solves (Huber LM, GNC) of INTEL with 30 %
+//! wrong loop closures. `cargo bench -p nlslam-solver`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nlslam_seed::{Purpose, Stream};
@@ -208,5 +209,87 @@ fn batch(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, per_step, batch);
+/// INTEL with 30 % wrong loop closures (uniform: random pose pairs, random relative poses,
+/// the information of the file's first loop closure; seeded), solved by least-squares LM
+/// (the reference in the same run), LM with a Huber kernel on the loop closures, and GNC (TLS).
+fn robust(c: &mut Criterion) {
+    set_sequential();
+    let data = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/posegraphs");
+    let Ok(mut ds) = io::read(&data.join("intel.g2o"), None) else {
+        return;
+    };
+    let odometry = |f: &Factor| {
+        let k = f.keys();
+        k.len() == 2 && k[1].index() == k[0].index() + 1
+    };
+    let closures: Vec<Factor> = ds
+        .graph
+        .factors()
+        .iter()
+        .filter(|f| !odometry(f))
+        .copied()
+        .collect();
+    let noise = closures[0].noise;
+    let wrong = (0.3 / 0.7 * closures.len() as f64).round() as usize;
+    let n = ds.num_poses as u64;
+    let mut rng = Stream::new(1, "bench-robust-intel", Purpose::Other("outliers"));
+    for _ in 0..wrong {
+        let i = rng.random_range(2..n);
+        let j = rng.random_range(0..i - 1);
+        let m = Pose2::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-3.1..3.1),
+        );
+        ds.graph
+            .add(Factor::between_pose2(Key::pose(j), Key::pose(i), m, noise))
+            .unwrap();
+    }
+    ds.anchor_first_pose([1e-3, 1e-3, 1e-4]).unwrap();
+    let mut huber = FactorGraph::new();
+    for f in ds.graph.factors() {
+        let known = KnownInliers::PriorsAndOdometry.contains(f);
+        huber
+            .add(if known {
+                *f
+            } else {
+                f.with_robust(RobustKernel::HUBER)
+            })
+            .unwrap();
+    }
+    let mut g = c.benchmark_group("robust_intel_30pct");
+    g.sample_size(10);
+    g.bench_function("least_squares_lm", |b| {
+        b.iter(|| {
+            black_box(
+                LevenbergMarquardt::default()
+                    .optimize(&ds.graph, &ds.initial)
+                    .unwrap(),
+            )
+        })
+    });
+    g.bench_function("huber_lm", |b| {
+        b.iter(|| {
+            black_box(
+                LevenbergMarquardt::default()
+                    .optimize(&huber, &ds.initial)
+                    .unwrap(),
+            )
+        })
+    });
+    g.bench_function("gnc_tls", |b| {
+        b.iter(|| black_box(Gnc::default().optimize(&ds.graph, &ds.initial).unwrap()))
+    });
+    g.bench_function("gnc_gm", |b| {
+        let p = GncParams {
+            loss: GncLoss::GemanMcClure,
+            ..Default::default()
+        };
+        b.iter(|| black_box(Gnc::new(p).optimize(&ds.graph, &ds.initial).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, per_step, batch, robust);
 criterion_main!(benches);

@@ -44,11 +44,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GncLoss {
-    /// Geman-McClure (GTSAM's default).
-    #[default]
+    /// Geman-McClure.
     #[serde(alias = "gm")]
     GemanMcClure,
-    /// Truncated least squares.
+    /// Truncated least squares (the default of GTSAM 4.3's `GncLMParams`).
+    #[default]
     #[serde(alias = "tls")]
     TruncatedLeastSquares,
 }
@@ -84,11 +84,12 @@ impl KnownInliers {
     }
 }
 
-/// Parameters of [`Gnc`] (GTSAM `GncParams` defaults unless stated).
+/// Parameters of [`Gnc`] (the defaults of GTSAM 4.3's `GncLMParams`: TLS, 100 iterations, μ
+/// step 1.4, relative cost tolerance 1e-5, weights tolerance 1e-4, inlier probability 0.99).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GncParams {
-    /// The robust loss (default Geman-McClure).
+    /// The robust loss (default truncated least squares, as GTSAM 4.3).
     pub loss: GncLoss,
     /// Maximum outer (μ) iterations (default 100).
     pub max_iterations: usize,
@@ -110,7 +111,7 @@ pub struct GncParams {
 impl Default for GncParams {
     fn default() -> Self {
         GncParams {
-            loss: GncLoss::GemanMcClure,
+            loss: GncLoss::TruncatedLeastSquares,
             max_iterations: 100,
             mu_step: 1.4,
             relative_cost_tol: 1e-5,
