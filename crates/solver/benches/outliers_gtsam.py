@@ -24,7 +24,7 @@ Usage (from the repository root):
   /work/venv/bin/python crates/solver/benches/outliers_gtsam.py \
       --nlslam target/release/nlslam --generator target/release/examples/outliers
 """
-import argparse, json, os, subprocess, sys, tempfile, time
+import argparse, json, os, shutil, subprocess, sys, tempfile, time
 
 import gtsam
 import numpy as np
@@ -225,6 +225,7 @@ def main():
     if a.json:
         with open(a.json, "w") as fh:
             json.dump({"seed": a.seed, "rows": rows}, fh, indent=1)
+    shutil.rmtree(tmp)
 
 
 if __name__ == "__main__":
