@@ -16,7 +16,8 @@
 //!
 //! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
 
-use nlslam_sim::Action;
+use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig, compose};
+use nlslam_sim::{Action, RangeScan};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -187,7 +188,7 @@ impl NavGrid {
         }
     }
     /// Sets a cell's navigability (no-op outside the grid).
-    fn set_navigable(&mut self, c: Cell, navigable: bool) {
+    pub(crate) fn set_navigable(&mut self, c: Cell, navigable: bool) {
         if c.0 < self.width && c.1 < self.height {
             let k = self.idx(c);
             self.navigable[k] = navigable;
@@ -432,6 +433,8 @@ impl DistanceField {
 #[derive(Debug, Clone)]
 struct LazyField {
     target: Cell,
+    /// The map version the field was last checked against (sensed map).
+    version: u64,
     dist_m: Vec<f64>,
     done: Vec<bool>,
     heap: BinaryHeap<Entry>,
@@ -442,6 +445,7 @@ impl LazyField {
         let n = grid.width * grid.height;
         let mut f = LazyField {
             target,
+            version: 0,
             dist_m: vec![f64::INFINITY; n],
             done: vec![false; n],
             heap: BinaryHeap::new(),
@@ -467,7 +471,8 @@ impl LazyField {
             let Some(Entry(d, u)) = self.heap.pop() else {
                 break;
             };
-            if self.done[u] || d > self.dist_m[u] {
+            // A cell queued before the map blocked it is never settled.
+            if self.done[u] || d > self.dist_m[u] || !grid.navigable[u] {
                 continue;
             }
             self.done[u] = true;
@@ -548,15 +553,33 @@ pub struct NavigatorConfig {
     /// How far (m) to look for a navigable cell when the robot or the target lies in an obstacle
     /// cell. Default 3 m.
     pub snap_radius_m: f64,
+    /// The map the planner uses: `sensed` (default: built online from the range scans at the
+    /// pose the method uses, see [`crate::SensedMap`]) or `known` (the world's occupancy grid,
+    /// the ablation). The oracle navigator always plans on the known map.
+    pub map: MapSetting,
+    /// The sensed map's parameters.
+    pub sensed: SensedMapConfig,
     /// Bump memory: after a collision the planning cell this far ahead of the pose (m; the
-    /// forward step that failed) is taken as blocked. Default 0.25 m (VLN-CE's forward step).
+    /// forward step that failed) is taken as blocked (with the sensed map: marked occupied).
+    /// Default 0.25 m (VLN-CE's forward step).
     pub bump_mark_distance_m: f64,
     /// Bump memory: cells whose centres lie within this radius (m) of that point are blocked
     /// (the robot's own cell never). Default 0.15 m.
     pub bump_mark_radius_m: f64,
-    /// How many navigator steps a bump-blocked cell stays blocked (0 disables bump memory).
-    /// Default 200.
+    /// How many navigator steps a bump-blocked cell stays blocked on the known map (0 disables
+    /// bump memory; with the sensed map a bump is occupancy evidence that later scans may clear,
+    /// and 0 disables it too). Default 200.
     pub bump_memory_steps: usize,
+}
+
+/// Which map a method plans on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapSetting {
+    /// Built online from the robot's range scans (unknown space traversable by default).
+    Sensed,
+    /// The world's occupancy grid, known in advance (ablation; the oracle navigator's map).
+    Known,
 }
 
 impl Default for NavigatorConfig {
@@ -572,6 +595,8 @@ impl Default for NavigatorConfig {
             bump_mark_distance_m: 0.25,
             bump_mark_radius_m: 0.15,
             bump_memory_steps: 200,
+            map: MapSetting::Sensed,
+            sensed: SensedMapConfig::default(),
         }
     }
 }
@@ -604,15 +629,118 @@ pub struct Navigator {
     cache: Vec<LazyField>,
     recovery_left: usize,
     fields_computed: usize,
+    /// The sensed map (when planning on it); `grid` is its planning grid.
+    sensed: Option<SensedMap>,
+    /// Bumped once per map change that flips a cell.
+    map_version: u64,
+    /// Cells the sensed map opened, with the version at which they opened.
+    opened: Vec<(u64, Cell)>,
+    /// Whether a cell was blocked since the last path check.
+    blocked_since_check: bool,
+    /// The anchor (id, pose) of the last scan, which bump marks are stored relative to.
+    bump_anchor: (u64, [f64; 3]),
 }
 
 impl Navigator {
-    /// A planner navigator on `world_grid` coarsened to `config.planning_resolution_m`.
+    /// A planner navigator at `config.planning_resolution_m`: on the sensed map over
+    /// `world_grid`'s extent (origin and size only; `config.map = sensed`, the default), or on
+    /// `world_grid` itself coarsened (conservatively) to that resolution (`known`).
     pub fn planner(world_grid: &NavGrid, config: NavigatorConfig) -> Navigator {
         let factor = (config.planning_resolution_m / world_grid.resolution_m())
             .round()
             .max(1.0) as usize;
-        Navigator::on_grid(Arc::new(world_grid.coarsen(factor)), config)
+        match config.map {
+            MapSetting::Known => Navigator::on_grid(Arc::new(world_grid.coarsen(factor)), config),
+            MapSetting::Sensed => {
+                let (w, h) = world_grid.dims();
+                let extent = NavGrid::new(
+                    world_grid.origin_m(),
+                    world_grid.resolution_m() * factor as f64,
+                    w.div_ceil(factor),
+                    h.div_ceil(factor),
+                    vec![false; w.div_ceil(factor) * h.div_ceil(factor)],
+                )
+                .expect("valid extent");
+                Navigator::sensed(&extent, config)
+            }
+        }
+    }
+    /// A navigator on a sensed map over `extent`'s cells (its geometry only), empty until
+    /// [`Navigator::observe`] feeds it scans.
+    pub fn sensed(extent: &NavGrid, config: NavigatorConfig) -> Navigator {
+        let (map, grid) = SensedMap::new(extent, config.sensed.clone());
+        let mut nav = Navigator::on_grid(Arc::new(grid), config);
+        nav.sensed = Some(map);
+        nav
+    }
+    /// The sensed map, when planning on one.
+    pub fn sensed_map(&self) -> Option<&SensedMap> {
+        self.sensed.as_ref()
+    }
+    /// Integrates a range scan taken at `t_world_anchor ⊕ t_anchor_robot` (see
+    /// [`SensedMap::integrate`]; `anchor` is a keyframe id). No-op on the known map.
+    pub fn observe(
+        &mut self,
+        anchor: u64,
+        t_world_anchor: [f64; 3],
+        t_anchor_robot: [f64; 3],
+        scan: &RangeScan,
+    ) {
+        let Some(map) = self.sensed.as_mut() else {
+            return;
+        };
+        self.bump_anchor = (anchor, t_world_anchor);
+        let grid = Arc::make_mut(&mut self.grid);
+        let change = map.integrate(grid, anchor, t_world_anchor, t_anchor_robot, scan);
+        self.note(change);
+    }
+    /// [`Navigator::observe`] at a pose without keyframes (dead reckoning, or the true pose).
+    pub fn observe_at(&mut self, pose: [f64; 3], scan: &RangeScan) {
+        self.observe(0, [0.0; 3], pose, scan);
+    }
+    /// Loop closure: passes the anchors' current estimates to [`SensedMap::relocalise`];
+    /// returns whether the map was rebuilt. No-op on the known map.
+    pub fn relocalise(&mut self, anchor_pose: impl Fn(u64) -> Option<[f64; 3]>) -> bool {
+        let Some(map) = self.sensed.as_mut() else {
+            return false;
+        };
+        let grid = Arc::make_mut(&mut self.grid);
+        match map.relocalise(grid, anchor_pose) {
+            Some(change) => {
+                self.note(change);
+                // Everything may have moved: no cached field holds.
+                self.cache.clear();
+                true
+            }
+            None => false,
+        }
+    }
+    fn note(&mut self, change: MapChange) {
+        if change.is_empty() {
+            return;
+        }
+        self.map_version += 1;
+        if !change.blocked.is_empty() {
+            self.blocked_since_check = true;
+        }
+        let v = self.map_version;
+        self.opened.extend(change.opened.into_iter().map(|c| (v, c)));
+    }
+    /// Whether cached field `fi` still holds after the map opened cells: an opened cell next to
+    /// a settled one may shorten settled distances.
+    fn field_is_current(&self, fi: usize) -> bool {
+        let f = &self.cache[fi];
+        if f.version == self.map_version {
+            return true;
+        }
+        let (w, h) = self.grid.dims();
+        let start = self.opened.partition_point(|&(v, _)| v <= f.version);
+        self.opened[start..].iter().all(|&(_, c)| {
+            NEIGHBOURS.iter().chain(&[(0, 0)]).all(|&(di, dj)| {
+                let (i, j) = (c.0 as isize + di, c.1 as isize + dj);
+                i < 0 || j < 0 || i >= w as isize || j >= h as isize || !f.done[j as usize * w + i as usize]
+            })
+        })
     }
     /// The oracle navigator's planner: the world grid at full resolution (exact shortest paths);
     /// feed it the true pose.
@@ -630,6 +758,11 @@ impl Navigator {
             cache: Vec::new(),
             recovery_left: 0,
             fields_computed: 0,
+            sensed: None,
+            map_version: 0,
+            opened: Vec::new(),
+            blocked_since_check: false,
+            bump_anchor: (0, [0.0; 3]),
         }
     }
     /// The planning grid.
@@ -653,12 +786,19 @@ impl Navigator {
         if let Some(pos) = self.cache.iter().position(|f| f.target == cell) {
             let f = self.cache.remove(pos);
             self.cache.push(f);
-            return Some(self.cache.len() - 1);
+            let last = self.cache.len() - 1;
+            if self.field_is_current(last) {
+                self.cache[last].version = self.map_version;
+                return Some(last);
+            }
+            self.cache.pop();
         }
         if self.cache.len() >= self.config.cached_fields.max(1) {
             self.cache.remove(0);
         }
-        self.cache.push(LazyField::new(&self.grid, cell));
+        let mut field = LazyField::new(&self.grid, cell);
+        field.version = self.map_version;
+        self.cache.push(field);
         self.fields_computed += 1;
         Some(self.cache.len() - 1)
     }
@@ -684,8 +824,17 @@ impl Navigator {
     /// last path cell before it that `p` sees along a straight navigable segment, so the robot
     /// does not cut a corner into an obstacle (a bump-blocked cell, or a wall corner).
     pub fn lookahead_point(&mut self, p: [f64; 2], target: [f64; 2]) -> Option<[f64; 2]> {
-        let fi = self.field_to(target)?;
+        let mut fi = self.field_to(target)?;
         let mut cur = self.start_cell(p)?;
+        if self.blocked_since_check {
+            // The map blocked cells since the last check: replan if one lies on the path.
+            self.blocked_since_check = false;
+            if self.path_is_blocked(fi, cur) {
+                self.cache.remove(fi);
+                fi = self.field_to(target)?;
+                cur = self.start_cell(p)?;
+            }
+        }
         let grid = self.grid.clone();
         let field = &mut self.cache[fi];
         if !field.distance_m(&grid, cur).is_finite() {
@@ -715,6 +864,23 @@ impl Navigator {
             }
         }
     }
+    /// Whether the path of cached field `fi` from `c` crosses a cell that is no longer navigable
+    /// (settled distances are kept; the walk follows them).
+    fn path_is_blocked(&mut self, fi: usize, c: Cell) -> bool {
+        let grid = self.grid.clone();
+        let field = &mut self.cache[fi];
+        if !field.distance_m(&grid, c).is_finite() {
+            return false;
+        }
+        let mut cur = c;
+        while let Some(n) = field.descend(&grid, cur) {
+            if !grid.is_navigable(n) {
+                return true;
+            }
+            cur = n;
+        }
+        false
+    }
     /// Cells currently blocked by bump memory.
     pub fn bumped_cells(&self) -> Vec<Cell> {
         self.bumps.iter().map(|b| b.0).collect()
@@ -727,6 +893,12 @@ impl Navigator {
         }
         let d = self.config.bump_mark_distance_m;
         let ahead = [pose[0] + d * pose[2].cos(), pose[1] + d * pose[2].sin()];
+        if let Some(map) = self.sensed.as_mut() {
+            let grid = Arc::make_mut(&mut self.grid);
+            let change = map.mark_bump(grid, self.bump_anchor.0, self.bump_anchor.1, ahead);
+            self.note(change);
+            return;
+        }
         let own = self.grid.cell_of([pose[0], pose[1]]);
         let res = self.grid.resolution_m;
         let r = self.config.bump_mark_radius_m;

@@ -46,6 +46,8 @@ pub enum Purpose {
     EpisodeGen,
     /// Bootstrap resampling of metrics.
     Bootstrap,
+    /// Range sensor (depth fan / lidar): range noise, dropouts, spurious max-range readings.
+    RangeSensor,
     /// Anything else, named by a free string (hashed into the stream key).
     Other(&'static str),
 }
@@ -60,6 +62,7 @@ impl Purpose {
             Purpose::WorldGen => 5,
             Purpose::EpisodeGen => 6,
             Purpose::Bootstrap => 7,
+            Purpose::RangeSensor => 8,
             Purpose::Other(s) => fnv1a(s.as_bytes()) | (1 << 63),
         }
     }

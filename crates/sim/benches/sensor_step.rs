@@ -1,5 +1,6 @@
-//! One sensor step in a world: the noisy detector, the oracle detector, and a whole
-//! `Simulator::step(forward)` (actuation + collision + odometry + detection), against the
+//! One sensor step in a world: the noisy detector, the oracle detector, the range sensor (fan
+//! and lidar), and a whole `Simulator::step(forward)` (actuation + collision + odometry +
+//! detection + range scan), against the
 //! baseline of the bare field-of-view/range filter without ray casts, measured in the same run.
 //!
 //! World: the first `worlds/*.json` (sorted by name) if there is one, else a synthetic
@@ -11,8 +12,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry2, Vector2};
 use nlslam_seed::{Purpose, Stream};
 use nlslam_sim::{
-    Action, Detector, DetectorConfig, DetectorMode, Pose2, Robot, SimConfig, Simulator,
-    default_start, landmarks_of,
+    Action, Detector, DetectorConfig, DetectorMode, Pose2, RangeMode, RangeSensor,
+    RangeSensorConfig, Robot, SimConfig, Simulator, default_start, landmarks_of,
 };
 use nlslam_world::{Generator, GeneratorKind, Polygon, Scene, Vocabulary, World, WorldObject};
 use std::hint::black_box;
@@ -171,6 +172,24 @@ fn sensor_step(c: &mut Criterion) {
         group.bench_function("robot_forward_bump_and_slide", |b| {
             b.iter(|| {
                 black_box(robot.move_exact(&scene, black_box(q), 2.0 * cfg.robot.forward_m, 0.0))
+            })
+        });
+    }
+    // The range sensor: the default 91-ray depth fan and the 360-ray lidar.
+    for (name, mode) in [
+        ("range_scan_fan_91", RangeMode::Fan),
+        ("range_scan_lidar_360", RangeMode::Lidar),
+    ] {
+        let sensor = RangeSensor::new(&RangeSensorConfig {
+            mode,
+            ..RangeSensorConfig::default()
+        });
+        let mut rng = Stream::new(1, "bench", Purpose::RangeSensor);
+        let mut k = 0;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) % poses.len();
+                black_box(sensor.scan(&scene, &poses[k], &mut rng))
             })
         });
     }

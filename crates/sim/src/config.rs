@@ -18,6 +18,64 @@ pub struct SimConfig {
     pub odometry: OdometryConfig,
     /// Landmark (object) detector.
     pub detector: DetectorConfig,
+    /// Range sensor (depth fan or lidar) the robot maps with.
+    pub range: RangeSensorConfig,
+}
+
+/// Which range sensor the robot carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RangeMode {
+    /// A depth-camera-like fan of `fov_deg` centred on the heading (Habitat VLN-CE's depth
+    /// camera: 90°, 0–10 m), one row of depth pixels as rays.
+    Fan,
+    /// A 360° planar lidar (`fov_deg` is ignored).
+    Lidar,
+    /// No range sensor: every scan is empty.
+    Off,
+}
+
+/// The range sensor (see [`crate::range`] for the reading semantics). Rays start at the robot
+/// centre and see walls and blocking objects only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RangeSensorConfig {
+    /// `fan`, `lidar` or `off`. Default `fan`.
+    pub mode: RangeMode,
+    /// Horizontal field of view of the fan, degrees (1–360). Default 90.
+    pub fov_deg: f64,
+    /// Angular ray density, rays per degree (0.01–20). Default 1 (91 rays over the 90° fan,
+    /// 360 for the lidar).
+    pub rays_per_degree: f64,
+    /// Minimum reading, metres: nearer returns read this. Default 0 (VLN-CE's depth camera).
+    pub min_range_m: f64,
+    /// Maximum range, metres: farther (or no) returns read exactly this. Default 10.
+    pub max_range_m: f64,
+    /// Range noise σ at range 0, metres. Default 0.01.
+    pub range_sigma_m: f64,
+    /// Growth of the range noise σ with the true range, metres per metre. Default 0.01.
+    pub range_sigma_per_m: f64,
+    /// Probability that a ray returns nothing at all (a dropout, `null`). Default 0.01.
+    pub dropout_prob: f64,
+    /// Probability that a ray reads a spurious max-range value (specular or absorbing surface).
+    /// Default 0.005.
+    pub max_range_prob: f64,
+}
+
+impl Default for RangeSensorConfig {
+    fn default() -> Self {
+        RangeSensorConfig {
+            mode: RangeMode::Fan,
+            fov_deg: 90.0,
+            rays_per_degree: 1.0,
+            min_range_m: 0.0,
+            max_range_m: 10.0,
+            range_sigma_m: 0.01,
+            range_sigma_per_m: 0.01,
+            dropout_prob: 0.01,
+            max_range_prob: 0.005,
+        }
+    }
 }
 
 /// The robot body (a disc) and its VLN-CE discrete actions with actuation noise.
@@ -308,7 +366,36 @@ impl SimConfig {
             ),
             ("sim.robot.max_slides", f64::from(r.max_slides), 0.0, 16.0),
         ];
-        for (key, value, lo, hi) in checks {
+        let g = &self.range;
+        let range_checks: [(&str, f64, f64, f64); 8] = [
+            ("sim.range.fov_deg", g.fov_deg, 1.0, 360.0),
+            ("sim.range.rays_per_degree", g.rays_per_degree, 0.01, 20.0),
+            ("sim.range.min_range_m", g.min_range_m, 0.0, 1e3),
+            ("sim.range.max_range_m", g.max_range_m, 0.1, 1e3),
+            ("sim.range.range_sigma_m", g.range_sigma_m, 0.0, 10.0),
+            ("sim.range.range_sigma_per_m", g.range_sigma_per_m, 0.0, 1.0),
+            ("sim.range.dropout_prob", g.dropout_prob, 0.0, 1.0),
+            ("sim.range.max_range_prob", g.max_range_prob, 0.0, 1.0),
+        ];
+        if g.min_range_m >= g.max_range_m {
+            return Err(SimError::Config {
+                key: "sim.range.min_range_m".into(),
+                problem: format!(
+                    "{} must be below sim.range.max_range_m ({})",
+                    g.min_range_m, g.max_range_m
+                ),
+            });
+        }
+        if g.dropout_prob + g.max_range_prob > 1.0 {
+            return Err(SimError::Config {
+                key: "sim.range.max_range_prob".into(),
+                problem: format!(
+                    "{} plus sim.range.dropout_prob ({}) exceeds 1",
+                    g.max_range_prob, g.dropout_prob
+                ),
+            });
+        }
+        for (key, value, lo, hi) in checks.into_iter().chain(range_checks) {
             if !(value.is_finite() && value >= lo && value <= hi) {
                 return Err(SimError::Config {
                     key: key.to_string(),

@@ -12,6 +12,11 @@ pub trait Geometry {
     /// wall and no blocking object other than `object_id` itself.
     fn line_of_sight(&self, from: [f64; 2], object_id: u32, target: [f64; 2]) -> bool;
 
+    /// Distance (m) along the ray `origin + t·unit_dir`, `0 ≤ t ≤ max_m`, to the first wall or
+    /// blocking object, `None` when there is none within `max_m` (what the range sensor sees).
+    /// A ray starting inside an obstacle hits it at 0.
+    fn ray_distance(&self, origin: [f64; 2], unit_dir: [f64; 2], max_m: f64) -> Option<f64>;
+
     /// Outward unit normal of the obstacle surface nearest to a disc at `centre` that touches
     /// (or nearly touches) it, if one is found within `probe_m`.
     ///
@@ -132,6 +137,28 @@ impl Aabb {
         dx * dx + dy * dy <= r * r
     }
 
+    /// Entry distance of the ray `o + t·d`, `0 ≤ t ≤ max_m`, into the box (slab method; 0 when
+    /// `o` is inside), `None` when it misses.
+    pub fn ray_entry(&self, o: [f64; 2], d: [f64; 2], max_m: f64) -> Option<f64> {
+        let (mut t0, mut t1) = (0.0f64, max_m);
+        for k in 0..2 {
+            if d[k].abs() < 1e-15 {
+                if o[k] < self.min[k] || o[k] > self.max[k] {
+                    return None;
+                }
+            } else {
+                let a = (self.min[k] - o[k]) / d[k];
+                let b = (self.max[k] - o[k]) / d[k];
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+                if t0 > t1 {
+                    return None;
+                }
+            }
+        }
+        Some(t0)
+    }
+
     /// Whether the segment `a → b` meets the box (slab method).
     pub fn meets_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
@@ -208,6 +235,14 @@ impl Geometry for BoxScene {
                 *blocking && *id != object_id && b.meets_segment(from, target)
             })
     }
+
+    fn ray_distance(&self, origin: [f64; 2], unit_dir: [f64; 2], max_m: f64) -> Option<f64> {
+        self.walls
+            .iter()
+            .chain(self.objects.iter().filter(|o| o.2).map(|o| &o.1))
+            .filter_map(|b| b.ray_entry(origin, unit_dir, max_m))
+            .min_by(f64::total_cmp)
+    }
 }
 
 #[cfg(test)]
@@ -236,6 +271,15 @@ mod tests {
             }
             fn line_of_sight(&self, _: [f64; 2], _: u32, _: [f64; 2]) -> bool {
                 true
+            }
+            fn ray_distance(&self, o: [f64; 2], d: [f64; 2], max_m: f64) -> Option<f64> {
+                // |o + t·d| = 1 with |d| = 1: t² + 2(o·d)t + |o|² − 1 = 0, nearer root.
+                let b = o[0] * d[0] + o[1] * d[1];
+                let c = o[0] * o[0] + o[1] * o[1] - 1.0;
+                let disc = b * b - c;
+                (disc >= 0.0)
+                    .then(|| (-b - disc.sqrt()).max(0.0))
+                    .filter(|&t| t <= max_m && (c <= 0.0 || b < 0.0))
             }
         }
         for deg in [0.0f64, 30.0, 100.0, -150.0] {

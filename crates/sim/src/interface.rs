@@ -4,6 +4,7 @@
 //! agent answers with an [`Action`], the simulator applies it, until the agent says
 //! [`Action::Stop`] or the step limit is reached.
 
+use crate::range::RangeScan;
 use serde::{Deserialize, Serialize};
 
 /// VLN-CE discrete actions.
@@ -59,6 +60,9 @@ pub struct Observation {
     pub detections: Vec<Detection>,
     /// Whether the last action was blocked by an obstacle (bump sensor).
     pub collided: bool,
+    /// The range sensor's scan at the current pose (robot frame; empty when the sensor is off).
+    #[serde(default)]
+    pub scan: RangeScan,
     /// The true pose `[x_m, y_m, theta_rad]` in the world frame after the last action. **For oracle
     /// modes only** (oracle navigator, oracle baseline): a non-oracle agent never reads it.
     pub true_pose: [f64; 3],

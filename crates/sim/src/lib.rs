@@ -5,8 +5,11 @@
 //! Simulator::step(action)
 //!   ├─ Robot::execute        actuation noise (Purpose::Actuation), unicycle arc, slide on contact
 //!   ├─ OdometryModel::measure  α1..α4 noise + bias on T_prev_curr (Purpose::Odometry)
-//!   └─ Detector::detect      FOV / range / line of sight, misses, noise, look-alikes,
+//!   ├─ Detector::detect      FOV / range / line of sight, misses, noise, look-alikes,
 //!                            false positives, dropped attributes (Purpose::Detector)
+//!   └─ RangeSensor::scan     depth fan (90°, 0–10 m, 1 ray/°) or 360° lidar: parry2d ray casts
+//!                            against walls and blocking objects, range noise, dropouts and
+//!                            max-range readings (Purpose::RangeSensor)
 //! ```
 //!
 //! Frames: world frame in metres, headings in radians counter-clockwise from the world x axis;
@@ -40,18 +43,23 @@ pub mod geometry;
 pub mod interface;
 pub mod kinematics;
 pub mod odometry;
+pub mod range;
 pub mod robot;
 pub mod simulator;
 pub mod world_bridge;
 
 pub use actions::parse_actions;
-pub use config::{DetectorConfig, DetectorMode, OdometryConfig, RobotConfig, SimConfig};
+pub use config::{
+    DetectorConfig, DetectorMode, OdometryConfig, RangeMode, RangeSensorConfig, RobotConfig,
+    SimConfig,
+};
 pub use detector::{Detector, Landmark};
 pub use error::SimError;
 pub use geometry::{Aabb, BoxScene, Geometry};
 pub use interface::{Action, Agent, Detection, Observation, Odometry};
 pub use kinematics::{Pose2, unicycle_delta, wrap_angle};
 pub use odometry::OdometryModel;
+pub use range::{RangeScan, RangeSensor};
 pub use robot::{Motion, Robot};
 pub use simulator::Simulator;
 pub use world_bridge::{default_start, landmarks_of};

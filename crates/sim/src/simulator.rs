@@ -1,10 +1,11 @@
 //! The simulator: one robot in one world, stepping through VLN-CE actions.
 //!
-//! Three independent random streams, keyed by (run seed, episode id, purpose):
-//! [`Purpose::Actuation`] for the body, [`Purpose::Odometry`] for the reported motion and
-//! [`Purpose::Detector`] for the landmark detector. Each consumes a fixed number of draws per
-//! step that does not depend on the other two, so changing the detector configuration never
-//! changes the trajectory or the odometry.
+//! Four independent random streams, keyed by (run seed, episode id, purpose):
+//! [`Purpose::Actuation`] for the body, [`Purpose::Odometry`] for the reported motion,
+//! [`Purpose::Detector`] for the landmark detector and [`Purpose::RangeSensor`] for the range
+//! sensor. Each consumes a number of draws per step that does not depend on the others, so
+//! changing the detector or range-sensor configuration never changes the trajectory or the
+//! odometry.
 
 use crate::config::SimConfig;
 use crate::detector::{Detector, Landmark};
@@ -13,6 +14,7 @@ use crate::geometry::Geometry;
 use crate::interface::{Action, Detection, Observation, Odometry};
 use crate::kinematics::Pose2;
 use crate::odometry::OdometryModel;
+use crate::range::{RangeScan, RangeSensor};
 use crate::robot::Robot;
 use nalgebra::Isometry2;
 use nlslam_seed::{Purpose, Rng, Stream};
@@ -24,6 +26,7 @@ pub struct Simulator<'g, G: Geometry + ?Sized> {
     robot: Robot,
     odometry: OdometryModel,
     detector: Detector,
+    range: RangeSensor,
     pose: Pose2,
     trajectory: Vec<Pose2>,
     steps: usize,
@@ -32,6 +35,7 @@ pub struct Simulator<'g, G: Geometry + ?Sized> {
     actuation_rng: Rng,
     odometry_rng: Rng,
     detector_rng: Rng,
+    range_rng: Rng,
 }
 
 impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
@@ -78,6 +82,7 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
             robot: Robot::new(&config.robot),
             odometry: OdometryModel::new(&config.odometry),
             detector: Detector::new(&config.detector, vocabulary, landmarks),
+            range: RangeSensor::new(&config.range),
             pose,
             trajectory: vec![pose],
             steps: 0,
@@ -86,19 +91,22 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
             actuation_rng: Stream::new(run_seed, episode_id, Purpose::Actuation),
             odometry_rng: Stream::new(run_seed, episode_id, Purpose::Odometry),
             detector_rng: Stream::new(run_seed, episode_id, Purpose::Detector),
+            range_rng: Stream::new(run_seed, episode_id, Purpose::RangeSensor),
         })
     }
 
     /// The observation at the current pose: the odometry and bump flag of the last step (zero
-    /// and false before the first) and a fresh draw of the detector. Call it once at step 0;
-    /// [`Simulator::step`] returns the later ones.
+    /// and false before the first), a fresh draw of the detector and a range scan. Call it once
+    /// at step 0; [`Simulator::step`] returns the later ones.
     pub fn observe(&mut self) -> Observation {
         let detections = self.detect();
+        let scan = self.scan();
         Observation {
             step: self.steps,
             odometry: self.last_odometry,
             detections,
             collided: self.last_collided,
+            scan,
             true_pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
         }
     }
@@ -122,6 +130,17 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
     pub fn detect(&mut self) -> Vec<Detection> {
         self.detector
             .detect(self.geometry, &self.pose, &mut self.detector_rng)
+    }
+
+    /// One range scan at the current pose (what [`Simulator::observe`] reports).
+    pub fn scan(&mut self) -> RangeScan {
+        self.range
+            .scan(self.geometry, &self.pose, &mut self.range_rng)
+    }
+
+    /// The range sensor model.
+    pub fn range_sensor(&self) -> &RangeSensor {
+        &self.range
     }
 
     /// The true pose `T_world_robot`.

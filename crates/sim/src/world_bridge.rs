@@ -17,6 +17,15 @@ impl Geometry for Scene {
     fn line_of_sight(&self, from: [f64; 2], object_id: u32, _target: [f64; 2]) -> bool {
         self.visible(Point2::new(from[0], from[1]), object_id)
     }
+
+    fn ray_distance(&self, origin: [f64; 2], unit_dir: [f64; 2], max_m: f64) -> Option<f64> {
+        self.cast_ray(
+            Point2::new(origin[0], origin[1]),
+            Vector2::new(unit_dir[0], unit_dir[1]),
+            max_m,
+        )
+        .map(|h| h.distance_m)
+    }
 }
 
 impl From<&WorldObject> for Landmark {

@@ -1,0 +1,650 @@
+//! The sensed map: an online log-odds occupancy grid built from range scans at the robot's
+//! **estimated** pose, and the planning grid derived from it incrementally.
+//!
+//! **Occupancy.** Each cell holds a log-odds `l` (0 = never observed). A scan updates every cell
+//! a ray crosses, traced cell by cell with the exact grid traversal of Amanatides & Woo (1987):
+//! the cell holding a return's end point gets `+log_odds_hit`, every cell crossed before it
+//! `log_odds_miss` (a max-range reading frees the whole ray; a dropout touches nothing). Within
+//! one scan a cell is updated once, hits first (so the many rays through the cells next to the
+//! robot do not count many times, and a ray grazing a wall does not clear it in the same scan).
+//! `l` is clamped to `[log_odds_min, log_odds_max]`. A cell is *occupied* when `l >
+//! occupied_above`, *free* when `l < free_below`, *unknown* otherwise.
+//!
+//! **Planning grid.** A cell is navigable when no occupied cell lies within the robot radius of
+//! it (centre distance ≤ `robot_radius_m + res/√2`, the world grid's inflation rule) and it is
+//! free, or unknown with `unknown_traversable` (optimistic planning, as PointNav-style planners
+//! do). Each cell keeps the count of occupied cells in its inflation disc, so a scan changes only
+//! the cells whose occupancy class flips and their discs: never a full rebuild per step.
+//!
+//! **Bumps.** A collision marks the cell ahead of the robot occupied at `log_odds_max` (bump
+//! memory as occupancy evidence: later scans can clear it if they see through it).
+//!
+//! **Loop closures.** Every scan is stored with the *anchor* it was taken relative to (a SLAM
+//! keyframe: its id and `T_anchor_robot`). [`SensedMap::relocalise`] compares each anchor's
+//! current estimate with the one the map was built with; when one moved by more than
+//! `rebuild_shift_m` (or turned by more than `rebuild_turn_deg`), the whole map is rebuilt from
+//! the stored scans at the corrected poses.
+//!
+//! Frames: poses `[x_m, y_m, theta_rad]` in the world frame; scans in the robot frame.
+
+use crate::navigator::{Cell, NavGrid};
+use nlslam_sim::RangeScan;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Parameters of the sensed map (`navigation.sensed.*`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensedMapConfig {
+    /// Whether never-observed cells may be planned through. Default true (optimistic).
+    pub unknown_traversable: bool,
+    /// Robot radius the occupied cells are inflated by, metres; must match `sim.robot.radius_m`.
+    /// Default 0.18.
+    pub robot_radius_m: f64,
+    /// Log-odds added to the cell of a return. Default 0.85 (p = 0.7).
+    pub log_odds_hit: f32,
+    /// Log-odds added to each cell a ray crosses before its end. Default −0.4 (p = 0.4).
+    pub log_odds_miss: f32,
+    /// Lower clamp of the log-odds. Default −2.
+    pub log_odds_min: f32,
+    /// Upper clamp of the log-odds (and the value of a bump mark). Default 3.5.
+    pub log_odds_max: f32,
+    /// A cell is occupied above this log-odds. Default 0.5.
+    pub occupied_above: f32,
+    /// A cell is free below this log-odds. Default −0.2.
+    pub free_below: f32,
+    /// Rays are integrated up to this range, metres (longer readings are cut, their end not
+    /// taken as a return). Default 10.
+    pub max_integrate_range_m: f64,
+    /// Loop closure: rebuild the map when an anchor's estimated position moved by more than this
+    /// since the map used it, metres. Default 0.25.
+    pub rebuild_shift_m: f64,
+    /// Loop closure: … or its heading by more than this, degrees. Default 5.
+    pub rebuild_turn_deg: f64,
+}
+
+impl Default for SensedMapConfig {
+    fn default() -> Self {
+        SensedMapConfig {
+            unknown_traversable: true,
+            robot_radius_m: 0.18,
+            log_odds_hit: 0.85,
+            log_odds_miss: -0.4,
+            log_odds_min: -2.0,
+            log_odds_max: 3.5,
+            occupied_above: 0.5,
+            free_below: -0.2,
+            max_integrate_range_m: 10.0,
+            rebuild_shift_m: 0.25,
+            rebuild_turn_deg: 5.0,
+        }
+    }
+}
+
+impl SensedMapConfig {
+    /// Checks ranges and orderings; the error names the key (under `prefix`, e.g.
+    /// `agent.navigation.sensed`).
+    pub fn validate(&self, prefix: &str) -> Result<(), String> {
+        let checks: [(&str, f64, f64, f64); 10] = [
+            ("robot_radius_m", self.robot_radius_m, 0.0, 10.0),
+            ("log_odds_hit", f64::from(self.log_odds_hit), 1e-3, 100.0),
+            ("log_odds_miss", f64::from(self.log_odds_miss), -100.0, -1e-3),
+            ("log_odds_min", f64::from(self.log_odds_min), -100.0, 0.0),
+            ("log_odds_max", f64::from(self.log_odds_max), 0.0, 100.0),
+            ("occupied_above", f64::from(self.occupied_above), 0.0, 100.0),
+            ("free_below", f64::from(self.free_below), -100.0, 0.0),
+            ("max_integrate_range_m", self.max_integrate_range_m, 0.0, 1e3),
+            ("rebuild_shift_m", self.rebuild_shift_m, 0.0, 1e3),
+            ("rebuild_turn_deg", self.rebuild_turn_deg, 0.0, 360.0),
+        ];
+        for (key, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(format!("{prefix}.{key}: {v} is outside [{lo}, {hi}]"));
+            }
+        }
+        if self.occupied_above >= self.log_odds_max || self.free_below <= self.log_odds_min {
+            return Err(format!(
+                "{prefix}.occupied_above / free_below must lie inside [log_odds_min, log_odds_max]"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the map believes about a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CellState {
+    /// Never observed, or evidence balanced.
+    Unknown,
+    /// Observed free.
+    Free,
+    /// Observed occupied (or bumped into).
+    Occupied,
+}
+
+/// A scan kept for rebuilding after a loop closure (ranges as `f32`; `NaN` = dropout).
+#[derive(Debug, Clone)]
+struct StoredScan {
+    anchor: u64,
+    t_anchor_robot: [f64; 3],
+    angle_min_rad: f64,
+    angle_increment_rad: f64,
+    max_range_m: f64,
+    ranges_m: Vec<f32>,
+}
+
+/// What one update changed, for the planner (cells whose navigability flipped).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MapChange {
+    /// Cells that became non-navigable.
+    pub blocked: Vec<Cell>,
+    /// Cells that became navigable.
+    pub opened: Vec<Cell>,
+}
+
+impl MapChange {
+    /// Whether nothing changed.
+    pub fn is_empty(&self) -> bool {
+        self.blocked.is_empty() && self.opened.is_empty()
+    }
+}
+
+/// Counters of the map's work (for profiles and tests).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MapStats {
+    /// Scans integrated (rebuilds included).
+    pub scans: u64,
+    /// Cell updates (log-odds changes) made.
+    pub cell_updates: u64,
+    /// Full rebuilds after loop closures.
+    pub rebuilds: u64,
+}
+
+/// The online occupancy map and its planning grid (see the module docs).
+#[derive(Debug, Clone)]
+pub struct SensedMap {
+    config: SensedMapConfig,
+    origin_m: [f64; 2],
+    resolution_m: f64,
+    width: usize,
+    height: usize,
+    log_odds: Vec<f32>,
+    /// Occupied cells within each cell's inflation disc.
+    occupied_near: Vec<u16>,
+    /// Scan stamp of the last update of each cell (one update per cell per scan).
+    stamp: Vec<u32>,
+    scan_counter: u32,
+    /// Inflation disc offsets (cells).
+    disc: Vec<(i32, i32)>,
+    scans: Vec<StoredScan>,
+    /// Each anchor's pose as the map last used it.
+    anchors: BTreeMap<u64, [f64; 3]>,
+    /// Bump marks: (anchor, point in the anchor frame).
+    bumps: Vec<(u64, [f64; 2])>,
+    stats: MapStats,
+    /// Whether the first scan (which also frees the robot's footprint) has been taken.
+    started: bool,
+}
+
+impl SensedMap {
+    /// An empty map over the cells of `extent` (its origin, resolution and size only: no
+    /// occupancy is read from it), and the matching planning grid.
+    pub fn new(extent: &NavGrid, config: SensedMapConfig) -> (SensedMap, NavGrid) {
+        let (width, height) = extent.dims();
+        let res = extent.resolution_m();
+        let n = width * height;
+        let limit = config.robot_radius_m / res + std::f64::consts::FRAC_1_SQRT_2;
+        let reach = limit.floor() as i32;
+        let mut disc = Vec::new();
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                if f64::from(di * di + dj * dj) <= limit * limit {
+                    disc.push((di, dj));
+                }
+            }
+        }
+        let grid = NavGrid::new(
+            extent.origin_m(),
+            res,
+            width,
+            height,
+            vec![config.unknown_traversable; n],
+        )
+        .expect("same shape as a valid grid");
+        let map = SensedMap {
+            origin_m: extent.origin_m(),
+            resolution_m: res,
+            width,
+            height,
+            log_odds: vec![0.0; n],
+            occupied_near: vec![0; n],
+            stamp: vec![0; n],
+            scan_counter: 0,
+            disc,
+            scans: Vec::new(),
+            anchors: BTreeMap::new(),
+            bumps: Vec::new(),
+            stats: MapStats::default(),
+            started: false,
+            config,
+        };
+        (map, grid)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SensedMapConfig {
+        &self.config
+    }
+
+    /// Work counters.
+    pub fn stats(&self) -> MapStats {
+        self.stats
+    }
+
+    /// The state of a cell (`Unknown` outside the map).
+    pub fn state(&self, c: Cell) -> CellState {
+        if c.0 >= self.width || c.1 >= self.height {
+            return CellState::Unknown;
+        }
+        self.classify(self.log_odds[c.1 * self.width + c.0])
+    }
+
+    /// The log-odds of a cell (0 outside the map).
+    pub fn log_odds(&self, c: Cell) -> f32 {
+        if c.0 >= self.width || c.1 >= self.height {
+            return 0.0;
+        }
+        self.log_odds[c.1 * self.width + c.0]
+    }
+
+    /// Number of cells in each state: `(unknown, free, occupied)`.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        let mut n = (0, 0, 0);
+        for &l in &self.log_odds {
+            match self.classify(l) {
+                CellState::Unknown => n.0 += 1,
+                CellState::Free => n.1 += 1,
+                CellState::Occupied => n.2 += 1,
+            }
+        }
+        n
+    }
+
+    /// Whether `c` is a frontier cell: free, with an unknown 4-neighbour.
+    pub fn is_frontier(&self, c: Cell) -> bool {
+        if self.state(c) != CellState::Free {
+            return false;
+        }
+        [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)].iter().any(|&(di, dj)| {
+            let (i, j) = (c.0 as i64 + di, c.1 as i64 + dj);
+            i >= 0
+                && j >= 0
+                && (i as usize) < self.width
+                && (j as usize) < self.height
+                && self.state((i as usize, j as usize)) == CellState::Unknown
+        })
+    }
+
+    fn classify(&self, l: f32) -> CellState {
+        if l > self.config.occupied_above {
+            CellState::Occupied
+        } else if l < self.config.free_below {
+            CellState::Free
+        } else {
+            CellState::Unknown
+        }
+    }
+
+    fn navigable_value(&self, k: usize) -> bool {
+        self.occupied_near[k] == 0
+            && (self.config.unknown_traversable
+                || self.classify(self.log_odds[k]) == CellState::Free)
+    }
+
+    /// Sets cell `k`'s log-odds to `l`, keeping the inflation counts and `grid` in step and
+    /// recording navigability flips in `change`.
+    fn set_log_odds(&mut self, k: usize, l: f32, grid: &mut NavGrid, change: &mut MapChange) {
+        let old = self.log_odds[k];
+        if old == l {
+            return;
+        }
+        self.stats.cell_updates += 1;
+        let (was, now) = (self.classify(old), self.classify(l));
+        self.log_odds[k] = l;
+        if was == now {
+            return;
+        }
+        let (ci, cj) = ((k % self.width) as i32, (k / self.width) as i32);
+        if (was == CellState::Occupied) != (now == CellState::Occupied) {
+            let up = now == CellState::Occupied;
+            for &(di, dj) in &self.disc {
+                let (i, j) = (ci + di, cj + dj);
+                if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
+                    continue;
+                }
+                let m = j as usize * self.width + i as usize;
+                if up {
+                    self.occupied_near[m] += 1;
+                } else {
+                    self.occupied_near[m] -= 1;
+                }
+                self.refresh(m, grid, change);
+            }
+        }
+        self.refresh(k, grid, change);
+    }
+
+    fn refresh(&self, m: usize, grid: &mut NavGrid, change: &mut MapChange) {
+        let c = (m % self.width, m / self.width);
+        let nav = self.navigable_value(m);
+        if grid.is_navigable(c) != nav {
+            grid.set_navigable(c, nav);
+            if nav {
+                change.opened.push(c);
+            } else {
+                change.blocked.push(c);
+            }
+        }
+    }
+
+    fn update(&mut self, k: usize, delta: f32, grid: &mut NavGrid, change: &mut MapChange) {
+        let c = &self.config;
+        let l = (self.log_odds[k] + delta).clamp(c.log_odds_min, c.log_odds_max);
+        self.set_log_odds(k, l, grid, change);
+    }
+
+    fn index_of(&self, p: [f64; 2]) -> Option<usize> {
+        let i = ((p[0] - self.origin_m[0]) / self.resolution_m).floor();
+        let j = ((p[1] - self.origin_m[1]) / self.resolution_m).floor();
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then(|| j as usize * self.width + i as usize)
+    }
+
+    /// Integrates `scan` taken at `T_world_robot` = `t_world_anchor ⊕ t_anchor_robot` and stores
+    /// it under `anchor` for rebuilds. The first anchor pose given for an id is the one the map
+    /// is built with until [`SensedMap::relocalise`] moves it.
+    pub fn integrate(
+        &mut self,
+        grid: &mut NavGrid,
+        anchor: u64,
+        t_world_anchor: [f64; 3],
+        t_anchor_robot: [f64; 3],
+        scan: &RangeScan,
+    ) -> MapChange {
+        let built_with = *self.anchors.entry(anchor).or_insert(t_world_anchor);
+        let stored = StoredScan {
+            anchor,
+            t_anchor_robot,
+            angle_min_rad: scan.angle_min_rad,
+            angle_increment_rad: scan.angle_increment_rad,
+            max_range_m: scan.max_range_m,
+            ranges_m: scan
+                .ranges_m
+                .iter()
+                .map(|r| r.map_or(f32::NAN, |r| r as f32))
+                .collect(),
+        };
+        let mut change = MapChange::default();
+        self.apply(grid, &stored, compose(built_with, t_anchor_robot), &mut change);
+        self.scans.push(stored);
+        change
+    }
+
+    /// [`SensedMap::integrate`] for a robot without keyframes: the pose is its own anchor (id 0
+    /// at the origin), so a rebuild never moves it.
+    pub fn integrate_at(&mut self, grid: &mut NavGrid, pose: [f64; 3], scan: &RangeScan) -> MapChange {
+        self.integrate(grid, 0, [0.0; 3], pose, scan)
+    }
+
+    fn apply(&mut self, grid: &mut NavGrid, s: &StoredScan, pose: [f64; 3], change: &mut MapChange) {
+        self.stats.scans += 1;
+        self.scan_counter = self.scan_counter.wrapping_add(1).max(1);
+        let stamp = self.scan_counter;
+        if !self.started {
+            self.started = true;
+            self.free_footprint(grid, pose, change);
+        }
+        let max_m = s.max_range_m.min(self.config.max_integrate_range_m);
+        let (hit, miss) = (self.config.log_odds_hit, self.config.log_odds_miss);
+        // Pass 1: returns.
+        let dir = |k: usize| {
+            let a = pose[2] + s.angle_min_rad + k as f64 * s.angle_increment_rad;
+            let (sn, cs) = a.sin_cos();
+            [cs, sn]
+        };
+        for (k, &r) in s.ranges_m.iter().enumerate() {
+            let r = f64::from(r);
+            if r.is_nan() || r >= s.max_range_m || r > max_m {
+                continue;
+            }
+            let d = dir(k);
+            if let Some(m) = self.index_of([pose[0] + r * d[0], pose[1] + r * d[1]]) {
+                if self.stamp[m] != stamp {
+                    self.stamp[m] = stamp;
+                    self.update(m, hit, grid, change);
+                }
+            }
+        }
+        // Pass 2: the cells each ray crosses before its end.
+        for (k, &r) in s.ranges_m.iter().enumerate() {
+            let r = f64::from(r);
+            if r.is_nan() {
+                continue;
+            }
+            let is_return = r < s.max_range_m && r <= max_m;
+            let len = r.min(max_m);
+            self.trace(grid, [pose[0], pose[1]], dir(k), len, is_return, stamp, miss, change);
+        }
+    }
+
+    /// Amanatides–Woo traversal from `p` along unit `d` for `len` metres: every cell crossed
+    /// (the end cell too unless `is_return`) gets `miss`, once per scan.
+    #[allow(clippy::too_many_arguments)]
+    fn trace(
+        &mut self,
+        grid: &mut NavGrid,
+        p: [f64; 2],
+        d: [f64; 2],
+        len: f64,
+        is_return: bool,
+        stamp: u32,
+        miss: f32,
+        change: &mut MapChange,
+    ) {
+        let res = self.resolution_m;
+        let gx = (p[0] - self.origin_m[0]) / res;
+        let gy = (p[1] - self.origin_m[1]) / res;
+        if !(gx >= 0.0 && gy >= 0.0 && gx < self.width as f64 && gy < self.height as f64) {
+            return;
+        }
+        let (mut i, mut j) = (gx.floor() as i64, gy.floor() as i64);
+        let step_i: i64 = if d[0] > 0.0 { 1 } else { -1 };
+        let step_j: i64 = if d[1] > 0.0 { 1 } else { -1 };
+        // Ray parameter (m) at the next vertical / horizontal cell boundary, and per cell.
+        let inf = f64::INFINITY;
+        let (mut t_i, dt_i) = if d[0].abs() < 1e-12 {
+            (inf, inf)
+        } else {
+            let next = if d[0] > 0.0 { i as f64 + 1.0 } else { i as f64 };
+            ((next - gx) * res / d[0], res / d[0].abs())
+        };
+        let (mut t_j, dt_j) = if d[1].abs() < 1e-12 {
+            (inf, inf)
+        } else {
+            let next = if d[1] > 0.0 { j as f64 + 1.0 } else { j as f64 };
+            ((next - gy) * res / d[1], res / d[1].abs())
+        };
+        loop {
+            let t_exit = t_i.min(t_j);
+            let last = t_exit >= len;
+            if last && is_return {
+                return; // The end cell took the hit in pass 1.
+            }
+            let k = j as usize * self.width + i as usize;
+            if self.stamp[k] != stamp {
+                self.stamp[k] = stamp;
+                self.update(k, miss, grid, change);
+            }
+            if last {
+                return;
+            }
+            if t_i < t_j {
+                i += step_i;
+                t_i += dt_i;
+            } else {
+                j += step_j;
+                t_j += dt_j;
+            }
+            if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
+                return;
+            }
+        }
+    }
+
+    /// The robot stands where it starts: its footprint is free.
+    fn free_footprint(&mut self, grid: &mut NavGrid, pose: [f64; 3], change: &mut MapChange) {
+        let r = self.config.robot_radius_m;
+        let res = self.resolution_m;
+        let reach = (r / res).ceil() as i64 + 1;
+        let Some(c) = self.index_of([pose[0], pose[1]]) else {
+            return;
+        };
+        let (ci, cj) = ((c % self.width) as i64, (c / self.width) as i64);
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let (i, j) = (ci + di, cj + dj);
+                if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
+                    continue;
+                }
+                let x = self.origin_m[0] + (i as f64 + 0.5) * res;
+                let y = self.origin_m[1] + (j as f64 + 0.5) * res;
+                if (x - pose[0]).hypot(y - pose[1]) <= r {
+                    let k = j as usize * self.width + i as usize;
+                    self.update(k, self.config.log_odds_miss, grid, change);
+                }
+            }
+        }
+    }
+
+    /// Bump memory: marks the cell holding `point` (world frame, taken relative to `anchor` at
+    /// `t_world_anchor`) occupied at `log_odds_max`.
+    pub fn mark_bump(
+        &mut self,
+        grid: &mut NavGrid,
+        anchor: u64,
+        t_world_anchor: [f64; 3],
+        point: [f64; 2],
+    ) -> MapChange {
+        let built_with = *self.anchors.entry(anchor).or_insert(t_world_anchor);
+        let local = inverse_transform(built_with, point);
+        self.bumps.push((anchor, local));
+        let mut change = MapChange::default();
+        if let Some(k) = self.index_of(point) {
+            let l = self.config.log_odds_max;
+            self.set_log_odds(k, l, grid, &mut change);
+        }
+        change
+    }
+
+    /// Loop closure: `anchor_pose` gives each anchor's current estimate (`None` keeps the one the
+    /// map used). When some anchor moved by more than the rebuild thresholds, the map is rebuilt
+    /// from every stored scan and bump at the corrected poses; returns whether it was.
+    pub fn relocalise(
+        &mut self,
+        grid: &mut NavGrid,
+        anchor_pose: impl Fn(u64) -> Option<[f64; 3]>,
+    ) -> Option<MapChange> {
+        let turn = self.config.rebuild_turn_deg.to_radians();
+        let mut moved = false;
+        let mut updated = self.anchors.clone();
+        for (id, used) in updated.iter_mut() {
+            if let Some(now) = anchor_pose(*id) {
+                let shift = (now[0] - used[0]).hypot(now[1] - used[1]);
+                let dth = crate::navigator::wrap(now[2] - used[2]).abs();
+                if shift > self.config.rebuild_shift_m || dth > turn {
+                    moved = true;
+                }
+                *used = now;
+            }
+        }
+        if !moved {
+            return None;
+        }
+        self.anchors = updated;
+        Some(self.rebuild(grid))
+    }
+
+    /// Clears the map and integrates every stored scan and bump again at the anchors' current
+    /// poses (in the order they were taken).
+    fn rebuild(&mut self, grid: &mut NavGrid) -> MapChange {
+        self.stats.rebuilds += 1;
+        let mut change = MapChange::default();
+        let before: Vec<bool> = (0..self.width * self.height)
+            .map(|k| grid.is_navigable((k % self.width, k / self.width)))
+            .collect();
+        self.log_odds.iter_mut().for_each(|l| *l = 0.0);
+        self.occupied_near.iter_mut().for_each(|c| *c = 0);
+        let init = self.config.unknown_traversable;
+        for k in 0..self.width * self.height {
+            grid.set_navigable((k % self.width, k / self.width), init);
+        }
+        self.started = false;
+        let scans = std::mem::take(&mut self.scans);
+        let mut scratch = MapChange::default();
+        for s in &scans {
+            let at = self.anchors.get(&s.anchor).copied().unwrap_or([0.0; 3]);
+            self.apply(grid, s, compose(at, s.t_anchor_robot), &mut scratch);
+        }
+        self.scans = scans;
+        for &(a, local) in &self.bumps.clone() {
+            let at = self.anchors.get(&a).copied().unwrap_or([0.0; 3]);
+            let p = transform(at, local);
+            if let Some(k) = self.index_of(p) {
+                let l = self.config.log_odds_max;
+                self.set_log_odds(k, l, grid, &mut scratch);
+            }
+        }
+        for (k, was) in before.into_iter().enumerate() {
+            let c = (k % self.width, k / self.width);
+            match (was, grid.is_navigable(c)) {
+                (true, false) => change.blocked.push(c),
+                (false, true) => change.opened.push(c),
+                _ => {}
+            }
+        }
+        change
+    }
+
+    /// Number of stored scans.
+    pub fn stored_scans(&self) -> usize {
+        self.scans.len()
+    }
+}
+
+/// `a ⊕ b` for SE(2) poses `[x, y, θ]`.
+pub fn compose(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    let (s, c) = a[2].sin_cos();
+    [
+        a[0] + c * b[0] - s * b[1],
+        a[1] + s * b[0] + c * b[1],
+        crate::navigator::wrap(a[2] + b[2]),
+    ]
+}
+
+/// `a ⊖ b` = `b⁻¹ ⊕ a`: pose `a` in the frame of `b`.
+pub fn between(b: [f64; 3], a: [f64; 3]) -> [f64; 3] {
+    let (s, c) = b[2].sin_cos();
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    [c * dx + s * dy, -s * dx + c * dy, crate::navigator::wrap(a[2] - b[2])]
+}
+
+fn transform(a: [f64; 3], p: [f64; 2]) -> [f64; 2] {
+    let q = compose(a, [p[0], p[1], 0.0]);
+    [q[0], q[1]]
+}
+
+fn inverse_transform(a: [f64; 3], p: [f64; 2]) -> [f64; 2] {
+    let q = between(a, [p[0], p[1], 0.0]);
+    [q[0], q[1]]
+}
