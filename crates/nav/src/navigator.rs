@@ -16,7 +16,7 @@
 //!
 //! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
 
-use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig, compose};
+use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig};
 use nlslam_sim::{Action, RangeScan};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
@@ -724,7 +724,8 @@ impl Navigator {
             self.blocked_since_check = true;
         }
         let v = self.map_version;
-        self.opened.extend(change.opened.into_iter().map(|c| (v, c)));
+        self.opened
+            .extend(change.opened.into_iter().map(|c| (v, c)));
     }
     /// Whether cached field `fi` still holds after the map opened cells: an opened cell next to
     /// a settled one may shorten settled distances.
@@ -738,7 +739,11 @@ impl Navigator {
         self.opened[start..].iter().all(|&(_, c)| {
             NEIGHBOURS.iter().chain(&[(0, 0)]).all(|&(di, dj)| {
                 let (i, j) = (c.0 as isize + di, c.1 as isize + dj);
-                i < 0 || j < 0 || i >= w as isize || j >= h as isize || !f.done[j as usize * w + i as usize]
+                i < 0
+                    || j < 0
+                    || i >= w as isize
+                    || j >= h as isize
+                    || !f.done[j as usize * w + i as usize]
             })
         })
     }
@@ -1127,6 +1132,7 @@ mod tests {
                 &g,
                 NavigatorConfig {
                     planning_resolution_m: 0.2,
+                    map: MapSetting::Known,
                     ..Default::default()
                 },
             ),

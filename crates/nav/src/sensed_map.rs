@@ -88,12 +88,22 @@ impl SensedMapConfig {
         let checks: [(&str, f64, f64, f64); 10] = [
             ("robot_radius_m", self.robot_radius_m, 0.0, 10.0),
             ("log_odds_hit", f64::from(self.log_odds_hit), 1e-3, 100.0),
-            ("log_odds_miss", f64::from(self.log_odds_miss), -100.0, -1e-3),
+            (
+                "log_odds_miss",
+                f64::from(self.log_odds_miss),
+                -100.0,
+                -1e-3,
+            ),
             ("log_odds_min", f64::from(self.log_odds_min), -100.0, 0.0),
             ("log_odds_max", f64::from(self.log_odds_max), 0.0, 100.0),
             ("occupied_above", f64::from(self.occupied_above), 0.0, 100.0),
             ("free_below", f64::from(self.free_below), -100.0, 0.0),
-            ("max_integrate_range_m", self.max_integrate_range_m, 0.0, 1e3),
+            (
+                "max_integrate_range_m",
+                self.max_integrate_range_m,
+                0.0,
+                1e3,
+            ),
             ("rebuild_shift_m", self.rebuild_shift_m, 0.0, 1e3),
             ("rebuild_turn_deg", self.rebuild_turn_deg, 0.0, 360.0),
         ];
@@ -276,14 +286,16 @@ impl SensedMap {
         if self.state(c) != CellState::Free {
             return false;
         }
-        [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)].iter().any(|&(di, dj)| {
-            let (i, j) = (c.0 as i64 + di, c.1 as i64 + dj);
-            i >= 0
-                && j >= 0
-                && (i as usize) < self.width
-                && (j as usize) < self.height
-                && self.state((i as usize, j as usize)) == CellState::Unknown
-        })
+        [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .any(|&(di, dj)| {
+                let (i, j) = (c.0 as i64 + di, c.1 as i64 + dj);
+                i >= 0
+                    && j >= 0
+                    && (i as usize) < self.width
+                    && (j as usize) < self.height
+                    && self.state((i as usize, j as usize)) == CellState::Unknown
+            })
     }
 
     fn classify(&self, l: f32) -> CellState {
@@ -386,18 +398,34 @@ impl SensedMap {
                 .collect(),
         };
         let mut change = MapChange::default();
-        self.apply(grid, &stored, compose(built_with, t_anchor_robot), &mut change);
+        self.apply(
+            grid,
+            &stored,
+            compose(built_with, t_anchor_robot),
+            &mut change,
+        );
         self.scans.push(stored);
         change
     }
 
     /// [`SensedMap::integrate`] for a robot without keyframes: the pose is its own anchor (id 0
     /// at the origin), so a rebuild never moves it.
-    pub fn integrate_at(&mut self, grid: &mut NavGrid, pose: [f64; 3], scan: &RangeScan) -> MapChange {
+    pub fn integrate_at(
+        &mut self,
+        grid: &mut NavGrid,
+        pose: [f64; 3],
+        scan: &RangeScan,
+    ) -> MapChange {
         self.integrate(grid, 0, [0.0; 3], pose, scan)
     }
 
-    fn apply(&mut self, grid: &mut NavGrid, s: &StoredScan, pose: [f64; 3], change: &mut MapChange) {
+    fn apply(
+        &mut self,
+        grid: &mut NavGrid,
+        s: &StoredScan,
+        pose: [f64; 3],
+        change: &mut MapChange,
+    ) {
         self.stats.scans += 1;
         self.scan_counter = self.scan_counter.wrapping_add(1).max(1);
         let stamp = self.scan_counter;
@@ -434,7 +462,16 @@ impl SensedMap {
             }
             let is_return = r < s.max_range_m && r <= max_m;
             let len = r.min(max_m);
-            self.trace(grid, [pose[0], pose[1]], dir(k), len, is_return, stamp, miss, change);
+            self.trace(
+                grid,
+                [pose[0], pose[1]],
+                dir(k),
+                len,
+                is_return,
+                stamp,
+                miss,
+                change,
+            );
         }
     }
 
@@ -636,7 +673,11 @@ pub fn compose(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 pub fn between(b: [f64; 3], a: [f64; 3]) -> [f64; 3] {
     let (s, c) = b[2].sin_cos();
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-    [c * dx + s * dy, -s * dx + c * dy, crate::navigator::wrap(a[2] - b[2])]
+    [
+        c * dx + s * dy,
+        -s * dx + c * dy,
+        crate::navigator::wrap(a[2] - b[2]),
+    ]
 }
 
 fn transform(a: [f64; 3], p: [f64; 2]) -> [f64; 2] {
