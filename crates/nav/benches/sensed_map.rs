@@ -38,7 +38,7 @@ fn bench(c: &mut Criterion) {
             p.y_m + 0.25 * p.theta_rad.sin(),
             p.theta_rad,
         );
-        p = if scene.disc_collides(n.position(), 0.18) {
+        p = if Geometry::disc_collides(&scene, n.position(), 0.18) {
             Pose2::new(p.x_m, p.y_m, p.theta_rad + 50f64.to_radians())
         } else {
             n
