@@ -23,6 +23,7 @@ use crate::trace::{
 use nalgebra::Matrix2;
 use nlslam_language::InferredGraph;
 use nlslam_language::embeddings::TextEmbeddings;
+use nlslam_nav::MapSetting;
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_sim::{Action, Agent, Detection, Observation};
 use nlslam_solver::{Key, RobustKernel};
@@ -80,6 +81,8 @@ struct StageClock {
     policy_ns: u64,
     /// Navigator calls (distance fields, lookahead, motion decision).
     navigation_ns: u64,
+    /// Range-scan integration into the sensed map, loop-closure rebuilds included.
+    mapping_ns: u64,
     /// Whole `act` calls.
     total_ns: u64,
 }
@@ -126,9 +129,13 @@ impl NlSlamAgent {
         config.validate()?;
         let estimator = Estimator::new(&spec, &config.factor_table, start, &config)?;
         let setup_solve = estimator.solve_times();
-        let navigator = match config.navigator {
-            NavigatorKind::Planner => Navigator::planner(grid, config.navigation.clone()),
-            NavigatorKind::Oracle => Navigator::oracle(grid, config.navigation.clone()),
+        // The oracle navigator (true pose) plans on the true map with `map = known`, on the
+        // sensed map with `map = sensed` (true pose + sensed map).
+        let navigator = match (config.navigator, config.navigation.map) {
+            (NavigatorKind::Oracle, MapSetting::Known) => {
+                Navigator::oracle(grid, config.navigation.clone())
+            }
+            _ => Navigator::planner(grid, config.navigation.clone()),
         };
         Ok(NlSlamAgent {
             spec,
@@ -442,6 +449,42 @@ impl NlSlamAgent {
         records
     }
 
+    /// Integrates the range scan into the sensed map at the pose the navigator uses (the
+    /// current keyframe's estimate ⊕ the odometry since, or the truth for the oracle
+    /// navigator); after a solve that moved keyframes past the thresholds, rebuilds the map
+    /// from the stored scans (loop closure).
+    fn map(&mut self, obs: &Observation, solved: bool) {
+        if self.navigator.sensed_map().is_none() {
+            return;
+        }
+        let t = Instant::now();
+        match self.config.navigator {
+            NavigatorKind::Oracle => self.navigator.observe_at(obs.true_pose, &obs.scan),
+            NavigatorKind::Planner => {
+                if solved {
+                    let est = &self.estimator;
+                    self.navigator
+                        .relocalise(|k| est.keyframe_pose(k).map(|p| [p.x, p.y, p.theta]));
+                }
+                let kf = self.estimator.keyframes() as u64 - 1;
+                let at = self.estimator.keyframe_pose(kf).unwrap_or_default();
+                let rel = self.estimator.pose_since_keyframe();
+                self.navigator.observe(
+                    kf,
+                    [at.x, at.y, at.theta],
+                    [rel.x, rel.y, rel.theta],
+                    &obs.scan,
+                );
+            }
+        }
+        self.clock.mapping_ns += ns_since(t);
+    }
+
+    /// The sensed map's work counters (`None` on the known map).
+    pub fn map_stats(&self) -> Option<nlslam_nav::MapStats> {
+        self.navigator.sensed_map().map(|m| m.stats())
+    }
+
     /// The pose the policy and navigator use: the estimate, or the truth for the oracle.
     fn nav_pose(&self, obs: &Observation) -> [f64; 3] {
         match self.config.navigator {
@@ -655,10 +698,14 @@ impl Agent for NlSlamAgent {
         let solve_before = self.estimator.solve_times();
         let sensing_before = self.clock.sensing_ns;
         let t_sense = Instant::now();
+        let keyframes_before = self.estimator.keyframes();
         let assoc = self.sense(obs);
         let sense_ns = ns_since(t_sense);
         let solve_after = self.estimator.solve_times();
         let solve_ns = solve_after.since(&solve_before).total_ns();
+        // A new keyframe comes with a solve (deterministic, unlike the clock).
+        let solved = self.estimator.keyframes() > keyframes_before;
+        self.map(obs, solved);
         let sensing_part = self.clock.sensing_ns - sensing_before;
         self.clock.sensing_ns += predicted_ns;
         self.clock.association_ns += sense_ns.saturating_sub(sensing_part + solve_ns);
@@ -691,6 +738,7 @@ impl Agent for NlSlamAgent {
             ("language", e.language_ns),
             ("policy", c.policy_ns),
             ("navigation", c.navigation_ns),
+            ("mapping", c.mapping_ns),
         ];
         let counted: u64 = parts.iter().map(|p| p.1).sum();
         let mut v = parts.to_vec();

@@ -411,6 +411,13 @@ impl AgentConfig {
                 });
             }
         }
+        if let Err(problem) = self.navigation.sensed.validate("navigation.sensed") {
+            return Err(ConfigRangeError {
+                key: "navigation.sensed".into(),
+                value: String::new(),
+                problem,
+            });
+        }
         if self.solver_iterations == 0 {
             return Err(ConfigRangeError {
                 key: "solver_iterations".into(),

@@ -402,6 +402,21 @@ impl Estimator {
         Key::pose(self.keyframes as u64 - 1)
     }
 
+    /// Number of keyframes so far (ids `0..keyframes()`).
+    pub fn keyframes(&self) -> usize {
+        self.keyframes
+    }
+
+    /// The current estimate of keyframe `index` (`T_world_kf`), if it exists.
+    pub fn keyframe_pose(&self, index: u64) -> Option<Pose2> {
+        self.pose_value(Key::pose(index))
+    }
+
+    /// The odometry composed since the latest keyframe, `T_kf_now`.
+    pub fn pose_since_keyframe(&self) -> Pose2 {
+        self.since_kf
+    }
+
     /// Steps since the latest keyframe.
     pub fn steps_since_keyframe(&self) -> usize {
         self.steps_since_kf

@@ -23,7 +23,7 @@ pub use estimator::{Estimator, EstimatorError};
 /// The navigation layer (moved to `nlslam-nav`; re-exported for the agent's users).
 pub use nlslam_nav::navigator;
 pub use nlslam_nav::{
-    Cell, DistanceField, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
+    Cell, DistanceField, MapSetting, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
 };
 pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};
 pub use trace::{StepTrace, TRACE_FORMAT, Trace, TraceFile};

@@ -9,7 +9,7 @@
 //! as VLFM does: `v ← (c_old v_old + c v)/(c_old + c)`, `c_old ← (c_old² + c²)/(c_old + c)`.
 
 use crate::common::ViewConfig;
-use nlslam_nav::{Cell, DistanceField, NavGrid};
+use nlslam_nav::{Cell, CellState, DistanceField, NavGrid, SensedMap};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -56,6 +56,28 @@ impl ExplorationMap {
             seen: vec![false; n],
             value: vec![0.0; n],
             confidence: vec![0.0; n],
+        }
+    }
+
+    /// Moves the map onto a new free space (the navigator's sensed planning grid, refreshed each
+    /// step). The value map and seen cells are kept when the grid keeps its shape, else reset.
+    pub fn set_space(&mut self, space: Arc<NavGrid>) {
+        if space.dims() != self.space.dims() || space.origin_m() != self.space.origin_m() {
+            *self = ExplorationMap::new(space);
+        } else {
+            self.space = space;
+        }
+    }
+
+    /// Takes "seen" from a sensed map: a cell is seen when the map holds evidence about it
+    /// (free or occupied), so frontiers are the sensed map's own (free cells next to unknown
+    /// ones). The map must share this map's grid.
+    pub fn seen_from(&mut self, map: &SensedMap) {
+        let (w, h) = self.space.dims();
+        for j in 0..h {
+            for i in 0..w {
+                self.seen[j * w + i] = map.state((i, j)) != CellState::Unknown;
+            }
         }
     }
 

@@ -236,7 +236,13 @@ impl ObjectNavAgent {
             skipped: 0,
             dead_reckoning: DeadReckoning::new(s),
             banned_objects: Vec::new(),
-            map: ExplorationMap::new(grid),
+            // On the sensed map the exploration map lives on the navigator's planning grid: the
+            // known grid gives only the start check above.
+            map: ExplorationMap::new(if navigator.sensed_map().is_some() {
+                navigator.grid_arc()
+            } else {
+                grid
+            }),
             navigator,
             view,
             collided: false,
@@ -314,6 +320,10 @@ impl ObjectNavAgent {
     }
 
     fn rank_frontiers(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+        if let Some(m) = self.navigator.sensed_map() {
+            // Real frontiers: free sensed cells next to cells the robot has no evidence about.
+            self.map.seen_from(m);
+        }
         let near = |a: [f64; 2], b: [f64; 2]| dist(a, b) <= 2.0 * self.map.space().resolution_m();
         let frontiers: Vec<_> = self
             .map
@@ -431,6 +441,11 @@ impl Agent for ObjectNavAgent {
             }
         }
         self.collided = observation.collided;
+        self.navigator.observe_at(pose, &observation.scan);
+        if self.navigator.sensed_map().is_some() {
+            // Exploration runs over the sensed map: what the robot has mapped, not the world.
+            self.map.set_space(self.navigator.grid_arc());
+        }
         self.map.observe(pose, &self.view, score);
         self.decide(pose)
     }

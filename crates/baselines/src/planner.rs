@@ -291,17 +291,27 @@ impl PlannerAgent {
         self.dead_reckoning.pose()
     }
 
+    /// The grid the robot reasons on at run time: the navigator's sensed map when it plans on
+    /// one, else the known navigable grid.
+    fn space(&self) -> &NavGrid {
+        if self.navigator.sensed_map().is_some() {
+            self.navigator.grid()
+        } else {
+            &self.grid
+        }
+    }
+
     /// The goal of a straight move of `distance_m` from `pose`: the farthest free point along the
     /// heading, backed off by the wall margin.
     fn straight_goal(&self, pose: [f64; 3], distance_m: f64) -> [f64; 2] {
-        let step = 0.5 * self.grid.resolution_m();
+        let step = 0.5 * self.space().resolution_m();
         let (s, c) = pose[2].sin_cos();
         let n = (distance_m / step).ceil() as usize;
         let mut reach = 0.0;
         for k in 1..=n {
             let d = (k as f64 * step).min(distance_m);
             if !self
-                .grid
+                .space()
                 .is_navigable_point([pose[0] + d * c, pose[1] + d * s])
             {
                 reach = (d - step - self.config.wall_margin_m).max(0.0);
@@ -340,7 +350,7 @@ impl PlannerAgent {
 
     /// Drive towards `goal`: `Some(action)` while driving, `None` once there (or blocked).
     fn drive(&mut self, pose: [f64; 3], goal: [f64; 2]) -> Option<Action> {
-        if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.grid.resolution_m() {
+        if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.space().resolution_m() {
             return None;
         }
         match self.navigator.step(pose, goal, self.collided) {
@@ -416,9 +426,12 @@ impl PlannerAgent {
                             self.next_step();
                             continue;
                         }
-                        let goal =
-                            nearest_navigable_point(&self.grid, obj, self.config.approach_radius_m)
-                                .unwrap_or(obj);
+                        let goal = nearest_navigable_point(
+                            self.space(),
+                            obj,
+                            self.config.approach_radius_m,
+                        )
+                        .unwrap_or(obj);
                         match self.navigator.step(pose, goal, self.collided) {
                             NavDecision::Act(a) if a != Action::Stop => return a,
                             NavDecision::Unreachable => {
@@ -498,6 +511,7 @@ impl Agent for PlannerAgent {
         for d in &observation.detections {
             self.memory.add(pose, d);
         }
+        self.navigator.observe_at(pose, &observation.scan);
         self.collided = observation.collided;
         let t = observation.odometry.dtheta_rad;
         let turned = if t.is_finite() { t } else { 0.0 };

@@ -35,7 +35,12 @@ impl Method for Oracle {
         "oracle"
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
-        let nav = Navigator::planner(ctx.world.nav_grid(), self.navigation.clone());
+        // The oracle keeps the true map whatever `navigation.map` says.
+        let config = nlslam_agent::NavigatorConfig {
+            map: nlslam_agent::MapSetting::Known,
+            ..self.navigation.clone()
+        };
+        let nav = Navigator::planner(ctx.world.nav_grid(), config);
         Ok(Box::new(
             OracleAgent::new(
                 &ctx.episode.reference_path,

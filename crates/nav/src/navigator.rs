@@ -770,9 +770,13 @@ impl Navigator {
             bump_anchor: (0, [0.0; 3]),
         }
     }
-    /// The planning grid.
+    /// The planning grid (with the sensed map: its inflated free-or-unknown cells).
     pub fn grid(&self) -> &NavGrid {
         &self.grid
+    }
+    /// The planning grid, shared (a holder makes the next map update copy it).
+    pub fn grid_arc(&self) -> Arc<NavGrid> {
+        self.grid.clone()
     }
     /// How many distance fields were started so far (cache misses).
     pub fn fields_computed(&self) -> usize {
