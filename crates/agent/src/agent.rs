@@ -547,7 +547,6 @@ impl NlSlamAgent {
             return (w[0] - xy[0]).hypot(w[1] - xy[1]) <= r;
         }
         self.navigator
-            .grid()
             .within_reach(xy, w, r, self.config.navigation.snap_radius_m)
     }
 

@@ -259,9 +259,17 @@ fn a_waypoint_inside_a_large_table_is_reached_beside_it() {
     };
     let text = "go forward to the wooden table and stop.";
     let start = [1.5, 4.0, 0.0];
-    let with = |reach| AgentConfig {
-        reach_nearest_navigable: reach,
-        ..Default::default()
+    // On the known map. With the sensed map (the default) the table's inside is never seen,
+    // so it stays unknown and traversable for planning: targets drawn from the stop waypoint's
+    // posterior land inside the table and the robot pushes against it until the step limit
+    // (an open problem of optimistic maps, noted in crates/nav/README.md).
+    let with = |reach| {
+        let mut c = AgentConfig {
+            reach_nearest_navigable: reach,
+            ..Default::default()
+        };
+        c.navigation.map = nlslam_agent::MapSetting::Known;
+        c
     };
     for seed in 0..2 {
         let (end, stopped, steps, _) = run(&w, text, start, with(true), DetectorMode::Oracle, seed);

@@ -361,9 +361,13 @@ impl ObjectNavAgent {
                         None => continue,
                     }
                 }
-                let goal =
+                let goal = if self.navigator.sensed_map().is_some() {
+                    self.navigator
+                        .approach_point(obj, self.config.approach_radius_m)
+                } else {
                     nearest_navigable_point(self.map.space(), obj, self.config.approach_radius_m)
-                        .unwrap_or(obj);
+                }
+                .unwrap_or(obj);
                 match self.navigator.step(pose, goal, self.collided) {
                     NavDecision::Act(a) if a != Action::Stop => return a,
                     NavDecision::Act(_) | NavDecision::Arrived => {

@@ -426,11 +426,16 @@ impl PlannerAgent {
                             self.next_step();
                             continue;
                         }
-                        let goal = nearest_navigable_point(
-                            self.space(),
-                            obj,
-                            self.config.approach_radius_m,
-                        )
+                        let goal = if self.navigator.sensed_map().is_some() {
+                            self.navigator
+                                .approach_point(obj, self.config.approach_radius_m)
+                        } else {
+                            nearest_navigable_point(
+                                self.space(),
+                                obj,
+                                self.config.approach_radius_m,
+                            )
+                        }
                         .unwrap_or(obj);
                         match self.navigator.step(pose, goal, self.collided) {
                             NavDecision::Act(a) if a != Action::Stop => return a,

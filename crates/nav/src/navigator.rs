@@ -225,6 +225,15 @@ impl NavGrid {
     /// rings up to `max_radius_m`; `None` when there is none. Points outside the grid are
     /// clamped to its border first. Ties go to the lowest (row, column).
     pub fn nearest_navigable(&self, p: [f64; 2], max_radius_m: f64) -> Option<Cell> {
+        self.nearest_matching(p, max_radius_m, |c| self.is_navigable(c))
+    }
+    /// [`NavGrid::nearest_navigable`] over the cells where `keep` holds (same search, same ties).
+    pub fn nearest_matching(
+        &self,
+        p: [f64; 2],
+        max_radius_m: f64,
+        keep: impl Fn(Cell) -> bool,
+    ) -> Option<Cell> {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return None;
         }
@@ -252,7 +261,7 @@ impl NavGrid {
             for j in j0..=j1 {
                 for i in i0..=i1 {
                     let on_ring = i.abs_diff(ci) == r || j.abs_diff(cj) == r;
-                    if !on_ring || !self.is_navigable((i, j)) {
+                    if !on_ring || !keep((i, j)) {
                         continue;
                     }
                     let c = self.center((i, j));
@@ -572,6 +581,9 @@ pub struct NavigatorConfig {
     pub bump_memory_steps: usize,
 }
 
+/// Margin (m) added around the world grid's extent for the sensed map.
+const SENSED_MARGIN_M: f64 = 1.0;
+
 /// Which map a method plans on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -652,15 +664,16 @@ impl Navigator {
         match config.map {
             MapSetting::Known => Navigator::on_grid(Arc::new(world_grid.coarsen(factor)), config),
             MapSetting::Sensed => {
+                // The world grid's extent padded by SENSED_MARGIN_M on every side, so that walls
+                // on (or just past) its border are mapped too.
                 let (w, h) = world_grid.dims();
-                let extent = NavGrid::new(
-                    world_grid.origin_m(),
-                    world_grid.resolution_m() * factor as f64,
-                    w.div_ceil(factor),
-                    h.div_ceil(factor),
-                    vec![false; w.div_ceil(factor) * h.div_ceil(factor)],
-                )
-                .expect("valid extent");
+                let res = world_grid.resolution_m() * factor as f64;
+                let pad = (SENSED_MARGIN_M / res).ceil() as usize;
+                let (w, h) = (w.div_ceil(factor) + 2 * pad, h.div_ceil(factor) + 2 * pad);
+                let o = world_grid.origin_m();
+                let origin = [o[0] - pad as f64 * res, o[1] - pad as f64 * res];
+                let extent =
+                    NavGrid::new(origin, res, w, h, vec![false; w * h]).expect("valid extent");
                 Navigator::sensed(&extent, config)
             }
         }
@@ -889,6 +902,57 @@ impl Navigator {
             cur = n;
         }
         false
+    }
+    /// The reach rule of [`NavGrid::within_reach`] on the planning map. On the sensed map only
+    /// cells the robot has *seen* free count as places to stand: the unknown inside of a table
+    /// is traversable for planning, but a waypoint there is reached beside the table.
+    pub fn within_reach(&self, p: [f64; 2], w: [f64; 2], r_m: f64, search_m: f64) -> bool {
+        let Some(map) = self.sensed.as_ref() else {
+            return self.grid.within_reach(p, w, r_m, search_m);
+        };
+        let d = (w[0] - p[0]).hypot(w[1] - p[1]);
+        if d <= r_m {
+            return true;
+        }
+        let grid = &self.grid;
+        let standable =
+            |c: Cell| grid.is_navigable(c) && map.state(c) == crate::sensed_map::CellState::Free;
+        if grid.cell_of(w).is_some_and(standable) {
+            return false;
+        }
+        if d > r_m + search_m + 2.0 * grid.resolution_m() {
+            return false;
+        }
+        match grid.nearest_matching(w, search_m, standable) {
+            Some(c) => {
+                let n = grid.center(c);
+                (n[0] - p[0]).hypot(n[1] - p[1]) <= r_m
+            }
+            None => false,
+        }
+    }
+    /// A place to stand when approaching `p` (an object's estimate), searched up to
+    /// `max_radius_m`: `p` itself when its cell is navigable, else the nearest navigable cell
+    /// centre. On the sensed map only cells seen free count (an object's unseen inside is not a
+    /// place to stand), falling back to any navigable cell when none is seen yet.
+    pub fn approach_point(&self, p: [f64; 2], max_radius_m: f64) -> Option<[f64; 2]> {
+        let grid = &self.grid;
+        let Some(map) = self.sensed.as_ref() else {
+            if grid.is_navigable_point(p) {
+                return Some(p);
+            }
+            return grid
+                .nearest_navigable(p, max_radius_m)
+                .map(|c| grid.center(c));
+        };
+        let standable =
+            |c: Cell| grid.is_navigable(c) && map.state(c) == crate::sensed_map::CellState::Free;
+        if grid.cell_of(p).is_some_and(standable) {
+            return Some(p);
+        }
+        grid.nearest_matching(p, max_radius_m, standable)
+            .or_else(|| grid.nearest_navigable(p, max_radius_m))
+            .map(|c| grid.center(c))
     }
     /// Cells currently blocked by bump memory.
     pub fn bumped_cells(&self) -> Vec<Cell> {

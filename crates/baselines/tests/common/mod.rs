@@ -155,8 +155,25 @@ pub fn two_rooms() -> Fixture {
 
 /// The navigable grid of a fixture and a planner navigator on it.
 pub fn grid_and_navigator(f: &Fixture, size: [f64; 2]) -> (Arc<NavGrid>, Navigator) {
+    grid_and_navigator_with(f, size, NavigatorConfig::default())
+}
+
+/// [`grid_and_navigator`] with the navigator planning on the known map (the ablation).
+pub fn grid_and_navigator_known(f: &Fixture, size: [f64; 2]) -> (Arc<NavGrid>, Navigator) {
+    let config = NavigatorConfig {
+        map: nlslam_nav::MapSetting::Known,
+        ..NavigatorConfig::default()
+    };
+    grid_and_navigator_with(f, size, config)
+}
+
+fn grid_and_navigator_with(
+    f: &Fixture,
+    size: [f64; 2],
+    config: NavigatorConfig,
+) -> (Arc<NavGrid>, Navigator) {
     let grid = nav_grid(&f.scene, size, f.config.robot.radius_m);
-    let nav = Navigator::planner(&grid, NavigatorConfig::default());
+    let nav = Navigator::planner(&grid, config);
     (grid, nav)
 }
 
