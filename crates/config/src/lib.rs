@@ -145,12 +145,26 @@ fn load_file_with_patch<T: Serialize + DeserializeOwned>(
         message,
     };
     let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
+    parse_file(path, &text, defaults)
+}
+
+/// Parse the text of a config file as [`load_file`] does: TOML when `path` ends in `.toml`,
+/// JSON otherwise; `path` names the file in errors.
+pub fn parse_file<T: Serialize + DeserializeOwned>(
+    path: &Path,
+    text: &str,
+    defaults: &T,
+) -> Result<T, ConfigError> {
+    let file_err = |message: String| ConfigError::File {
+        path: path.display().to_string(),
+        message,
+    };
     let patch: Value = match path.extension().and_then(|e| e.to_str()) {
         Some("toml") => {
-            let t: toml::Value = toml::from_str(&text).map_err(|e| file_err(e.to_string()))?;
+            let t: toml::Value = toml::from_str(text).map_err(|e| file_err(e.to_string()))?;
             serde_json::to_value(t).map_err(|e| file_err(e.to_string()))?
         }
-        _ => serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?,
+        _ => serde_json::from_str(text).map_err(|e| file_err(e.to_string()))?,
     };
     let mut tree = to_value(defaults);
     merge(&mut tree, &patch, "").map_err(|key| file_err(format!("unknown config key `{key}`")))?;

@@ -75,6 +75,12 @@ pub fn read_jsonl(path: impl AsRef<Path>) -> Result<Vec<Episode>, EpisodeError> 
         path: path.to_path_buf(),
         source,
     })?;
+    parse_jsonl(&bytes, path)
+}
+
+/// Parse the bytes of a JSON Lines episode file as [`read_jsonl`] does; `path` names the file
+/// in errors.
+pub fn parse_jsonl(bytes: &[u8], path: &Path) -> Result<Vec<Episode>, EpisodeError> {
     let mut out = Vec::new();
     let mut ids = BTreeSet::new();
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {

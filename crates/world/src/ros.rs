@@ -284,11 +284,6 @@ pub fn load_map(yaml_path: &Path, target_resolution_m: f64) -> Result<RosMap, Ro
         error,
     })?;
     let yaml = parse_yaml(yaml_path, &text)?;
-    let img_err = |problem: String| RosError::Image {
-        yaml: yaml_path.to_path_buf(),
-        image: yaml.image.clone(),
-        problem,
-    };
     if !yaml.image.is_file() {
         return Err(RosError::Field {
             path: yaml_path.to_path_buf(),
@@ -296,7 +291,32 @@ pub fn load_map(yaml_path: &Path, target_resolution_m: f64) -> Result<RosMap, Ro
             problem: format!("{} does not exist", yaml.image.display()),
         });
     }
-    let reader = image::ImageReader::open(&yaml.image).map_err(|e| img_err(e.to_string()))?;
+    let bytes = std::fs::read(&yaml.image).map_err(|e| RosError::Image {
+        yaml: yaml_path.to_path_buf(),
+        image: yaml.image.clone(),
+        problem: e.to_string(),
+    })?;
+    decode_map(yaml_path, yaml, &bytes, target_resolution_m)
+}
+
+/// Decode a map image (PGM or PNG bytes, the format guessed from the content, else from
+/// `yaml.image`'s extension) under the parsed `yaml`, downsampled to about
+/// `target_resolution_m` when finer. `yaml_path` names the map in errors.
+pub fn decode_map(
+    yaml_path: &Path,
+    yaml: MapYaml,
+    image_bytes: &[u8],
+    target_resolution_m: f64,
+) -> Result<RosMap, RosError> {
+    let img_err = |problem: String| RosError::Image {
+        yaml: yaml_path.to_path_buf(),
+        image: yaml.image.clone(),
+        problem,
+    };
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(image_bytes));
+    if let Ok(format) = image::ImageFormat::from_path(&yaml.image) {
+        reader.set_format(format);
+    }
     let reader = reader
         .with_guessed_format()
         .map_err(|e| img_err(e.to_string()))?;
