@@ -3,7 +3,8 @@
 # at most 120 s, each chunk waiting first while /tmp/nlslam-timing.lock exists (a timing
 # benchmark is running). Resumes the target's previous session in fuzz/out/TARGET.
 #
-#   fuzz/run.sh TARGET SECONDS     fuzz TARGET for SECONDS of fuzzing time in all
+#   fuzz/run.sh TARGET SECONDS [EXECS]   fuzz TARGET for SECONDS of fuzzing time in all, or
+#                                  until the session has done EXECS executions
 #   fuzz/run.sh --cmin TARGET      minimise corpus + queue into fuzz/corpus/TARGET (cargo afl cmin)
 #   fuzz/run.sh --stats TARGET     executions, crashes and hangs so far
 #
@@ -23,7 +24,8 @@ stat_of() { # stat_of TARGET FIELD
   [ -f "$f" ] && awk -F' *: *' -v k="$2" '$1==k {print $2}' "$f" || echo 0
 }
 
-count() { ls "out/$1/default/$2" 2>/dev/null | grep -vc README || true; }
+# Resuming moves earlier findings to crashes.<date>/ and hangs.<date>/: count them all.
+count() { cat <(ls out/"$1"/default/"$2"* 2>/dev/null) | grep -c '^id:' || true; }
 
 if [ "${1:-}" = "--stats" ]; then
   t=$2
@@ -49,11 +51,13 @@ fi
 
 t=${1:?usage: fuzz/run.sh TARGET SECONDS}
 total=${2:?usage: fuzz/run.sh TARGET SECONDS}
+want=${3:-0}
 build "$t"
 mkdir -p "out/$t"
 if [ -n "$(ls -A "corpus/$t" 2>/dev/null)" ]; then in="corpus/$t"; else in="seeds/$t"; fi
 left=$total
 while [ "$left" -gt 0 ]; do
+  if [ "$want" -gt 0 ] && [ "$(stat_of "$t" execs_done)" -ge "$want" ]; then break; fi
   while [ -e "$LOCK" ]; do sleep 10; done
   chunk=$(( left < 120 ? left : 120 ))
   # -i - resumes the previous session (its queue) once there is one.

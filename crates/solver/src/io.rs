@@ -380,10 +380,9 @@ fn initialize(graph: &FactorGraph, mut values: Values) -> Values {
     }
     for f in graph.factors() {
         let k = f.keys();
-        if k.len() != 2 || values.contains(k[1]) {
+        if k.len() != 2 {
             continue;
         }
-        let x = values.pose(k[0]).unwrap_or_default();
         let local = match f.measurement {
             Measurement::PosePoint { x, y } | Measurement::WaypointLandmark { x, y } => {
                 Point2::new(x, y)
@@ -394,9 +393,15 @@ fn initialize(graph: &FactorGraph, mut values: Values) -> Values {
             } => Point2::new(range_m * bearing_rad.cos(), range_m * bearing_rad.sin()),
             _ => continue,
         };
+        // A pose seen only through landmark observations starts at the identity, also when
+        // its landmark already has a value (it used to be left without one).
         if !values.contains(k[0]) {
-            values.set(k[0], Variable::Pose2(x));
+            values.set(k[0], Variable::Pose2(Pose2::identity()));
         }
+        if values.contains(k[1]) {
+            continue;
+        }
+        let x = values.pose(k[0]).unwrap_or_default();
         let p = x.transform_from(&local);
         values.set(k[1], Variable::Point2 { x: p.x, y: p.y });
     }
