@@ -16,7 +16,7 @@ cd "$(dirname "$0")"
 LOCK=/tmp/nlslam-timing.lock
 
 build() {
-  nice -n 19 cargo afl build --release --bin "$1" -j 1 >&2
+  nice -n 19 cargo afl build --release --bin "$1" -j 2 >&2
 }
 
 stat_of() { # stat_of TARGET FIELD

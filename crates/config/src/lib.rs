@@ -145,7 +145,7 @@ fn load_file_with_patch<T: Serialize + DeserializeOwned>(
         message,
     };
     let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
-    parse_file(path, &text, defaults)
+    parse_file_with_patch(path, &text, defaults)
 }
 
 /// Parse the text of a config file as [`load_file`] does: TOML when `path` ends in `.toml`,
@@ -155,6 +155,15 @@ pub fn parse_file<T: Serialize + DeserializeOwned>(
     text: &str,
     defaults: &T,
 ) -> Result<T, ConfigError> {
+    parse_file_with_patch(path, text, defaults).map(|(c, _)| c)
+}
+
+/// [`parse_file`], also returning the file's own tree (its explicit keys).
+fn parse_file_with_patch<T: Serialize + DeserializeOwned>(
+    path: &Path,
+    text: &str,
+    defaults: &T,
+) -> Result<(T, Value), ConfigError> {
     let file_err = |message: String| ConfigError::File {
         path: path.display().to_string(),
         message,
@@ -201,10 +210,30 @@ pub fn load<T: Serialize + DeserializeOwned>(
     overrides: &[Override],
     aliases: &[(&str, &str)],
 ) -> Result<Loaded<T>, ConfigError> {
+    match file {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| ConfigError::File {
+                path: p.display().to_string(),
+                message: e.to_string(),
+            })?;
+            load_text(Some((p, &text)), defaults, overrides, aliases)
+        }
+        None => load_text(None, defaults, overrides, aliases),
+    }
+}
+
+/// [`load`] with the config file given as `(path, text)`: the path picks the format and names
+/// the file in errors (for callers that already hold the text, and for the fuzzer).
+pub fn load_text<T: Serialize + DeserializeOwned>(
+    file: Option<(&Path, &str)>,
+    defaults: &T,
+    overrides: &[Override],
+    aliases: &[(&str, &str)],
+) -> Result<Loaded<T>, ConfigError> {
     let mut explicit = std::collections::BTreeSet::new();
     let base = match file {
-        Some(p) => {
-            let (config, patch) = load_file_with_patch(p, defaults)?;
+        Some((p, text)) => {
+            let (config, patch) = parse_file_with_patch(p, text, defaults)?;
             let mut keys = Vec::new();
             patch_leaves(&patch, "", &mut keys);
             explicit.extend(keys);

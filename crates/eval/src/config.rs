@@ -103,6 +103,20 @@ impl RunConfig {
     /// ([`RunConfig::validate`]). An error names the full dotted key.
     pub fn resolve(file: Option<&Path>, overrides: &[Override]) -> Result<RunConfig, ConfigError> {
         let loaded = nlslam_config::load(file, &RunConfig::default(), overrides, ALIASES)?;
+        Self::resolve_loaded(loaded)
+    }
+
+    /// [`RunConfig::resolve`] with the config file given as `(path, text)` (the path picks
+    /// JSON or TOML and names the file in errors).
+    pub fn resolve_text(
+        file: Option<(&Path, &str)>,
+        overrides: &[Override],
+    ) -> Result<RunConfig, ConfigError> {
+        let loaded = nlslam_config::load_text(file, &RunConfig::default(), overrides, ALIASES)?;
+        Self::resolve_loaded(loaded)
+    }
+
+    fn resolve_loaded(loaded: nlslam_config::Loaded<RunConfig>) -> Result<RunConfig, ConfigError> {
         let mut c = loaded.config.clone();
         c.derive(|key| loaded.is_explicit(key));
         c.validate()?;

@@ -15,7 +15,7 @@
 //! | `instruction` | `language::parse` (the rule parser) | the instruction text |
 //! | `llm_answer` | `language::import_llm_answer` | the answer text |
 //! | `episodes_jsonl` | `episodes::parse_jsonl` | the file |
-//! | `run_config` | `nlslam_config::parse_file` + `apply` on `nlslam_eval::RunConfig` | a selector byte (JSON file, TOML file, `--set` lines by `b % 3`), then the text |
+//! | `run_config` | `RunConfig::resolve_text` (`nlslam-config` file + `--set` overrides, derived keys, range checks) | a selector byte (JSON file, TOML file, `--set` lines by `b % 3`), then the text |
 //! | `embeddings` | `TextEmbeddings::from_bytes` (`nlslam-embeddings/1`) | the file |
 #![warn(missing_docs)]
 
@@ -90,7 +90,11 @@ pub fn ros_map(data: &[u8]) {
         .iter()
         .map(|(x0, y0, x1, y1)| (x1 - x0) * (y1 - y0))
         .sum();
-    assert_eq!(covered, occupied + unknown, "rectangles cover the blocked cells");
+    assert_eq!(
+        covered,
+        occupied + unknown,
+        "rectangles cover the blocked cells"
+    );
     let world = map.to_world_geometry("fuzz", "map.yaml", 0);
     assert_eq!(world.obstacles.len(), map.obstacle_rectangles().len());
 }
@@ -180,37 +184,38 @@ pub fn episodes_jsonl(data: &[u8]) {
     }
 }
 
-/// A run config: a JSON or TOML file over the defaults, or `--set KEY=VALUE` lines with the
-/// run's aliases, on the real [`nlslam_eval::RunConfig`]. On `Ok`, the config's own JSON
-/// reads back equal as a config file.
+/// A run config as `nlslam eval --config F --set K=V` resolves it
+/// ([`nlslam_eval::RunConfig::resolve_text`]: file, overrides with the run's aliases, derived
+/// keys, range checks). On `Ok`, the resolved config written as a JSON config file resolves to
+/// itself.
 pub fn run_config(data: &[u8]) {
-    use nlslam_config::{Override, apply, parse_file};
-    use nlslam_eval::{ALIASES, RunConfig};
+    use nlslam_config::Override;
+    use nlslam_eval::RunConfig;
     let Some((&selector, rest)) = data.split_first() else {
         return;
     };
     let Ok(text) = std::str::from_utf8(rest) else {
         return;
     };
-    let defaults = RunConfig::default();
     let config = match selector % 3 {
-        0 => parse_file(Path::new("fuzz.json"), text, &defaults),
-        1 => parse_file(Path::new("fuzz.toml"), text, &defaults),
+        0 => RunConfig::resolve_text(Some((Path::new("fuzz.json"), text)), &[]),
+        1 => RunConfig::resolve_text(Some((Path::new("fuzz.toml"), text)), &[]),
         _ => text
             .lines()
             .map(Override::parse)
             .collect::<Result<Vec<_>, _>>()
-            .and_then(|sets| apply(&defaults, &sets, ALIASES)),
+            .and_then(|sets| RunConfig::resolve_text(None, &sets)),
     };
     if let Ok(config) = config {
         let json = serde_json::to_string(&config).expect("a config serialises");
-        let again: RunConfig =
-            parse_file(Path::new("again.json"), &json, &defaults).expect("a config reads back");
+        let again = RunConfig::resolve_text(Some((Path::new("again.json"), &json)), &[])
+            .expect("a resolved config reads back");
         assert_eq!(again, config, "config JSON round trip");
     }
 }
 
-/// An embedding table: on `Ok`, its bytes read back to the same table, and embedding a
+/// An embedding table: on `Ok`, its bytes read back to the same table (vectors within 1e-6),
+/// and embedding a
 /// phrase gives a finite unit vector (or none for an empty table).
 pub fn embeddings(data: &[u8]) {
     use nlslam_language::TextEmbeddings;
@@ -220,8 +225,17 @@ pub fn embeddings(data: &[u8]) {
     let again = TextEmbeddings::from_bytes(&table.to_bytes(), "again").expect("reads back");
     assert_eq!(again.phrases(), table.phrases());
     assert_eq!(again.dim(), table.dim());
+    // Reading renormalises every vector, so a written table reads back equal to the last
+    // f32 bit or so (the first afl run found bit-exact equality too strict), not bit-exact.
     for p in table.phrases().iter().take(4) {
-        assert_eq!(again.get(p), table.get(p), "vector of {p:?}");
+        let (a, b) = (
+            again.get(p).expect("same phrases"),
+            table.get(p).expect("in table"),
+        );
+        assert!(
+            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6),
+            "vector of {p:?}: {a:?} vs {b:?}"
+        );
     }
     for phrase in ["blue chair", "chairs", "the tall wooden table"] {
         let v = table.embed(phrase);
