@@ -81,8 +81,15 @@ fn graph(
     )];
     for i in 1..n {
         // Odometry biased by a fixed amount, so the loop closure makes the problem non-trivial.
-        let z = truth[i - 1].between(&truth[i]).compose(&Pose2::new(0.02, -0.01, 0.01));
-        factors.push(Factor::between_pose2(Key::pose(label[i - 1]), Key::pose(label[i]), z, sig.clone()));
+        let z = truth[i - 1]
+            .between(&truth[i])
+            .compose(&Pose2::new(0.02, -0.01, 0.01));
+        factors.push(Factor::between_pose2(
+            Key::pose(label[i - 1]),
+            Key::pose(label[i]),
+            z,
+            sig.clone(),
+        ));
     }
     factors.push(Factor::between_pose2(
         Key::pose(label[n - 1]),
@@ -93,7 +100,12 @@ fn graph(
     let lm = Point2::new(1.0, 2.0);
     let iso = Gaussian::isotropic(2, 0.1).unwrap();
     for i in [0, n / 2, n - 1] {
-        factors.push(Factor::pose_point(Key::pose(label[i]), Key::landmark(7), truth[i].transform_to(&lm), iso.clone()));
+        factors.push(Factor::pose_point(
+            Key::pose(label[i]),
+            Key::landmark(7),
+            truth[i].transform_to(&lm),
+            iso.clone(),
+        ));
     }
     let mut g = FactorGraph::new();
     for &i in factor_order {
@@ -103,11 +115,16 @@ fn graph(
     let mut dead_reckoning = Pose2::identity();
     for i in 0..n {
         if i > 0 {
-            dead_reckoning = dead_reckoning.compose(&truth[i - 1].between(&truth[i]).compose(&Pose2::new(0.05, 0.03, 0.02)));
+            dead_reckoning = dead_reckoning.compose(
+                &truth[i - 1]
+                    .between(&truth[i])
+                    .compose(&Pose2::new(0.05, 0.03, 0.02)),
+            );
         }
         v.insert_pose(Key::pose(label[i]), dead_reckoning).unwrap();
     }
-    v.insert_point(Key::landmark(7), Point2::new(0.5, 1.5)).unwrap();
+    v.insert_point(Key::landmark(7), Point2::new(0.5, 1.5))
+        .unwrap();
     (g, v)
 }
 

@@ -1,7 +1,9 @@
 //! Property test: any valid world reads back equal from the JSON its writer produces, with
 //! coordinates anywhere in f64's finite range (subnormals, −0.0, 17-digit values included).
 
-use nlslam_world::{Doorway, Generator, GeneratorKind, Polygon, Room, Vocabulary, World, WorldObject};
+use nlslam_world::{
+    Doorway, Generator, GeneratorKind, Polygon, Room, Vocabulary, World, WorldObject,
+};
 use proptest::prelude::*;
 
 /// Any finite f64, weighted towards world-sized values.
@@ -24,7 +26,13 @@ fn world() -> impl Strategy<Value = World> {
     let voc = Vocabulary::builtin();
     let kinds = voc.room_kinds.clone();
     let cats: Vec<String> = voc.category_names().map(str::to_string).collect();
-    let attrs: Vec<String> = voc.colours.iter().chain(&voc.materials).chain(&voc.sizes).cloned().collect();
+    let attrs: Vec<String> = voc
+        .colours
+        .iter()
+        .chain(&voc.materials)
+        .chain(&voc.sizes)
+        .cloned()
+        .collect();
     let rooms = prop::collection::vec((prop::sample::select(kinds), rectangle()), 0..4);
     let objects = prop::collection::vec(
         (
@@ -43,18 +51,30 @@ fn world() -> impl Strategy<Value = World> {
         prop::collection::vec(rectangle(), 0..5),
         rooms,
         objects,
-        prop::collection::vec((coord(), coord(), 0.1..2.0f64, any::<prop::sample::Index>()), 0..3),
+        prop::collection::vec(
+            (coord(), coord(), 0.1..2.0f64, any::<prop::sample::Index>()),
+            0..3,
+        ),
     )
         .prop_map(|(name, seed, obstacles, rooms, objects, doors)| {
             let mut w = World::new(
                 name,
-                Generator { kind: GeneratorKind::Manual, version: "test/1".into(), seed, source: None },
+                Generator {
+                    kind: GeneratorKind::Manual,
+                    version: "test/1".into(),
+                    seed,
+                    source: None,
+                },
             );
             w.obstacles = obstacles;
             w.rooms = rooms
                 .into_iter()
                 .enumerate()
-                .map(|(i, (kind, polygon))| Room { name: format!("{kind}_{i}"), kind, polygon })
+                .map(|(i, (kind, polygon))| Room {
+                    name: format!("{kind}_{i}"),
+                    kind,
+                    polygon,
+                })
                 .collect();
             let names: Vec<String> = w.rooms.iter().map(|r| r.name.clone()).collect();
             if !names.is_empty() {
@@ -69,16 +89,24 @@ fn world() -> impl Strategy<Value = World> {
             w.objects = objects
                 .into_iter()
                 .enumerate()
-                .map(|(i, (category, attributes, (x, y, yaw), (sw, sd), blocking, room))| WorldObject {
-                    id: i as u32 * 3,
-                    category,
-                    attributes,
-                    position: [x, y],
-                    yaw_rad: yaw,
-                    size: [sw, sd],
-                    room: if names.is_empty() { String::new() } else { room.get(&names).clone() },
-                    blocking,
-                })
+                .map(
+                    |(i, (category, attributes, (x, y, yaw), (sw, sd), blocking, room))| {
+                        WorldObject {
+                            id: i as u32 * 3,
+                            category,
+                            attributes,
+                            position: [x, y],
+                            yaw_rad: yaw,
+                            size: [sw, sd],
+                            room: if names.is_empty() {
+                                String::new()
+                            } else {
+                                room.get(&names).clone()
+                            },
+                            blocking,
+                        }
+                    },
+                )
                 .collect();
             w
         })
