@@ -41,9 +41,13 @@ if [ "${1:-}" = "--cmin" ]; then
   cp seeds/"$t"/* "$all"/ 2>/dev/null || true
   cp out/"$t"/default/queue/id* "$all"/ 2>/dev/null || true
   rm -rf "corpus/$t.new"
-  AFL_SKIP_CPUFREQ=1 nice -n 19 cargo afl cmin -i "$all" -o "corpus/$t.new" -t 2000 -m 2048 \
-    -- "target/release/$t" >&2
-  rm -rf "corpus/$t" "$all"
+  # `cargo afl cmin` (afl-cmin.py of AFL++ 4.40c) kept 0 files of 797 here; the bash version works.
+  bin=${AFL_BIN:-$(ls -d "$HOME"/.local/share/afl.rs/rustc-*/afl.rs-*/afl/bin | tail -1)}
+  AFL_SKIP_CPUFREQ=1 nice -n 19 "$bin/afl-cmin.bash" -i "$all" -o "corpus/$t.new" -t 2000 -m 2048 \
+    -- "target/release/$t" > /dev/null
+  rm -rf "$all"
+  if [ -z "$(ls -A "corpus/$t.new" 2>/dev/null)" ]; then echo "cmin kept nothing; corpus/$t unchanged" >&2; exit 1; fi
+  rm -rf "corpus/$t"
   mv "corpus/$t.new" "corpus/$t"
   echo "corpus/$t: $(ls "corpus/$t" | wc -l) files, $(du -sh "corpus/$t" | cut -f1)"
   exit 0
