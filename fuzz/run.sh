@@ -21,7 +21,9 @@ build() {
 
 stat_of() { # stat_of TARGET FIELD
   local f="out/$1/default/fuzzer_stats"
-  [ -f "$f" ] && awk -F' *: *' -v k="$2" '$1==k {print $2}' "$f" || echo 0
+  local v=""
+  [ -f "$f" ] && v=$(awk -F' *: *' -v k="$2" '$1==k {print $2}' "$f")
+  echo "${v:-0}"
 }
 
 # Resuming moves earlier findings to crashes.<date>/ and hangs.<date>/: count them all.
