@@ -485,9 +485,10 @@ mod tests {
             x: Inner { a: 1.0, b: 2.0 },
             y: 3.0,
         };
-        let dir = std::env::temp_dir().join(format!("nlslam-config-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("nlslam-config-explicit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("c.toml");
+        let f = dir.join("explicit.toml");
         std::fs::write(&f, "[x]\na = 5.0\n").unwrap();
         let l = load(
             Some(&f),
