@@ -216,3 +216,32 @@ fn world_bad_inputs_exit_2_with_one_line() {
     assert!(e.contains("nope.json"), "{e}");
     assert!(!d.path().join("x.svg").exists());
 }
+
+/// Regression (issue 11): `world import-ros` wrote the absolute path of the source map into the
+/// world file. The source is now relative to the world file, and resolves to the map.
+#[test]
+fn issue_11_import_ros_records_no_absolute_path() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir(d.path().join("sub")).unwrap();
+    let y = shared_data()
+        .join("maps/aws_small_house/map.yaml")
+        .canonicalize()
+        .unwrap();
+    ok(nlslam(
+        d.path(),
+        &[
+            "world",
+            "import-ros",
+            y.to_str().unwrap(),
+            "--out",
+            "sub/house.json",
+        ],
+    ));
+    let text = std::fs::read_to_string(d.path().join("sub/house.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let source = v["generator"]["source"].as_str().unwrap();
+    assert!(!source.starts_with('/'), "{source}");
+    assert!(!text.contains(y.to_str().unwrap()), "absolute path in the world file");
+    let resolved = d.path().join("sub").join(source).canonicalize().unwrap();
+    assert_eq!(resolved, y, "{source}");
+}

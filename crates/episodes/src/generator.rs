@@ -94,6 +94,12 @@ pub struct GeneratorConfig {
     /// Slack of the route-length check of [`crate::validate_in_world`] applied to every
     /// generated episode, metres (default 0.3, for grid discretisation).
     pub validation_slack_m: f64,
+    /// Whether every generated episode's reference path must also keep the robot disc free by
+    /// the simulator's exact geometry ([`crate::NavWorld::disc_free`], swept every
+    /// [`crate::io::DISC_SWEEP_STEP_M`]); the start is always checked that way (default true).
+    /// `false` only reproduces `instructions/oc2d.jsonl` (the train split), made before the check
+    /// existed: 91 of its 1,400 reference paths graze a wall or object by up to 3 cm.
+    pub exact_path_check: bool,
     /// Naming of landmarks: ambiguity and look-alike shares.
     pub reference: ReferenceConfig,
     /// Segmentation of routes into manoeuvres.
@@ -129,6 +135,7 @@ impl Default for GeneratorConfig {
             turn_second_prob: 0.5,
             stop_near_prob: 0.2,
             validation_slack_m: 0.3,
+            exact_path_check: true,
             reference: ReferenceConfig::default(),
             segment: SegmentConfig::default(),
             actions: ActionSpace::default(),
@@ -685,7 +692,13 @@ pub fn generate_episode(
             gold_landmark_objects: out.landmark_objects,
         });
         // Rounding may, rarely, move a point off the navigable grid: try again then.
-        if crate::io::validate_in_world(&episode, world, cfg.validation_slack_m).is_ok() {
+        let check = if cfg.exact_path_check {
+            crate::io::PathCheck::Exact
+        } else {
+            crate::io::PathCheck::StartOnly
+        };
+        if crate::io::validate_in_world_with(&episode, world, cfg.validation_slack_m, check).is_ok()
+        {
             return Ok(episode);
         }
     }

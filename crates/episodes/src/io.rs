@@ -130,6 +130,9 @@ fn finite(v: &[f64]) -> bool {
 /// slack for the 0.1 mm rounding of coordinates in files).
 pub const MAX_REFERENCE_STEP_M: f64 = 0.25 + 1e-3;
 
+/// Step at which [`validate_in_world`] sweeps the robot disc along the reference path, metres.
+pub const DISC_SWEEP_STEP_M: f64 = 0.02;
+
 /// World-free consistency of an episode: finite numbers, a reference path from `start` to
 /// `goal` with gaps of at most [`MAX_REFERENCE_STEP_M`], a valid gold graph whose waypoint poses
 /// and landmark objects (when present) match its lists.
@@ -253,13 +256,35 @@ fn validate_gold(e: &Episode) -> Result<(), EpisodeError> {
 }
 
 /// Validate an episode against its world: [`check_episode`], plus a navigable start, a goal
-/// reachable from it, every reference path point navigable, a reference path no shorter than
+/// reachable from it, every reference path point navigable, the robot disc free by the
+/// simulator's geometry ([`NavWorld::disc_free`]) at the start and all along the reference path
+/// (the goal is its last point), a reference path no shorter than
 /// the geodesic distance (minus `slack_m`, for grid discretisation) and no longer than
 /// `1.25 ×` it plus `slack_m`, and gold landmark objects / the goal object present in the world.
 pub fn validate_in_world(
     e: &Episode,
     world: &dyn NavWorld,
     slack_m: f64,
+) -> Result<(), EpisodeError> {
+    validate_in_world_with(e, world, slack_m, PathCheck::Exact)
+}
+
+/// How much of an episode [`validate_in_world_with`] checks against the simulator's geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathCheck {
+    /// The robot disc at the start and swept along the whole reference path.
+    Exact,
+    /// The robot disc at the start only (the reference path on the planning grid): how the
+    /// train split `instructions/oc2d.jsonl` was generated.
+    StartOnly,
+}
+
+/// [`validate_in_world`] with the reference path's exact-geometry sweep chosen by `check`.
+pub fn validate_in_world_with(
+    e: &Episode,
+    world: &dyn NavWorld,
+    slack_m: f64,
+    check: PathCheck,
 ) -> Result<(), EpisodeError> {
     check_episode(e)?;
     let bad = |f: &str, p: String| Err(EpisodeError::invalid(e, f, p));
@@ -272,6 +297,38 @@ pub fn validate_in_world(
     let start = [e.start[0], e.start[1]];
     if !world.is_navigable(start) {
         return bad("start", format!("{start:?} is not navigable"));
+    }
+    // The simulator's own geometry: the robot disc at the start, along every reference segment
+    // (swept at `DISC_SWEEP_STEP_M`) and at the goal must be free.
+    if !world.disc_free(start) {
+        return bad(
+            "start",
+            format!("{start:?} puts the robot disc inside an obstacle (simulator geometry)"),
+        );
+    }
+    let sweep = if check == PathCheck::Exact {
+        &e.reference_path[..]
+    } else {
+        &[]
+    };
+    for (i, w) in sweep.windows(2).enumerate() {
+        let n = (dist(w[0], w[1]) / DISC_SWEEP_STEP_M).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let t = k as f64 / n as f64;
+            let p = [
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+            ];
+            if !world.disc_free(p) {
+                return bad(
+                    &format!("reference_path[{}]", i + 1),
+                    format!(
+                        "the robot disc collides at {p:?} on the way from the previous point \
+                         (simulator geometry)"
+                    ),
+                );
+            }
+        }
     }
     let Some(field) = world.distance_field(start) else {
         return bad("start", format!("{start:?}: no distance field"));

@@ -25,7 +25,8 @@ pub mod world_map;
 pub use episode::Episode;
 pub use generator::{GenerateError, GeneratorConfig, generate_episode, generate_set};
 pub use io::{
-    EpisodeError, check_episode, parse_jsonl, read_jsonl, validate_in_world, write_jsonl,
+    EpisodeError, PathCheck, check_episode, parse_jsonl, read_jsonl, validate_in_world,
+    validate_in_world_with, write_jsonl,
 };
 pub use nav::{DistanceField, NavWorld, ObjectInfo};
 pub use reference::ReferenceConfig;

@@ -41,8 +41,16 @@ pub trait NavWorld {
     fn resolution_m(&self) -> f64;
     /// The world's objects, in a stable order.
     fn objects(&self) -> &[ObjectInfo];
-    /// Whether a robot centred at `p` is collision free (robot radius included).
+    /// Whether a robot centred at `p` is collision free (robot radius included) on the planning
+    /// grid (inflated, conservative).
     fn is_navigable(&self, p: Point) -> bool;
+    /// Whether the robot disc centred at `p` is free by the **simulator's own collision test**
+    /// (exact geometry, not the planning grid): an episode whose start or path fails it would be
+    /// refused or blocked by the simulator. Worlds whose planning grid is their exact geometry
+    /// (as [`crate::synthetic::SyntheticWorld`]) keep the default, [`NavWorld::is_navigable`].
+    fn disc_free(&self, p: Point) -> bool {
+        self.is_navigable(p)
+    }
     /// Whether object `object_id` is in line of sight from `from` (not blocked by walls or other
     /// blocking objects).
     fn visible(&self, from: Point, object_id: u32) -> bool;

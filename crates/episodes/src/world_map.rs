@@ -42,6 +42,8 @@ pub struct WorldMap {
     grid: NavigableGrid,
     objects: Vec<ObjectInfo>,
     bounds: (Point, Point),
+    /// Radius of the robot disc of [`NavWorld::disc_free`] (the grid's), metres.
+    robot_radius_m: f64,
 }
 
 impl WorldMap {
@@ -76,6 +78,7 @@ impl WorldMap {
             grid: nav,
             objects,
             bounds: ([lo.x, lo.y], [hi.x, hi.y]),
+            robot_radius_m: grid.robot_radius_m,
         })
     }
 
@@ -100,6 +103,28 @@ impl WorldMap {
 
     /// Load every `*.json` world of a folder, sorted by file name.
     pub fn load_dir(dir: &Path, grid: &GridConfig) -> Result<Vec<WorldMap>, MapError> {
+        WorldMap::load_dir_named(dir, "", grid)
+    }
+
+    /// Load every `*.json` world of `worlds/<split>/` (sorted by file name), naming each
+    /// `"<split>/<file name>"` in episodes, so that episodes resolve against the `worlds/` root
+    /// as every reader of episode files does. `split = ""` is [`WorldMap::load_dir`] of `worlds`.
+    pub fn load_split(
+        worlds: &Path,
+        split: &str,
+        grid: &GridConfig,
+    ) -> Result<Vec<WorldMap>, MapError> {
+        if split.is_empty() {
+            return WorldMap::load_dir(worlds, grid);
+        }
+        WorldMap::load_dir_named(&worlds.join(split), &format!("{split}/"), grid)
+    }
+
+    fn load_dir_named(
+        dir: &Path,
+        prefix: &str,
+        grid: &GridConfig,
+    ) -> Result<Vec<WorldMap>, MapError> {
         let io = |source| MapError::Io {
             path: dir.to_path_buf(),
             source,
@@ -115,7 +140,14 @@ impl WorldMap {
                 path: dir.to_path_buf(),
             });
         }
-        files.iter().map(|f| WorldMap::load(f, grid)).collect()
+        files
+            .iter()
+            .map(|f| {
+                let mut m = WorldMap::load(f, grid)?;
+                m.name = format!("{prefix}{}", m.name);
+                Ok(m)
+            })
+            .collect()
     }
 
     /// The world.
@@ -162,6 +194,12 @@ impl NavWorld for WorldMap {
 
     fn is_navigable(&self, p: Point) -> bool {
         self.grid.is_navigable(Point2::new(p[0], p[1]))
+    }
+
+    fn disc_free(&self, p: Point) -> bool {
+        !self
+            .scene
+            .disc_collides(Point2::new(p[0], p[1]), self.robot_radius_m)
     }
 
     fn visible(&self, from: Point, object_id: u32) -> bool {

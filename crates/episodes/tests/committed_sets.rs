@@ -1,8 +1,8 @@
 //! The committed episode files match the committed worlds and the generator.
 
 use nlslam_episodes::{
-    DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, read_jsonl, validate_in_world,
-    write_jsonl,
+    DatasetStats, GeneratorConfig, NavWorld, PathCheck, WorldMap, generate_set, read_jsonl,
+    validate_in_world_with, write_jsonl,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -34,13 +34,17 @@ fn smoke_set_is_reproduced_byte_for_byte() {
 fn committed_episodes_are_valid_in_their_worlds() {
     let maps = worlds();
     let by_name: BTreeMap<&str, &WorldMap> = maps.iter().map(|m| (m.name(), m)).collect();
-    for (file, stride) in [("smoke.jsonl", 1), ("oc2d.jsonl", 7)] {
+    // oc2d.jsonl (train) predates the exact reference-path sweep; its starts are checked exactly.
+    for (file, stride, check) in [
+        ("smoke.jsonl", 1, PathCheck::Exact),
+        ("oc2d.jsonl", 7, PathCheck::StartOnly),
+    ] {
         let eps = read_jsonl(root().join("instructions").join(file)).unwrap();
         for e in eps.iter().step_by(stride) {
             let w = by_name
                 .get(e.world.as_str())
                 .unwrap_or_else(|| panic!("{}: no world {}", e.id, e.world));
-            validate_in_world(e, *w, 0.3).unwrap_or_else(|err| panic!("{file}: {err}"));
+            validate_in_world_with(e, *w, 0.3, check).unwrap_or_else(|err| panic!("{file}: {err}"));
         }
         if file == "oc2d.jsonl" {
             assert!(eps.len() >= 1000);

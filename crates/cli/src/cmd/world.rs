@@ -14,7 +14,7 @@ use anyhow::Context;
 use nlslam_config::Override;
 use nlslam_world::{
     GeneratorConfig, GridConfig, ImportConfig, LayoutKind, NavigableGrid, RenderStyle, World,
-    WorldSvg, generate, import_ros,
+    WorldSvg, generate, import_ros, source_relative_to,
 };
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -195,7 +195,10 @@ pub fn run(cmd: WorldCommand) -> anyhow::Result<()> {
             set,
         } => {
             let config = overrides(&ImportRoot::default(), &set)?.import;
-            let world = import_ros(&yaml, seed, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut world =
+                import_ros(&yaml, seed, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
+            // Relative to the world file, never absolute (issue 11).
+            world.generator.source = Some(source_relative_to(&out, &yaml));
             world.save(&out).map_err(|e| anyhow::anyhow!("{e}"))?;
             Ok(())
         }
