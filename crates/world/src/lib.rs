@@ -27,5 +27,7 @@ pub use generate::{
 };
 pub mod render;
 pub use render::{RenderStyle, WorldSvg};
+pub mod rooms;
+pub use rooms::{RoomRegion, SegmentConfig};
 pub mod ros;
-pub use ros::{ImportConfig, RosError, import as import_ros};
+pub use ros::{ImportConfig, RoomMethod, RosError, import as import_ros, source_relative_to};

@@ -20,14 +20,18 @@
 //! factor (a block is occupied if any pixel is, else free if free pixels are at least as many as
 //! unknown ones), so imports stay small and fast.
 //!
-//! **Objects.** The map is tiled into `area_tile_m` squares; each tile with enough free space
-//! reachable from the largest navigable component becomes a room of a random kind (at most
-//! `max_rooms`, a seeded subset), and
-//! [`place_furniture`] fills it, seeded by `(seed, "ros-import/<file name>", WorldGen)`.
+//! **Rooms and objects.** Rooms come from door-gap segmentation of the free cells and are
+//! labelled by area, shape and adjacency ([`crate::rooms`]; at most `max_rooms`, the largest);
+//! touching rooms share a doorway, with a door object when the gap is door-sized. (The older
+//! method, `rooms = tiles`, tiles the map into `area_tile_m` squares of random kinds.)
+//! [`place_furniture`] fills the rooms by kind, seeded by `(seed, "ros-import/<name>", WorldGen)`.
+//! The world records its source map by file name ([`source_relative_to`] for a path relative to
+//! the world file), never by an absolute path.
 
 use crate::generate::{FurnitureConfig, place_furniture, round_geometry_mm};
 use crate::grid::{GridGeometry, NavigableGrid};
 use crate::model::{Generator, GeneratorKind, Polygon, Room, World};
+use crate::rooms::SegmentConfig;
 use crate::vocabulary::Vocabulary;
 use nalgebra::Point2;
 use nlslam_seed::{Purpose, Stream};
@@ -95,6 +99,17 @@ pub struct RosMap {
     pub cells: Vec<CellState>,
 }
 
+/// How the importer makes rooms of a raster that has none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoomMethod {
+    /// Door-gap segmentation by the distance transform, labelled by area, shape and adjacency
+    /// ([`crate::rooms`]).
+    Segment,
+    /// Square tiles of `area_tile_m` with seeded random kinds.
+    Tiles,
+}
+
 /// Import parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -102,7 +117,11 @@ pub struct ImportConfig {
     /// Maps finer than this are downsampled by an integer factor to about this, metres.
     /// Default 0.05.
     pub target_resolution_m: f64,
-    /// Side of the square tiles that become rooms, metres. Default 5.
+    /// How rooms are made: door-gap `segment`ation (default) or square `tiles`.
+    pub rooms: RoomMethod,
+    /// Segmentation and labelling parameters ([`crate::rooms`]).
+    pub segment: SegmentConfig,
+    /// Side of the square tiles that become rooms (`rooms = tiles`), metres. Default 5.
     pub area_tile_m: f64,
     /// Least reachable free area for a tile to become a room, m². Default 2.
     pub min_tile_free_m2: f64,
@@ -117,6 +136,8 @@ impl Default for ImportConfig {
     fn default() -> Self {
         ImportConfig {
             target_resolution_m: 0.05,
+            rooms: RoomMethod::Segment,
+            segment: SegmentConfig::default(),
             area_tile_m: 5.0,
             min_tile_free_m2: 2.0,
             max_rooms: 16,
@@ -496,33 +517,18 @@ impl RosMap {
     }
 }
 
-/// Import the map at `yaml_path` as a world named after the YAML file, with objects placed by
-/// the generator's furniture placer from `seed`.
-pub fn import(yaml_path: &Path, seed: u64, config: &ImportConfig) -> Result<World, RosError> {
-    let map = load_map(yaml_path, config.target_resolution_m)?;
-    let werr = |problem: String| RosError::World {
-        path: yaml_path.to_path_buf(),
-        problem,
-    };
-    let stem = yaml_path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "map".into());
-    let parent = yaml_path
-        .parent()
-        .and_then(|p| p.file_name())
-        .map(|s| s.to_string_lossy().to_string());
-    let name = match parent {
-        Some(p) if !p.is_empty() => format!("{p}_{stem}"),
-        _ => stem.clone(),
-    };
-    let mut world = map.to_world_geometry(&name, &yaml_path.display().to_string(), seed);
+/// Rooms as `area_tile_m` squares of the map frame with enough reachable free space, of seeded
+/// random kinds ([`RoomMethod::Tiles`], the importer's first method).
+fn tiled_rooms(
+    map: &RosMap,
+    world: &mut World,
+    rng: &mut nlslam_seed::Rng,
+    config: &ImportConfig,
+    voc: &Vocabulary,
+) -> Result<(), crate::grid::GridError> {
     // Rooms: tiles of the map frame with enough reachable free space.
-    let nav = NavigableGrid::from_world(&world, &config.furniture.grid)
-        .map_err(|e| werr(e.to_string()))?;
+    let nav = NavigableGrid::from_world(world, &config.furniture.grid)?;
     let largest = nav.largest_component();
-    let voc = Vocabulary::builtin();
-    let mut rng = Stream::new(seed, &format!("ros-import/{name}"), Purpose::WorldGen);
     let (mw, mh) = (
         map.width as f64 * map.resolution_m,
         map.height as f64 * map.resolution_m,
@@ -587,10 +593,190 @@ pub fn import(yaml_path: &Path, seed: u64, config: &ImportConfig) -> Result<Worl
         let k = rng.random_range(0..world.rooms.len());
         world.rooms.remove(k);
     }
+    Ok(())
+}
+
+/// Rooms by door-gap segmentation of the map's free cells, labelled by area, shape and
+/// adjacency ([`crate::rooms`]); touching rooms get a doorway, and a door object when the gap
+/// is at most `segment.door_width_m` wide. At most `max_rooms` rooms, the largest.
+fn segmented_rooms(
+    map: &RosMap,
+    world: &mut World,
+    rng: &mut nlslam_seed::Rng,
+    config: &ImportConfig,
+) {
+    let free: Vec<bool> = map.cells.iter().map(|c| *c == CellState::Free).collect();
+    let r = map.resolution_m;
+    let (regions, doorways) =
+        crate::rooms::segment_rooms(&free, map.width, map.height, r, &config.segment);
+    let kinds = crate::rooms::label_rooms(&regions, &doorways, r, &config.segment);
+    let mut order: Vec<usize> = (0..regions.len()).collect();
+    order.sort_by(|&a, &b| {
+        regions[b]
+            .area_m2
+            .total_cmp(&regions[a].area_m2)
+            .then(a.cmp(&b))
+    });
+    order.truncate(config.max_rooms);
+    order.sort_unstable();
+    let mut names: Vec<Option<String>> = vec![None; regions.len()];
+    let mut count: std::collections::BTreeMap<&str, usize> = Default::default();
+    for &i in &order {
+        let k = count.entry(kinds[i]).or_default();
+        *k += 1;
+        let name = format!("{}_{}", kinds[i].replace(' ', "_"), *k);
+        let polygon = Polygon(
+            regions[i]
+                .outline
+                .iter()
+                .map(|c| map.to_world(c[0] as f64 * r, c[1] as f64 * r))
+                .collect(),
+        );
+        names[i] = Some(name.clone());
+        world.rooms.push(Room {
+            name,
+            kind: kinds[i].to_string(),
+            polygon,
+        });
+    }
+    let voc = Vocabulary::builtin();
+    let door_cat = voc.category("door").expect("vocabulary has doors");
+    for d in &doorways {
+        let (Some(a), Some(b)) = (&names[d.regions[0]], &names[d.regions[1]]) else {
+            continue;
+        };
+        let [p, q] = d.segment.map(|c| map.to_world(c[0] * r, c[1] * r));
+        let doorway = crate::model::Doorway {
+            rooms: [a.clone(), b.clone()],
+            segment: [p, q],
+        };
+        let width = doorway.width_m();
+        if width <= config.segment.door_width_m {
+            let id = world.objects.len() as u32;
+            let c = doorway.center();
+            world.objects.push(crate::model::WorldObject {
+                id,
+                category: "door".into(),
+                attributes: crate::generate::draw_attributes(door_cat, rng, &config.furniture),
+                position: [c.x, c.y],
+                yaw_rad: (q[1] - p[1]).atan2(q[0] - p[0]),
+                size: [width, 0.05],
+                room: a.clone(),
+                blocking: false,
+            });
+        }
+        world.doorways.push(doorway);
+    }
+    if world.rooms.is_empty() {
+        // No room-sized core (a tiny or very cluttered map): one room over the whole map.
+        let (mw, mh) = (map.width as f64 * r, map.height as f64 * r);
+        world.rooms.push(Room {
+            name: "living_room_1".into(),
+            kind: "living room".into(),
+            polygon: Polygon(vec![
+                map.to_world(0.0, 0.0),
+                map.to_world(mw, 0.0),
+                map.to_world(mw, mh),
+                map.to_world(0.0, mh),
+            ]),
+        });
+    }
+}
+
+/// Import the map at `yaml_path` as a world named after the YAML file, with objects placed by
+/// the generator's furniture placer from `seed`.
+pub fn import(yaml_path: &Path, seed: u64, config: &ImportConfig) -> Result<World, RosError> {
+    let map = load_map(yaml_path, config.target_resolution_m)?;
+    let werr = |problem: String| RosError::World {
+        path: yaml_path.to_path_buf(),
+        problem,
+    };
+    let stem = yaml_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "map".into());
+    let parent = yaml_path
+        .parent()
+        .and_then(|p| p.file_name())
+        .map(|s| s.to_string_lossy().to_string());
+    let name = match parent {
+        Some(p) if !p.is_empty() => format!("{p}_{stem}"),
+        _ => stem.clone(),
+    };
+    // The source by file name only: a world file never records an absolute path (issue 11);
+    // [`source_relative_to`] gives the path relative to the world file once it is known.
+    let source = yaml_path
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "map.yaml".into());
+    let mut world = map.to_world_geometry(&name, &source, seed);
+    let voc = Vocabulary::builtin();
+    let mut rng = Stream::new(seed, &format!("ros-import/{name}"), Purpose::WorldGen);
+    match config.rooms {
+        RoomMethod::Segment => segmented_rooms(&map, &mut world, &mut rng, config),
+        RoomMethod::Tiles => {
+            tiled_rooms(&map, &mut world, &mut rng, config, voc).map_err(|e| werr(e.to_string()))?
+        }
+    }
     place_furniture(&mut world, &mut rng, &config.furniture).map_err(|e| werr(e.to_string()))?;
     round_geometry_mm(&mut world);
     world
         .validate()
         .map_err(|e| werr(format!("imported world is invalid: {e}")))?;
     Ok(world)
+}
+
+/// How a world file at `world_file` records its source map `source`: the path of `source`
+/// relative to the world file's folder (`../../shared/data/maps/aws_small_house/map.yaml`), with
+/// `/` separators, or the file name alone when no relative path exists (another drive, an
+/// unreadable folder). Never an absolute path.
+pub fn source_relative_to(world_file: &Path, source: &Path) -> String {
+    let file_name = || {
+        source
+            .file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    let dir = world_file.parent().filter(|p| !p.as_os_str().is_empty());
+    let dir = dir.unwrap_or(Path::new("."));
+    let (Ok(dir), Ok(src)) = (dir.canonicalize(), source.canonicalize()) else {
+        return file_name();
+    };
+    let (a, b): (Vec<_>, Vec<_>) = (dir.components().collect(), src.components().collect());
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return file_name();
+    }
+    let mut parts: Vec<String> = vec!["..".to_string(); a.len() - common];
+    parts.extend(
+        b[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().to_string()),
+    );
+    parts.join("/")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn source_is_relative_to_the_world_file_never_absolute() {
+        let d = tempfile::tempdir().unwrap();
+        let maps = d.path().join("data/maps/house");
+        let worlds = d.path().join("repo/worlds/test");
+        std::fs::create_dir_all(&maps).unwrap();
+        std::fs::create_dir_all(&worlds).unwrap();
+        let yaml = maps.join("map.yaml");
+        std::fs::write(&yaml, "image: m.pgm\n").unwrap();
+        let rel = source_relative_to(&worlds.join("w.json"), &yaml);
+        assert_eq!(rel, "../../../data/maps/house/map.yaml");
+        assert_eq!(
+            worlds.join(&rel).canonicalize().unwrap(),
+            yaml.canonicalize().unwrap()
+        );
+        // A missing source falls back to its file name.
+        let rel = source_relative_to(&worlds.join("w.json"), &maps.join("gone.yaml"));
+        assert_eq!(rel, "gone.yaml");
+    }
 }

@@ -14,6 +14,11 @@ pub struct Args {
     /// Folder of world files (`*.json`, used in file-name order, round robin).
     #[arg(long)]
     pub worlds: PathBuf,
+    /// Use the worlds of `WORLDS/SPLIT/` (`val_unseen`, `test`), named `SPLIT/FILE` in the
+    /// episodes so that `eval` finds them under `WORLDS`; without it, the files of `WORLDS`
+    /// itself (the train split).
+    #[arg(long)]
+    pub split: Option<String>,
     /// Number of episodes.
     #[arg(long)]
     pub episodes: usize,
@@ -53,7 +58,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.episodes == 0 {
         anyhow::bail!("--episodes: must be at least 1");
     }
-    let maps = WorldMap::load_dir(&args.worlds, &GridConfig::default())?;
+    let split = args.split.as_deref().unwrap_or("");
+    if split.contains(['/', '\\']) || split == ".." {
+        anyhow::bail!("--split {split:?}: must be a folder name under --worlds");
+    }
+    let maps = WorldMap::load_split(&args.worlds, split, &GridConfig::default())?;
     let worlds: Vec<&dyn NavWorld> = maps.iter().map(|m| m as &dyn NavWorld).collect();
     let episodes = generate_set(&worlds, args.episodes, args.seed, &args.prefix, &cfg)?;
     write_jsonl(&args.out, &episodes)?;
