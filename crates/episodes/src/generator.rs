@@ -100,6 +100,18 @@ pub struct GeneratorConfig {
     /// `false` only reproduces `instructions/oc2d.jsonl` (the train split), made before the check
     /// existed: 91 of its 1,400 reference paths graze a wall or object by up to 3 cm.
     pub exact_path_check: bool,
+    /// Share of episodes whose goal object has another instance of its category in line of
+    /// sight within `goal_confuser_range_m` of the goal point (a goal-level confuser): each
+    /// episode draws whether it wants one and draws its goal among the objects that match, when
+    /// any does. `None` (default): goals drawn uniformly, no preference (the train split).
+    pub goal_confuser_share: Option<f64>,
+    /// Range of the goal-confuser test, metres (default 4.0).
+    pub goal_confuser_range_m: f64,
+    /// Whether a landmark named at a waypoint ("walk to the X", "turn left at the X") or beside
+    /// a run must be in line of sight from where it is named (default true). `false` also
+    /// admits landmarks behind walls or furniture (still within range), as a person who knows
+    /// the house would name them.
+    pub landmarks_in_sight: bool,
     /// Naming of landmarks: ambiguity and look-alike shares.
     pub reference: ReferenceConfig,
     /// Segmentation of routes into manoeuvres.
@@ -136,6 +148,9 @@ impl Default for GeneratorConfig {
             stop_near_prob: 0.2,
             validation_slack_m: 0.3,
             exact_path_check: true,
+            goal_confuser_share: None,
+            goal_confuser_range_m: 4.0,
+            landmarks_in_sight: true,
             reference: ReferenceConfig::default(),
             segment: SegmentConfig::default(),
             actions: ActionSpace::default(),
@@ -191,6 +206,7 @@ impl GeneratorConfig {
             ("at_range_m", self.at_range_m),
             ("until_range_m", self.until_range_m),
             ("pass_range_m", self.pass_range_m),
+            ("goal_confuser_range_m", self.goal_confuser_range_m),
             ("actions.forward_m", self.actions.forward_m),
             ("actions.turn_deg", self.actions.turn_deg),
         ] {
@@ -211,6 +227,10 @@ impl GeneratorConfig {
             ("turn_at_prob", self.turn_at_prob),
             ("turn_second_prob", self.turn_second_prob),
             ("stop_near_prob", self.stop_near_prob),
+            (
+                "goal_confuser_share",
+                self.goal_confuser_share.unwrap_or(0.0),
+            ),
             ("reference.ambiguous_share", self.reference.ambiguous_share),
             ("reference.lookalike_keep", self.reference.lookalike_keep),
             ("reference.attribute_prob", self.reference.attribute_prob),
@@ -328,7 +348,7 @@ impl<'a> Planner<'a> {
         let mut v: Vec<(&'a ObjectInfo, f64)> = self
             .free_candidates()
             .map(|o| (o, edge_distance(o, p)))
-            .filter(|&(o, d)| d <= range_m && self.world.visible(p, o.id))
+            .filter(|&(o, d)| d <= range_m && self.sighted(p, o.id))
             .collect();
         v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.id.cmp(&b.0.id)));
         v.into_iter().map(|(o, _)| o).collect()
@@ -375,13 +395,19 @@ impl<'a> Planner<'a> {
                 && s > s0 + 0.3
                 && s < s1 - 0.3
                 && (PI / 3.0..=2.0 * PI / 3.0).contains(&b)
-                && self.world.visible(p, o.id)
+                && self.sighted(p, o.id)
             {
                 v.push((o, s, d));
             }
         }
         v.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.0.id.cmp(&b.0.id)));
         v.into_iter().map(|(o, s, _)| (o, s)).collect()
+    }
+
+    /// Whether object `id` may be named from `p`: in line of sight, or anywhere when
+    /// `landmarks_in_sight` is off.
+    fn sighted(&self, p: Point, id: u32) -> bool {
+        !self.cfg.landmarks_in_sight || self.world.visible(p, id)
     }
 
     fn pose(&self, s: f64, heading_s: f64) -> [f64; 3] {
@@ -584,6 +610,17 @@ fn plan(
     steps
 }
 
+/// Whether another object of `goal`'s category is in line of sight from the goal point `at`
+/// within `range_m` (a goal-level confuser).
+pub fn has_goal_confuser(world: &dyn NavWorld, goal: &ObjectInfo, at: Point, range_m: f64) -> bool {
+    world.objects().iter().any(|o| {
+        o.id != goal.id
+            && o.category == goal.category
+            && dist(o.position, at) <= range_m
+            && world.visible(at, o.id)
+    })
+}
+
 /// A start pose and route candidate.
 struct RouteChoice {
     start: Point,
@@ -617,6 +654,17 @@ fn choose_route(
             (d >= cfg.min_path_m && d <= cfg.max_path_m).then_some((o, p))
         })
         .collect();
+    if let Some(share) = cfg.goal_confuser_share {
+        let want = rng.random::<f64>() < share;
+        let matching: Vec<(&ObjectInfo, Point)> = goals
+            .iter()
+            .copied()
+            .filter(|(o, p)| has_goal_confuser(world, o, *p, cfg.goal_confuser_range_m) == want)
+            .collect();
+        if !matching.is_empty() {
+            goals = matching;
+        }
+    }
     // Draw goals without replacement until one can be named.
     while !goals.is_empty() {
         let k = rng.random_range(0..goals.len());

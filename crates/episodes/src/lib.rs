@@ -31,5 +31,5 @@ pub use io::{
 pub use nav::{DistanceField, NavWorld, ObjectInfo};
 pub use reference::ReferenceConfig;
 pub use route::ActionSpace;
-pub use stats::DatasetStats;
+pub use stats::{AmbiguityStats, DatasetStats};
 pub use world_map::{MapError, WorldMap};

@@ -103,3 +103,132 @@ impl DatasetStats {
         )
     }
 }
+
+/// Range of the key-object, goal-confuser and look-alike tests of [`AmbiguityStats`], metres.
+pub const KEY_RANGE_M: f64 = 4.0;
+/// Half field of view of the first and last "frames" of [`AmbiguityStats::key_objects`],
+/// degrees (a 90° camera).
+pub const KEY_HALF_FOV_DEG: f64 = 45.0;
+
+/// Statistics that need the episodes' worlds: how ambiguous the goals are, how many landmarks
+/// are named out of sight, and the objects in view at the start and the goal.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AmbiguityStats {
+    /// Episodes counted (those whose world was given).
+    pub episodes: usize,
+    /// Mean number of distinct objects (doors included) in line of sight within
+    /// [`KEY_RANGE_M`] and ±[`KEY_HALF_FOV_DEG`] of the heading at the start (start heading)
+    /// or at the goal (final heading of the reference path): our reading of OC-VLN's "8 objects"
+    /// (its Stage 1 extracts the key objects of the first and last frames).
+    pub key_objects: f64,
+    /// Share of episodes whose goal category occurs more than once in the world (tag
+    /// `goal_multi_instance`).
+    pub goal_multi_instance_share: f64,
+    /// Share of episodes with another instance of the goal's category in line of sight within
+    /// [`KEY_RANGE_M`] of the goal point (the generator's `goal_confuser_share` target).
+    pub goal_confuser_in_sight_share: f64,
+    /// Share of episodes with an object of a look-alike category of the goal in line of sight
+    /// within [`KEY_RANGE_M`] of the goal point.
+    pub goal_lookalike_in_sight_share: f64,
+    /// Share of episodes whose goal phrase matches several objects (tag `goal_ambiguous`).
+    pub goal_ambiguous_share: f64,
+    /// Share of named non-door landmarks (goal excluded) not in line of sight from the pose of
+    /// the waypoint they are named at.
+    pub landmarks_off_sight_share: f64,
+}
+
+impl AmbiguityStats {
+    /// Compute over `episodes`, looking each one's world up by name in `worlds`; episodes of
+    /// other worlds are skipped.
+    pub fn compute(
+        episodes: &[Episode],
+        worlds: &std::collections::BTreeMap<String, &dyn crate::NavWorld>,
+        vocab: &nlslam_world::Vocabulary,
+    ) -> AmbiguityStats {
+        let (mut n, mut key, mut multi, mut conf, mut look, mut amb) = (0usize, 0usize, 0, 0, 0, 0);
+        let (mut named, mut off) = (0usize, 0usize);
+        let half_fov = KEY_HALF_FOV_DEG.to_radians();
+        for e in episodes {
+            let Some(w) = worlds.get(&e.world) else {
+                continue;
+            };
+            n += 1;
+            let objs = w.objects();
+            let end = e.reference_path[e.reference_path.len() - 1];
+            let before = e.reference_path[e.reference_path.len().saturating_sub(2)];
+            let end_heading = (end[1] - before[1]).atan2(end[0] - before[0]);
+            let mut seen = BTreeSet::new();
+            for (p, h) in [([e.start[0], e.start[1]], e.start[2]), (end, end_heading)] {
+                for o in objs {
+                    let d = crate::route::dist(o.position, p);
+                    let b = crate::route::wrap_angle(
+                        (o.position[1] - p[1]).atan2(o.position[0] - p[0]) - h,
+                    );
+                    if d <= KEY_RANGE_M && (b.abs() <= half_fov || d < 0.5) && w.visible(p, o.id) {
+                        seen.insert(o.id);
+                    }
+                }
+            }
+            key += seen.len();
+            let tag = |t: &str| e.tags.iter().any(|x| x == t);
+            multi += usize::from(tag("goal_multi_instance"));
+            amb += usize::from(tag("goal_ambiguous"));
+            if let Some(g) = objs.iter().find(|o| o.id == e.goal_object) {
+                conf += usize::from(crate::generator::has_goal_confuser(
+                    *w,
+                    g,
+                    e.goal,
+                    KEY_RANGE_M,
+                ));
+                look += usize::from(objs.iter().any(|o| {
+                    vocab.are_look_alikes(&g.category, &o.category)
+                        && crate::route::dist(o.position, e.goal) <= KEY_RANGE_M
+                        && w.visible(e.goal, o.id)
+                }));
+            }
+            // Named landmarks against the waypoint they are named at.
+            if e.gold_landmark_objects.len() == e.gold.landmarks.len()
+                && e.gold_waypoint_poses.len() == e.gold.waypoints.len()
+            {
+                for r in &e.gold.relations {
+                    let Some(li) = e.gold.landmarks.iter().position(|l| l.id == r.landmark) else {
+                        continue;
+                    };
+                    let Some(wi) = e.gold.waypoints.iter().position(|x| *x == r.waypoint) else {
+                        continue;
+                    };
+                    let oid = e.gold_landmark_objects[li];
+                    if oid == e.goal_object || e.gold.landmarks[li].category == "door" {
+                        continue;
+                    }
+                    let pose = e.gold_waypoint_poses[wi];
+                    named += 1;
+                    off += usize::from(!w.visible([pose[0], pose[1]], oid));
+                }
+            }
+        }
+        let share = |k: usize, of: usize| k as f64 / of.max(1) as f64;
+        AmbiguityStats {
+            episodes: n,
+            key_objects: share(key, n),
+            goal_multi_instance_share: share(multi, n),
+            goal_confuser_in_sight_share: share(conf, n),
+            goal_lookalike_in_sight_share: share(look, n),
+            goal_ambiguous_share: share(amb, n),
+            landmarks_off_sight_share: share(off, named),
+        }
+    }
+
+    /// One line for `nlslam generate`.
+    pub fn summary(&self) -> String {
+        format!(
+            "key objects (in view at start or goal) {:.2}  goal: multi-instance {:.0}%  confuser in sight {:.0}%  look-alike in sight {:.0}%  ambiguous phrase {:.0}%  landmarks off sight {:.0}%",
+            self.key_objects,
+            100.0 * self.goal_multi_instance_share,
+            100.0 * self.goal_confuser_in_sight_share,
+            100.0 * self.goal_lookalike_in_sight_share,
+            100.0 * self.goal_ambiguous_share,
+            100.0 * self.landmarks_off_sight_share
+        )
+    }
+}

@@ -56,3 +56,36 @@ fn committed_episodes_are_valid_in_their_worlds() {
         }
     }
 }
+
+/// The val_unseen and test splits: every 5th episode valid in its world (exact geometry), the
+/// sizes issue 13 asks for, statistics within 10 % of OC-VLN's path length, actions and words,
+/// and worlds never shared with another split.
+#[test]
+fn split_episode_files_are_valid_and_paper_like() {
+    let mut seen_worlds = std::collections::BTreeSet::new();
+    for (split, file, min_eps, min_worlds) in [
+        ("val_unseen", "val_unseen.jsonl", 300, 12),
+        ("test", "test.jsonl", 1000, 20),
+    ] {
+        let maps =
+            WorldMap::load_split(&root().join("worlds"), split, &Default::default()).unwrap();
+        let by_name: BTreeMap<&str, &WorldMap> = maps.iter().map(|m| (m.name(), m)).collect();
+        let eps = read_jsonl(root().join("instructions").join(file)).unwrap();
+        assert!(eps.len() >= min_eps, "{file}: {}", eps.len());
+        for e in eps.iter().step_by(5) {
+            let w = by_name
+                .get(e.world.as_str())
+                .unwrap_or_else(|| panic!("{}: no world {} in worlds/{split}", e.id, e.world));
+            validate_in_world_with(e, *w, 0.3, PathCheck::Exact)
+                .unwrap_or_else(|err| panic!("{file}: {err}"));
+        }
+        let s = DatasetStats::compute(&eps, &Default::default());
+        assert!(s.worlds >= min_worlds, "{}", s.summary());
+        assert!((6.57..=8.03).contains(&s.path_length_m), "{}", s.summary());
+        assert!((39.6..=48.4).contains(&s.actions), "{}", s.summary());
+        assert!((26.1..=31.9).contains(&s.words), "{}", s.summary());
+        for m in &maps {
+            assert!(seen_worlds.insert(m.name().to_string()), "{}", m.name());
+        }
+    }
+}

@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use nlslam_episodes::{
-    DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, write_jsonl,
+    AmbiguityStats, DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, write_jsonl,
 };
 use nlslam_world::GridConfig;
 use std::path::PathBuf;
@@ -67,7 +67,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let episodes = generate_set(&worlds, args.episodes, args.seed, &args.prefix, &cfg)?;
     write_jsonl(&args.out, &episodes)?;
     let stats = DatasetStats::compute(&episodes, &cfg.actions);
-    let table = stats.table_markdown(&format!("{} (ours, seed {})", args.prefix, args.seed));
+    let by_name = maps
+        .iter()
+        .map(|m| (m.name().to_string(), m as &dyn NavWorld))
+        .collect();
+    let ambiguity =
+        AmbiguityStats::compute(&episodes, &by_name, nlslam_world::Vocabulary::builtin());
+    let mut table = stats.table_markdown(&format!("{} (ours, seed {})", args.prefix, args.seed));
+    table.push_str(&format!("\n{}\n", ambiguity.summary()));
     if let Some(md) = &args.stats_md {
         let tmp = md.with_extension("md.tmp");
         std::fs::write(&tmp, &table)
