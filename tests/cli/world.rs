@@ -241,7 +241,10 @@ fn issue_11_import_ros_records_no_absolute_path() {
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let source = v["generator"]["source"].as_str().unwrap();
     assert!(!source.starts_with('/'), "{source}");
-    assert!(!text.contains(y.to_str().unwrap()), "absolute path in the world file");
+    assert!(
+        !text.contains(y.to_str().unwrap()),
+        "absolute path in the world file"
+    );
     let resolved = d.path().join("sub").join(source).canonicalize().unwrap();
     assert_eq!(resolved, y, "{source}");
 }

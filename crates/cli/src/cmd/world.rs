@@ -195,8 +195,7 @@ pub fn run(cmd: WorldCommand) -> anyhow::Result<()> {
             set,
         } => {
             let config = overrides(&ImportRoot::default(), &set)?.import;
-            let mut world =
-                import_ros(&yaml, seed, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut world = import_ros(&yaml, seed, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
             // Relative to the world file, never absolute (issue 11).
             world.generator.source = Some(source_relative_to(&out, &yaml));
             world.save(&out).map_err(|e| anyhow::anyhow!("{e}"))?;
