@@ -181,12 +181,130 @@ pub fn labels(runs: &[(std::path::PathBuf, MetricsFile)]) -> Vec<String> {
         .collect()
 }
 
+/// Metrics of the world-cluster section of [`write_report_with_worlds`].
+pub const CLUSTERED: [&str; 4] = ["SR", "SPL", "OSR", "nDTW"];
+
+/// The world-cluster section: per run, the per-episode and world-cluster bootstrap intervals of
+/// [`CLUSTERED`]; then, for every run after the first, the paired difference (run − first) on
+/// the episodes both ran, with both intervals. `worlds` maps episode ids to world names; seeds
+/// and replicate counts are the first run's.
+pub fn cluster_section(
+    runs: &[(String, MetricsFile, Vec<crate::record::EpisodeRecord>)],
+    worlds: &std::collections::BTreeMap<String, String>,
+) -> String {
+    use crate::summary::{cluster_intervals, metric_values, paired_difference, summarise};
+    let Some((_, first, _)) = runs.first() else {
+        return String::new();
+    };
+    let (seed, cfg) = (first.seed, first.config.eval.summary.clone());
+    let world_of = |r: &crate::record::EpisodeRecord| -> &str {
+        worlds.get(&r.id).map_or("?", String::as_str)
+    };
+    let mut md = String::from(
+        "\n## World-cluster intervals\n\nEpisodes of one world are not independent: each cell \
+         gives the mean, the per-episode bootstrap interval and the world-cluster bootstrap \
+         interval (worlds resampled, then episodes within them; `crates/eval/src/summary.rs`).\n\n\
+         | method | episodes | worlds |",
+    );
+    let mut rule = String::from("|---|---:|---:|");
+    for m in CLUSTERED {
+        md.push_str(&format!(" {m} |"));
+        rule.push_str("---|");
+    }
+    md.push('\n');
+    md.push_str(&rule);
+    md.push('\n');
+    for (name, _, recs) in runs {
+        let clusters: Vec<&str> = recs.iter().map(world_of).collect();
+        let per = summarise(recs, seed, &cfg);
+        let cl = cluster_intervals(recs, &clusters, seed, &cfg);
+        let n_worlds = clusters
+            .iter()
+            .collect::<std::collections::BTreeSet<_>>()
+            .len();
+        md.push_str(&format!("| {name} | {} | {n_worlds} |", recs.len()));
+        for m in CLUSTERED {
+            let iv = |i: Option<&[f64; 2]>| {
+                i.map_or("–".to_string(), |[lo, hi]| format!("[{lo:.2}, {hi:.2}]"))
+            };
+            md.push_str(&format!(
+                " {:.2} {} {} |",
+                per.means.get(m).copied().unwrap_or(f64::NAN),
+                iv(per.intervals.get(m)),
+                iv(cl.get(m))
+            ));
+        }
+        md.push('\n');
+    }
+    if runs.len() > 1 {
+        md.push_str(&format!(
+            "\nPaired differences against `{}` on the episodes both ran: mean, per-episode \
+             interval, world-cluster interval.\n\n| method | episodes | worlds |",
+            runs[0].0
+        ));
+        let mut rule = String::from("|---|---:|---:|");
+        for m in CLUSTERED {
+            md.push_str(&format!(" Δ{m} |"));
+            rule.push_str("---|");
+        }
+        md.push('\n');
+        md.push_str(&rule);
+        md.push('\n');
+        let base: std::collections::BTreeMap<&str, &crate::record::EpisodeRecord> =
+            runs[0].2.iter().map(|r| (r.id.as_str(), r)).collect();
+        for (name, _, recs) in &runs[1..] {
+            let pairs: Vec<(&crate::record::EpisodeRecord, &crate::record::EpisodeRecord)> = recs
+                .iter()
+                .filter_map(|r| base.get(r.id.as_str()).map(|a| (*a, r)))
+                .collect();
+            let a: Vec<crate::record::EpisodeRecord> = pairs.iter().map(|p| p.0.clone()).collect();
+            let b: Vec<crate::record::EpisodeRecord> = pairs.iter().map(|p| p.1.clone()).collect();
+            let clusters: Vec<&str> = a.iter().map(world_of).collect();
+            let mut row = String::new();
+            let mut counts = (pairs.len(), 0);
+            for m in CLUSTERED {
+                let (va, vb) = (
+                    metric_values(&a, m).unwrap_or_default(),
+                    metric_values(&b, m).unwrap_or_default(),
+                );
+                match paired_difference(&va, &vb, &clusters, seed, &cfg) {
+                    Some(d) => {
+                        counts.1 = d.worlds;
+                        row.push_str(&format!(
+                            " {:+.3} [{:+.3}, {:+.3}] [{:+.3}, {:+.3}] |",
+                            d.mean,
+                            d.episode_interval[0],
+                            d.episode_interval[1],
+                            d.cluster_interval[0],
+                            d.cluster_interval[1]
+                        ));
+                    }
+                    None => row.push_str(" – |"),
+                }
+            }
+            md.push_str(&format!("| {name} | {} | {} |{row}\n", counts.0, counts.1));
+        }
+    }
+    md
+}
+
 /// Write `out/README.md` (the table, the runs it came from, the command that made it) and
 /// `out/metrics.svg` from the run directories `dirs`.
 pub fn write_report(
     dirs: &[std::path::PathBuf],
     out: &std::path::Path,
     command: &str,
+) -> Result<String, crate::EvalError> {
+    write_report_with_worlds(dirs, out, command, None)
+}
+
+/// [`write_report`], plus the world-cluster section ([`cluster_section`]) when `episodes` (the
+/// episode file the runs ran) is given, so that each episode's world is known.
+pub fn write_report_with_worlds(
+    dirs: &[std::path::PathBuf],
+    out: &std::path::Path,
+    command: &str,
+    episodes: Option<&std::path::Path>,
 ) -> Result<String, crate::EvalError> {
     let mut runs = Vec::new();
     for d in dirs {
@@ -217,6 +335,26 @@ pub fn write_report(
             m.episodes,
             crate::config::RunConfig::fingerprint(&m.config)
         ));
+    }
+    let mut table = table;
+    if let Some(path) = episodes {
+        let eps = nlslam_episodes::read_jsonl(path).map_err(|e| crate::EvalError::Malformed {
+            path: path.to_path_buf(),
+            line: 0,
+            message: e.to_string(),
+        })?;
+        let worlds = eps.into_iter().map(|e| (e.id, e.world)).collect();
+        let mut with_records = Vec::new();
+        for ((d, _), (name, m)) in runs.iter().zip(&named) {
+            let recs = crate::rundir::read_records(d)?
+                .into_iter()
+                .map(|l| l.value)
+                .collect();
+            with_records.push((name.clone(), m.clone(), recs));
+        }
+        let section = cluster_section(&with_records, &worlds);
+        md.push_str(&section);
+        table.push_str(&section);
     }
     md.push_str(&timing_section(&named));
     crate::rundir::write_atomic(&out.join("README.md"), md.as_bytes())?;

@@ -7,6 +7,14 @@
 //! run seed and the (ordered) set of episode records — identical for any thread count, and for a
 //! sharded run once merged. The 95% interval is the [2.5%, 97.5%] percentile interval of the
 //! replicate means (nearest-rank on the sorted replicates).
+//!
+//! Episodes of one world are not independent, so [`cluster_intervals`] and
+//! [`paired_difference`] also give the **world-cluster bootstrap** (two stages): replicate `b`
+//! draws as many worlds as there are, with replacement, then within each drawn world as many of
+//! its episodes as it has, with replacement, from `Stream::new(run_seed, "world-bootstrap/b",
+//! Purpose::Bootstrap)`; worlds are taken in name order, so the interval is again a pure function
+//! of the seed and the records. It is wider than the per-episode interval whenever outcomes
+//! cluster by world.
 
 use crate::record::EpisodeRecord;
 use nlslam_seed::{Purpose, Stream};
@@ -120,6 +128,134 @@ pub fn summarise(records: &[EpisodeRecord], run_seed: u64, cfg: &SummaryConfig) 
         means: means_map,
         intervals,
     }
+}
+
+/// Per-episode values of metric `name` (one of [`METRIC_NAMES`]); `None` for an unknown name.
+pub fn metric_values(records: &[EpisodeRecord], name: &str) -> Option<Vec<f64>> {
+    let m = METRIC_NAMES.iter().position(|n| *n == name)?;
+    Some(records.iter().map(|r| values(r)[m]).collect())
+}
+
+/// Indices of records grouped by cluster (world) name, groups in name order.
+fn groups(clusters: &[&str]) -> Vec<Vec<usize>> {
+    let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (i, c) in clusters.iter().enumerate() {
+        by.entry(c).or_default().push(i);
+    }
+    by.into_values().collect()
+}
+
+/// The record indices of world-cluster replicate `rep` (see the module docs).
+fn cluster_replicate(groups: &[Vec<usize>], run_seed: u64, rep: usize) -> Vec<usize> {
+    let mut rng = Stream::new(
+        run_seed,
+        &format!("world-bootstrap/{rep}"),
+        Purpose::Bootstrap,
+    );
+    let k = groups.len();
+    let mut out = Vec::new();
+    for _ in 0..k {
+        let g = &groups[rng.random_range(0..k)];
+        out.extend((0..g.len()).map(|_| g[rng.random_range(0..g.len())]));
+    }
+    out
+}
+
+/// The record indices of per-episode replicate `rep` (the draws of [`summarise`]).
+fn episode_replicate(n: usize, run_seed: u64, rep: usize) -> Vec<usize> {
+    let mut rng = Stream::indexed(run_seed, rep as u64, Purpose::Bootstrap);
+    (0..n).map(|_| rng.random_range(0..n)).collect()
+}
+
+/// The percentile interval of the mean of `vals` over `replicates` index sets.
+fn percentile_interval(
+    vals: &[f64],
+    replicates: impl Iterator<Item = Vec<usize>>,
+    confidence: f64,
+) -> Interval {
+    let mut means: Vec<f64> = replicates
+        .map(|idx| idx.iter().map(|&i| vals[i]).sum::<f64>() / idx.len().max(1) as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let alpha = (1.0 - confidence.clamp(0.0, 1.0)) / 2.0;
+    [
+        quantile_sorted(&means, alpha),
+        quantile_sorted(&means, 1.0 - alpha),
+    ]
+}
+
+/// World-cluster bootstrap intervals of every metric mean over `records`, `clusters[i]` being
+/// the world of `records[i]` (empty when the bootstrap is disabled, there are no records, or
+/// the lengths differ).
+pub fn cluster_intervals(
+    records: &[EpisodeRecord],
+    clusters: &[&str],
+    run_seed: u64,
+    cfg: &SummaryConfig,
+) -> BTreeMap<String, Interval> {
+    let mut out = BTreeMap::new();
+    if records.is_empty() || records.len() != clusters.len() || cfg.bootstrap_replicates == 0 {
+        return out;
+    }
+    let g = groups(clusters);
+    for name in METRIC_NAMES {
+        let vals = metric_values(records, name).unwrap_or_default();
+        let reps = (0..cfg.bootstrap_replicates).map(|b| cluster_replicate(&g, run_seed, b));
+        out.insert(
+            name.to_string(),
+            percentile_interval(&vals, reps, cfg.confidence),
+        );
+    }
+    out
+}
+
+/// The paired difference `mean(b − a)` over matched episodes, with its per-episode and
+/// world-cluster bootstrap intervals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PairedDifference {
+    /// Matched episodes.
+    pub episodes: usize,
+    /// Worlds they come from.
+    pub worlds: usize,
+    /// Mean of `b − a`.
+    pub mean: f64,
+    /// Per-episode bootstrap interval.
+    pub episode_interval: Interval,
+    /// World-cluster bootstrap interval.
+    pub cluster_interval: Interval,
+}
+
+/// Paired difference of two methods' per-episode values `a[i]`, `b[i]` on the same episode
+/// (world `clusters[i]`); `None` when empty or the lengths differ.
+pub fn paired_difference(
+    a: &[f64],
+    b: &[f64],
+    clusters: &[&str],
+    run_seed: u64,
+    cfg: &SummaryConfig,
+) -> Option<PairedDifference> {
+    let n = a.len();
+    if n == 0 || b.len() != n || clusters.len() != n {
+        return None;
+    }
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
+    let g = groups(clusters);
+    let reps = cfg.bootstrap_replicates.max(1);
+    Some(PairedDifference {
+        episodes: n,
+        worlds: g.len(),
+        mean: d.iter().sum::<f64>() / n as f64,
+        episode_interval: percentile_interval(
+            &d,
+            (0..reps).map(|r| episode_replicate(n, run_seed, r)),
+            cfg.confidence,
+        ),
+        cluster_interval: percentile_interval(
+            &d,
+            (0..reps).map(|r| cluster_replicate(&g, run_seed, r)),
+            cfg.confidence,
+        ),
+    })
 }
 
 /// Nearest-rank quantile `q ∈ [0, 1]` of sorted values (NaN when empty).
@@ -371,6 +507,48 @@ mod tests {
         let rate = covered as f64 / trials as f64;
         // Binomial sd at 0.95 over 120 trials ≈ 0.02: accept [0.87, 1.0].
         assert!(rate >= 0.87, "coverage {rate}");
+    }
+
+    /// 10 worlds of 20 episodes, all successes in 5 worlds and all failures in the others: the
+    /// per-episode interval ignores the clustering (about ±0.07), the world-cluster one does not.
+    #[test]
+    fn world_clusters_widen_the_interval_when_outcomes_cluster() {
+        let names: Vec<String> = (0..10).map(|w| format!("w{w}")).collect();
+        let mut rs = Vec::new();
+        let mut clusters = Vec::new();
+        for (w, name) in names.iter().enumerate() {
+            for _ in 0..20 {
+                rs.push(rec(w < 5, 0.0));
+                clusters.push(name.as_str());
+            }
+        }
+        let cfg = SummaryConfig::default();
+        let per_episode = summarise(&rs, 3, &cfg).intervals["SR"];
+        let clustered = cluster_intervals(&rs, &clusters, 3, &cfg)["SR"];
+        let width = |i: Interval| i[1] - i[0];
+        assert!(clustered[0] <= 0.5 && 0.5 <= clustered[1], "{clustered:?}");
+        assert!(width(per_episode) < 0.2, "{per_episode:?}");
+        assert!(width(clustered) > 0.4, "{clustered:?}");
+        assert_eq!(clustered, cluster_intervals(&rs, &clusters, 3, &cfg)["SR"]);
+        // Mismatched lengths give nothing rather than a wrong interval.
+        assert!(cluster_intervals(&rs, &clusters[1..], 3, &cfg).is_empty());
+    }
+
+    #[test]
+    fn paired_difference_of_a_constant_shift_is_exact() {
+        let a: Vec<f64> = (0..40).map(|i| (i % 3) as f64 / 2.0).collect();
+        let b: Vec<f64> = a.iter().map(|x| x + 0.25).collect();
+        let clusters: Vec<&str> = (0..40).map(|i| if i < 20 { "a" } else { "b" }).collect();
+        let d = paired_difference(&a, &b, &clusters, 5, &SummaryConfig::default()).unwrap();
+        assert_eq!((d.episodes, d.worlds), (40, 2));
+        assert!((d.mean - 0.25).abs() < 1e-12);
+        for i in [d.episode_interval, d.cluster_interval] {
+            assert!(
+                (i[0] - 0.25).abs() < 1e-12 && (i[1] - 0.25).abs() < 1e-12,
+                "{i:?}"
+            );
+        }
+        assert!(paired_difference(&a, &b[1..], &clusters, 5, &SummaryConfig::default()).is_none());
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! `nlslam report`: markdown tables and plots from one or more run directories.
 
-use nlslam_eval::report::write_report;
+use nlslam_eval::report::write_report_with_worlds;
 use std::path::PathBuf;
 
 /// Arguments of `nlslam report`.
@@ -12,6 +12,10 @@ pub struct Args {
     /// Output folder: gets README.md (table, runs, command) and metrics.svg.
     #[arg(long)]
     pub out: PathBuf,
+    /// The episode file the runs ran: adds world-cluster bootstrap intervals and paired
+    /// differences (each episode's world is read from it).
+    #[arg(long)]
+    pub episodes: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -20,7 +24,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
         .join(" ");
-    let table = write_report(&args.runs, &args.out, &command)?;
+    let table =
+        write_report_with_worlds(&args.runs, &args.out, &command, args.episodes.as_deref())?;
     out!("{table}")?;
     outln!("{}: README.md, metrics.svg", args.out.display())?;
     Ok(())
