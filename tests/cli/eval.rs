@@ -243,6 +243,16 @@ fn report_writes_a_table_and_a_plot() {
     );
     let e = bad_input(nlslam(t.path(), &["report", "nope", "--out", "rep2"]));
     assert!(e.contains("nope"), "{e}");
+    // With the episode file: world-cluster intervals and paired differences (issue 13).
+    let out = ok(nlslam(
+        t.path(),
+        &["report", "a", "b", "--out", "rep3", "--episodes", &eps],
+    ));
+    assert!(
+        out.contains("## World-cluster intervals") && out.contains("Paired differences against"),
+        "{out}"
+    );
+    assert!(read(&t.path().join("rep3/README.md")).contains("| ΔSR |"));
 }
 
 #[test]

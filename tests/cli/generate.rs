@@ -183,3 +183,31 @@ fn bad_input_is_one_line_exit_2_and_no_output() {
         .collect();
     assert_eq!(names, ["worlds"], "{names:?}");
 }
+
+/// `--split NAME` reads `WORLDS/NAME/` and names the worlds `NAME/FILE` in the episodes, so
+/// that they resolve under `WORLDS` like every episode; a split must be a folder name.
+#[test]
+fn split_worlds_are_named_by_split() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = dir.path().join("worlds/val_unseen");
+    std::fs::create_dir_all(&w).unwrap();
+    std::fs::copy(
+        repo_root().join("worlds/val_unseen/house_30.json"),
+        w.join("house_30.json"),
+    )
+    .unwrap();
+    let stdout = ok(generate(
+        dir.path(),
+        "4",
+        "v.jsonl",
+        &["--split", "val_unseen"],
+    ));
+    assert!(stdout.contains("key objects"), "{stdout}");
+    let text = std::fs::read_to_string(dir.path().join("v.jsonl")).unwrap();
+    for l in text.lines() {
+        let e: serde_json::Value = serde_json::from_str(l).unwrap();
+        assert_eq!(e["world"], "val_unseen/house_30.json");
+    }
+    let e = bad_input(generate(dir.path(), "4", "x.jsonl", &["--split", "../x"]));
+    assert!(e.contains("--split"), "{e}");
+}

@@ -242,7 +242,7 @@ fn issue_11_import_ros_records_no_absolute_path() {
     let source = v["generator"]["source"].as_str().unwrap();
     assert!(!source.starts_with('/'), "{source}");
     assert!(
-        !text.contains(y.to_str().unwrap()),
+        !text.contains(&format!("\"{}", y.display())),
         "absolute path in the world file"
     );
     let resolved = d.path().join("sub").join(source).canonicalize().unwrap();

@@ -128,7 +128,8 @@ pub struct ImportConfig {
     /// Most rooms (tiles) furnished; when more qualify, a seeded subset is kept, so large maps
     /// stay quick to import. Default 16.
     pub max_rooms: usize,
-    /// Furniture placement (its `grid` is also the grid of the reachability check).
+    /// Furniture placement (its `grid` is also the grid of the reachability check). Default:
+    /// the generator's, except `max_per_room` 20.
     pub furniture: FurnitureConfig,
 }
 
@@ -141,7 +142,12 @@ impl Default for ImportConfig {
             area_tile_m: 5.0,
             min_tile_free_m2: 2.0,
             max_rooms: 16,
-            furniture: FurnitureConfig::default(),
+            // Segmented real rooms can be large open-plan spaces: the density rule
+            // (`objects_per_m2`) decides, up to 20 objects per room instead of 9.
+            furniture: FurnitureConfig {
+                max_per_room: 20,
+                ..FurnitureConfig::default()
+            },
         }
     }
 }
