@@ -34,6 +34,7 @@ fn eval_oracle_prints_the_table_and_is_thread_independent() {
     ));
     assert!(out1.contains("| oracle | 12 | 1.00 [1.00, 1.00]"), "{out1}");
     assert!(out1.contains("12 episodes run, 0 already done"), "{out1}");
+    assert!(out1.contains("intervals resampling worlds"), "{out1}");
     ok(nlslam(
         t.path(),
         &[&base[..], &["--threads", "2", "--out", "r2"]].concat(),

@@ -257,6 +257,9 @@ fn an_invalid_episode_is_recorded_counted_and_fails_the_run_unless_allowed() {
         serde_json::from_str(&read(&t.path().join("r/metrics.json"))).unwrap();
     assert_eq!(m["invalid_episodes"], 1);
     assert_eq!(m["episodes"], 4, "the invalid episode is not averaged");
+    // World-cluster intervals beside the per-episode ones (one world here).
+    assert_eq!(m["worlds"], 1);
+    assert!(m["ci95_world"]["SR"].is_array(), "{}", m["ci95_world"]);
     assert_eq!(m["SR"], 1.0);
     let rec: serde_json::Value = serde_json::from_str(
         read(&t.path().join("r/episodes.jsonl"))

@@ -77,6 +77,8 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("similarity_threshold", "agent.similarity_threshold"),
     ("association", "agent.association"),
     ("navigator", "agent.navigator"),
+    ("map", "agent.navigation.map"),
+    ("range", "sim.range.mode"),
     ("graph", "eval.inferred_graph"),
     ("detector", "sim.detector.mode"),
     ("fov", "sim.detector.fov_deg"),

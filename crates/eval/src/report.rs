@@ -50,6 +50,36 @@ pub fn metrics_table(runs: &[(String, MetricsFile)]) -> String {
     out
 }
 
+/// A markdown table, one row per run, of the world-cluster bootstrap intervals (worlds
+/// resampled, then episodes within them) of SR, SPL, OSR and nDTW; empty when no run has them.
+pub fn world_cluster_table(runs: &[(String, MetricsFile)]) -> String {
+    if runs.iter().all(|(_, m)| m.ci95_world.is_empty()) {
+        return String::new();
+    }
+    let keys = ["SR", "SPL", "OSR", "nDTW"];
+    let mut out = String::from("| method | worlds |");
+    let mut rule = String::from("|---|---:|");
+    for k in keys {
+        out.push_str(&format!(" {k} (world-cluster) |"));
+        rule.push_str("---:|");
+    }
+    out.push('\n');
+    out.push_str(&rule);
+    out.push('\n');
+    for (name, m) in runs {
+        out.push_str(&format!("| {name} | {} |", m.worlds));
+        for k in keys {
+            let v = m.means.get(k).copied().unwrap_or(f64::NAN);
+            match m.ci95_world.get(k) {
+                Some([lo, hi]) => out.push_str(&format!(" {v:.2} [{lo:.2}, {hi:.2}] |")),
+                None => out.push_str(&format!(" {v:.2} |")),
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// Metrics drawn by [`plot_methods`], all rates in [0, 1].
 pub const PLOTTED: [&str; 5] = ["SR", "SPL", "OSR", "nDTW", "SR@1m"];
 

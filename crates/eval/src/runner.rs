@@ -138,8 +138,17 @@ pub struct MetricsFile {
     pub means: BTreeMap<String, f64>,
     /// `OSR − SR`.
     pub sr_osr_gap: f64,
-    /// Bootstrap intervals of each mean (level in `config.eval.summary.confidence`).
+    /// Bootstrap intervals of each mean (level in `config.eval.summary.confidence`),
+    /// resampling episodes.
     pub ci95: BTreeMap<String, [f64; 2]>,
+    /// World-cluster bootstrap intervals of each mean (worlds resampled, then episodes within
+    /// them): episodes of one world are not independent, so these are the intervals to quote.
+    /// Empty when the episodes' worlds are unknown (a merge whose episode file is not found).
+    #[serde(default)]
+    pub ci95_world: BTreeMap<String, [f64; 2]>,
+    /// Number of distinct worlds among the valid episodes (0 when unknown).
+    #[serde(default)]
+    pub worlds: usize,
     /// Agent step latency, fractional microseconds (not deterministic).
     pub step_latency_us: LatencySummary,
     /// Where the episodes' time went, per stage (not deterministic; empty for runs whose
@@ -312,7 +321,17 @@ pub fn evaluate(
     } else {
         previous_rate.unwrap_or(0.0)
     };
-    let metrics = finalize(&req.out, &id, episodes_per_s, req.threads.max(1))?;
+    let world_of: BTreeMap<String, String> = episodes
+        .iter()
+        .map(|e| (e.id.clone(), e.world.clone()))
+        .collect();
+    let metrics = finalize(
+        &req.out,
+        &id,
+        episodes_per_s,
+        req.threads.max(1),
+        Some(&world_of),
+    )?;
     let invalid = rundir::read_records(&req.out)?
         .into_iter()
         .filter_map(|l| {
@@ -343,12 +362,14 @@ pub fn read_metrics(dir: &Path) -> Result<MetricsFile, EvalError> {
 }
 
 /// Sort the records and timings of `dir` by episode index (atomic rewrite), then compute and
-/// write `metrics.json` from the records as written.
+/// write `metrics.json` from the records as written. `world_of` (episode id → world) gives the
+/// clusters of the world-cluster intervals.
 pub fn finalize(
     dir: &Path,
     id: &RunIdentity,
     episodes_per_s: f64,
     threads: usize,
+    world_of: Option<&BTreeMap<String, String>>,
 ) -> Result<MetricsFile, EvalError> {
     let ep_path = dir.join(rundir::EPISODES_FILE);
     let tm_path = dir.join(rundir::TIMINGS_FILE);
@@ -356,7 +377,7 @@ pub fn finalize(
     rundir::write_lines(&ep_path, &records)?;
     let timings = rundir::sort_timings(rundir::read_timings(dir)?);
     rundir::write_lines(&tm_path, &timings)?;
-    let metrics = metrics_file(id, &records, &timings, episodes_per_s, threads)?;
+    let metrics = metrics_file(id, &records, &timings, episodes_per_s, threads, world_of)?;
     let mut text = serde_json::to_string_pretty(&metrics).expect("plain data serialises");
     text.push('\n');
     rundir::write_atomic(&dir.join(rundir::METRICS_FILE), text.as_bytes())?;
@@ -369,6 +390,7 @@ fn metrics_file(
     timings: &[Line<TimingRecord>],
     episodes_per_s: f64,
     threads: usize,
+    world_of: Option<&BTreeMap<String, String>>,
 ) -> Result<MetricsFile, EvalError> {
     // Aggregate from the text as written (parsed back), so that a resumed, a merged and a
     // straight run all aggregate exactly the same numbers.
@@ -380,6 +402,18 @@ fn metrics_file(
         .collect();
     let invalid_episodes = records.len() - recs.len();
     let s: MetricsSummary = summarise(&recs, id.seed, &id.config.eval.summary);
+    let clusters: Option<Vec<&str>> = world_of.and_then(|w| {
+        recs.iter()
+            .map(|r| w.get(&r.id).map(String::as_str))
+            .collect()
+    });
+    let (ci95_world, worlds) = match &clusters {
+        Some(c) => (
+            crate::summary::cluster_intervals(&recs, c, id.seed, &id.config.eval.summary),
+            c.iter().collect::<BTreeSet<_>>().len(),
+        ),
+        None => (BTreeMap::new(), 0),
+    };
     let mut steps: Vec<u64> = timings
         .iter()
         .flat_map(|t| t.value.step_ns.iter().copied())
@@ -398,6 +432,8 @@ fn metrics_file(
         means: s.means,
         sr_osr_gap: s.sr_osr_gap,
         ci95: s.intervals,
+        ci95_world,
+        worlds,
         step_latency_us: latency_summary(&mut steps),
         stage_profile: profile,
         episodes_per_s,
@@ -497,5 +533,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
     rundir::write_identity(out, &id)?;
     rundir::write_lines(&ep_path, &records)?;
     rundir::write_lines(&out.join(rundir::TIMINGS_FILE), &timings)?;
-    finalize(out, &id, rate, threads.max(1))
+    // The worlds of the episodes, when the episode file is still where the shards read it.
+    let world_of: Option<BTreeMap<String, String>> = std::fs::read(&id.episodes_file)
+        .ok()
+        .filter(|b| rundir::fnv1a_hex(b) == id.episodes_hash)
+        .and_then(|_| nlslam_episodes::read_jsonl(Path::new(&id.episodes_file)).ok())
+        .map(|eps| eps.into_iter().map(|e| (e.id, e.world)).collect());
+    finalize(out, &id, rate, threads.max(1), world_of.as_ref())
 }

@@ -2,7 +2,7 @@
 //! and prints the metrics table (also written with a plot to `--report`).
 
 use nlslam_eval::env::FileWorlds;
-use nlslam_eval::report::write_report;
+use nlslam_eval::report::write_report_with_worlds;
 use nlslam_eval::{METHODS, RunConfig, RunRequest, evaluate, method_by_name};
 use std::path::PathBuf;
 
@@ -22,7 +22,9 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Only the first N episodes (0, the default: all). The generator interleaves worlds, so
-    /// any prefix covers every world. All 1,400 episodes × 4 methods take about 2 min on 2 cores.
+    /// any prefix covers every world. With the default sensed map, all 1,400 episodes × 4 methods
+    /// take roughly 13 min on 2 cores (estimated from 200 episodes per method), about 1 min
+    /// with `--set agent.navigation.map=known`.
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
     /// Where the run directories go (resumable: a rerun skips finished episodes).
@@ -113,7 +115,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
         .join(" ");
-    let table = write_report(&dirs, &args.report, &command)?;
+    let table = write_report_with_worlds(&dirs, &args.report, &command, Some(&args.episodes))?;
     outln!(
         "oc2d benchmark: {} (seed {}, {} threads{})\n",
         args.episodes.display(),

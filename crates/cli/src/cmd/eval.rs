@@ -3,7 +3,7 @@
 use anyhow::Context;
 use nlslam_config::Override;
 use nlslam_eval::env::FileWorlds;
-use nlslam_eval::report::metrics_table;
+use nlslam_eval::report::{metrics_table, world_cluster_table};
 use nlslam_eval::summary::profile_table;
 use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name};
 use std::path::PathBuf;
@@ -170,7 +170,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         l.mean,
         l.steps
     )?;
-    out!("{}", metrics_table(&[(args.method.clone(), m.clone())]))?;
+    let runs = [(args.method.clone(), m.clone())];
+    out!("{}", metrics_table(&runs))?;
+    let clustered = world_cluster_table(&runs);
+    if !clustered.is_empty() {
+        outln!("\nintervals resampling worlds, then episodes within them:\n")?;
+        out!("{clustered}")?;
+    }
     let profile = profile_table(&m.stage_profile);
     if !profile.is_empty() {
         outln!(
