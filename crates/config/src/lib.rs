@@ -234,9 +234,11 @@ pub fn load_text<T: Serialize + DeserializeOwned>(
     let base = match file {
         Some((p, text)) => {
             let (config, patch) = parse_file_with_patch(p, text, defaults)?;
-            let mut keys = Vec::new();
-            patch_leaves(&patch, "", &mut keys);
-            explicit.extend(keys);
+            walk_leaves(&patch, "", &mut |k, _| {
+                if !k.is_empty() {
+                    explicit.insert(k.to_string());
+                }
+            });
             config
         }
         None => serde_json::from_value(to_value(defaults)).map_err(|e| ConfigError::BadValue {
@@ -256,7 +258,9 @@ pub fn load_text<T: Serialize + DeserializeOwned>(
     Ok(Loaded { config, explicit })
 }
 
-fn patch_leaves(v: &Value, prefix: &str, out: &mut Vec<String>) {
+/// Calls `f(dotted_path, value)` for every leaf under `v` (an empty object is a leaf), in
+/// the tree's key order.
+fn walk_leaves(v: &Value, prefix: &str, f: &mut impl FnMut(&str, &Value)) {
     match v {
         Value::Object(m) if !m.is_empty() => {
             for (k, child) in m {
@@ -265,34 +269,20 @@ fn patch_leaves(v: &Value, prefix: &str, out: &mut Vec<String>) {
                 } else {
                     format!("{prefix}.{k}")
                 };
-                patch_leaves(child, &p, out);
+                walk_leaves(child, &p, f);
             }
         }
-        _ if !prefix.is_empty() => out.push(prefix.to_string()),
-        _ => {}
+        _ => f(prefix, v),
     }
 }
 
 /// Every leaf key of a config with its value, in a stable order: for documentation and for
 /// recording a run's config.
 pub fn leaves<T: Serialize>(config: &T) -> Vec<(String, Value)> {
-    fn walk(v: &Value, prefix: &str, out: &mut Vec<(String, Value)>) {
-        match v {
-            Value::Object(m) if !m.is_empty() => {
-                for (k, child) in m {
-                    let p = if prefix.is_empty() {
-                        k.clone()
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    walk(child, &p, out);
-                }
-            }
-            _ => out.push((prefix.to_string(), v.clone())),
-        }
-    }
     let mut out = Vec::new();
-    walk(&to_value(config), "", &mut out);
+    walk_leaves(&to_value(config), "", &mut |k, v| {
+        out.push((k.to_string(), v.clone()))
+    });
     out
 }
 
