@@ -15,7 +15,6 @@ use crate::config::{AgentConfig, AssociationMode, Estimation, NavigatorKind};
 use crate::estimator::{
     Estimator, EstimatorError, SolveTimes, detection_in_world, ns_since, slam_key,
 };
-use crate::navigator::{NavDecision, NavGrid, Navigator};
 use crate::policy::{TargetSource, WaypointBelief, sample_target, select_waypoint};
 use crate::trace::{
     AssociationRecord, AssociationTarget, LandmarkEstimate, StepTrace, Trace, WaypointEstimate,
@@ -24,6 +23,7 @@ use nalgebra::Matrix2;
 use nlslam_language::InferredGraph;
 use nlslam_language::embeddings::TextEmbeddings;
 use nlslam_nav::MapSetting;
+use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_sim::{Action, Agent, Detection, Observation};
 use nlslam_solver::{Key, RobustKernel};

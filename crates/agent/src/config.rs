@@ -3,8 +3,8 @@
 //! Overridable with `--set key=value` through `nlslam-config` (`alpha=0.5`,
 //! `agent.association=joint`, `agent.navigation.lookahead_m=0.75`, ...).
 
-use crate::navigator::NavigatorConfig;
 use nlslam_language::factors::FactorTable;
+use nlslam_nav::NavigatorConfig;
 use serde::{Deserialize, Serialize};
 
 /// The uncertainty measure `u(w_j)` of the waypoint-selection rule.

@@ -20,8 +20,6 @@ pub use config::{
     OdometryNoise, TargetConfig, Uncertainty,
 };
 pub use estimator::{Estimator, EstimatorError};
-/// The navigation layer (moved to `nlslam-nav`; re-exported for the agent's users).
-pub use nlslam_nav::navigator;
 pub use nlslam_nav::{
     Cell, DistanceField, MapSetting, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
 };

@@ -12,8 +12,8 @@
 //! sampling, falling back to the navigable cell nearest the mean.
 
 use crate::config::{TargetConfig, Uncertainty};
-use crate::navigator::NavGrid;
 use nalgebra::{Matrix2, Vector2};
+use nlslam_nav::NavGrid;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
