@@ -10,7 +10,7 @@
 #   RESULTS    where the markdown and plots go          [<repo>/results]
 #   RUNS       run directories (not committed)          [<repo>/target/studies]
 #   SEED [0], THREADS [2]
-#   N_TABLE2 [1000], N_TABLE3 [400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
+#   N_TABLE2 [1400], N_TABLE3 [1400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
 #   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
 #   SEEDS2 [0]: 1 makes table3 and alpha also run seed SEED+1 and report it and the pooled differences
@@ -30,8 +30,8 @@ RESULTS=${RESULTS:-$ROOT/results}
 RUNS=${RUNS:-$ROOT/target/studies}
 SEED=${SEED:-0}
 THREADS=${THREADS:-2}
-N_TABLE2=${N_TABLE2:-1000}
-N_TABLE3=${N_TABLE3:-400}
+N_TABLE2=${N_TABLE2:-1400}
+N_TABLE3=${N_TABLE3:-1400}
 N_ALPHA=${N_ALPHA:-250}
 N_NOISE=${N_NOISE:-200}
 N_FAIL=${N_FAIL:-150}
@@ -46,13 +46,30 @@ mkdir -p "$RUNS" "$LOG" "$RESULTS"
 
 say() { echo "[studies $(date -u +%H:%M:%S)] $*" >&2; }
 
-# The provenance block every results file starts with: $1 = the study name, $2 = its sizes.
+# The provenance block every results file starts with: $1 = the study name, $2 = its sizes,
+# $3... = run directories whose config fingerprints (run.json) are listed.
 provenance() {
+    local study=$1 sizes=$2
+    shift 2
     cat <<EOF
-Made by \`$2$([ "$SCREEN" = 1 ] || echo " SCREEN=$SCREEN")$([ "$SEEDS2" = 1 ] && echo " SEEDS2=1") tools/studies.sh $1\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
+Made by \`$sizes$([ "$SCREEN" = 1 ] || echo " SCREEN=$SCREEN")$([ "$SEEDS2" = 1 ] && echo " SEEDS2=1") tools/studies.sh $study\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
 (\`cargo build --release --bin nlslam\`) from commit \`$BIN_COMMIT\`, on $(date -u '+%Y-%m-%d %H:%M UTC'),
 on the shared 2-core machine, in $(($(date +%s) - STUDY_T0)) s of runs. Episodes: \`instructions/oc2d.jsonl\` of that commit.
+
+Split: **train** (\`oc2d\`, the 14 worlds on which every default was chosen: not an unseen-world result).
+Map: **sensed** (\`navigation.map=sensed\`, the default: each method plans on the map it builds from its
+own range scans) unless a row says otherwise; the \`oracle\` method and the true-pose navigator with
+\`map=known\` use the true map. Localisation: nlslam on its SLAM estimate, \`objectnav\` and \`planner\` on
+dead reckoning (their default), unless a row says otherwise.
 EOF
+    if [ $# -gt 0 ]; then
+        printf 'Config fingerprints (`run.json`):'
+        local d
+        for d in "$@"; do
+            printf ' %s `%s`' "$(basename "$d")" "$(jq -r .config_fingerprint "$d/run.json")"
+        done
+        echo
+    fi
 }
 
 # eval METHOD FILE OUT [--set k=v ...]: one `nlslam eval` run (resumable), progress to the log.
@@ -118,14 +135,14 @@ EOF
 }
 
 # table LABEL::DIR ...: a markdown table of SR/SPL/OSR/nDTW (the runner's 95 % bootstrap
-# intervals) and the OSR−SR gap (paired percentile bootstrap over episodes, 1000 replicates,
+# intervals: per episode, then world-cluster) and the OSR−SR gap (paired percentile bootstrap over episodes, 1000 replicates,
 # Python random seeded 0), one row per run.
 table() {
     python3 - "$@" <<'EOF'
 import json, random, sys
 rows = [a.split("::", 1) for a in sys.argv[1:]]
-print("| run | episodes | SR | SPL | OSR | nDTW | OSR − SR gap |")
-print("|---|---:|---|---|---|---|---|")
+print("| run | episodes | worlds | SR | SPL | OSR | nDTW | OSR − SR gap |")
+print("|---|---:|---:|---|---|---|---|---|")
 for label, d in rows:
     m = json.load(open(f"{d}/metrics.json"))
     eps = [json.loads(l) for l in open(f"{d}/episodes.jsonl")]
@@ -136,8 +153,9 @@ for label, d in rows:
     gap = sum(gaps) / n
     def f(k):
         lo, hi = m["ci95"][k]
-        return f"{m[k]:.3f} [{lo:.3f}, {hi:.3f}]"
-    print(f"| {label} | {m['episodes']} | {f('SR')} | {f('SPL')} | {f('OSR')} | {f('nDTW')} "
+        wlo, whi = m["ci95_world"][k]
+        return f"{m[k]:.3f} [{lo:.3f}, {hi:.3f}] [{wlo:.3f}, {whi:.3f}]"
+    print(f"| {label} | {m['episodes']} | {m['worlds']} | {f('SR')} | {f('SPL')} | {f('OSR')} | {f('nDTW')} "
           f"| {gap:.3f} [{reps[24]:.3f}, {reps[974]:.3f}] |")
 EOF
 }
@@ -207,7 +225,7 @@ study_table2() {
     {
         echo "# Table II analog: methods on oc2d"
         echo
-        provenance table2 "N_TABLE2=$N_TABLE2"
+        provenance table2 "N_TABLE2=$N_TABLE2" "$d/nlslam" "$d/objectnav" "$d/planner" "$d/oracle"
         echo
         if [ "$k" -gt 0 ]; then
             echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds), minus $k in"
@@ -283,66 +301,69 @@ study_table3() {
     mkdir -p "$d"
     first "$N_TABLE3" "$d/all.jsonl"
     screen nlslam "$d/all.jsonl" "$d/episodes.jsonl"
+    local grid=(--grid detector=oracle,noisy --grid navigator=oracle,planner --grid map=known,sensed)
     say "sweep table3"
     "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
-        --grid detector=oracle,noisy --grid navigator=oracle,planner --seeds 1 --seed "$SEED" \
+        "${grid[@]}" --seeds 1 --seed "$SEED" \
         --threads "$THREADS" --out "$d/sweep" >"$LOG/table3.out" 2>"$LOG/table3.err"
     local s2=$((SEED + 1))
     if [ "$SEEDS2" = 1 ]; then
         say "sweep table3, seed $s2"
         "$NLSLAM" sweep --episodes "$d/episodes.jsonl" --worlds "$WORLDS" --method nlslam \
-            --grid detector=oracle,noisy --grid navigator=oracle,planner --seeds 1 --seed "$s2" \
+            "${grid[@]}" --seeds 1 --seed "$s2" \
             --threads "$THREADS" --out "$d/sweep_s2" >"$LOG/table3_s2.out" 2>"$LOG/table3_s2.err"
     fi
     mkdir -p "$RESULTS/table3"
+    rm -f "$RESULTS/table3/"*.svg "$RESULTS/table3/"*.csv
     cp "$d/sweep/"*.svg "$d/sweep/"*.csv "$RESULTS/table3/"
     local c="$d/sweep/cells"
+    # cell DETECTOR NAVIGATOR MAP [SEED]: a cell's run directory.
+    cell() { echo "$c/detector=$1__navigator=$2__map=$3__seed=${4:-$SEED}"; }
     {
-        echo "# Table III analog: detector × navigator ablation of nlslam"
+        echo "# Table III analog: detector × navigator × map ablation of nlslam"
         echo
-        provenance table3 "N_TABLE3=$N_TABLE3"
+        provenance table3 "N_TABLE3=$N_TABLE3" "$(cell noisy planner sensed)" "$(cell noisy planner known)" \
+            "$(cell noisy oracle sensed)" "$(cell noisy oracle known)"
         echo
         echo "First $N_TABLE3 episodes of \`oc2d.jsonl\` ($(wc -l <"$d/episodes.jsonl.excluded") excluded: nlslam stops at step 0)."
         echo "\`detector\`: \`noisy\` (the default sensor model) or \`oracle\` (every visible object, exact range,"
-        echo "bearing and label); \`navigator\`: \`planner\` (geodesic planner from the *estimated* pose, the"
-        echo "default, our PointNav analog) or \`oracle\` (true pose, exact shortest path, keyframes anchored at the"
-        echo "true pose). Other keys default. 95 % intervals."
+        echo "bearing and label). Pose: *estimated* (\`navigator=planner\`, the default: the planner drives from the"
+        echo "SLAM estimate) or *true* (\`navigator=oracle\`: true pose, keyframes anchored at the true pose). Map:"
+        echo "*sensed* (\`map=sensed\`, the default: built from the range scans at the pose the navigator uses) or"
+        echo "*true* (\`map=known\`: the world's grid; with the true pose this is Habitat's shortest-path follower,"
+        echo "the paper's oracle navigator). Other keys default. Intervals: 95 %, per episode then world-cluster."
         echo
         echo "## Ours"
         echo
-        table "oracle detector, oracle navigator::$c/detector=oracle__navigator=oracle__seed=$SEED" \
-            "noisy detector, oracle navigator::$c/detector=noisy__navigator=oracle__seed=$SEED" \
-            "oracle detector, planner navigator::$c/detector=oracle__navigator=planner__seed=$SEED" \
-            "noisy detector, planner navigator (default)::$c/detector=noisy__navigator=planner__seed=$SEED"
+        table "oracle detector, true pose + true map::$(cell oracle oracle known)" \
+            "noisy detector, true pose + true map::$(cell noisy oracle known)" \
+            "oracle detector, true pose + sensed map::$(cell oracle oracle sensed)" \
+            "noisy detector, true pose + sensed map::$(cell noisy oracle sensed)" \
+            "oracle detector, estimated pose + sensed map::$(cell oracle planner sensed)" \
+            "noisy detector, estimated pose + sensed map (default)::$(cell noisy planner sensed)" \
+            "oracle detector, estimated pose + true map::$(cell oracle planner known)" \
+            "noisy detector, estimated pose + true map (the former default)::$(cell noisy planner known)"
         echo
-        echo "Paired differences (same episodes):"
+        echo "Paired differences (same episodes; bootstrap over episodes):"
         echo
-        echo "- oracle navigator − planner (noisy detector): $(paired "$c/detector=noisy__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
-        echo "- oracle detector − noisy (planner navigator): $(paired "$c/detector=oracle__navigator=planner__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
-        echo "- oracle detector − noisy (oracle navigator): $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=oracle__seed=$SEED")"
-        echo "- oracle navigator − planner (oracle detector): $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=oracle__navigator=planner__seed=$SEED")"
-        echo "- both oracles − default: $(paired "$c/detector=oracle__navigator=oracle__seed=$SEED" "$c/detector=noisy__navigator=planner__seed=$SEED")"
+        echo "- map, true − sensed (noisy detector, estimated pose): $(paired "$(cell noisy planner known)" "$(cell noisy planner sensed)")"
+        echo "- map, true − sensed (noisy detector, true pose): $(paired "$(cell noisy oracle known)" "$(cell noisy oracle sensed)")"
+        echo "- pose, true − estimated (noisy detector, sensed map): $(paired "$(cell noisy oracle sensed)" "$(cell noisy planner sensed)")"
+        echo "- pose, true − estimated (noisy detector, true map): $(paired "$(cell noisy oracle known)" "$(cell noisy planner known)")"
+        echo "- oracle navigator (true pose + true map) − default: $(paired "$(cell noisy oracle known)" "$(cell noisy planner sensed)")"
+        echo "- oracle detector − noisy (default navigator and map): $(paired "$(cell oracle planner sensed)" "$(cell noisy planner sensed)")"
+        echo "- oracle detector − noisy (oracle navigator): $(paired "$(cell oracle oracle known)" "$(cell noisy oracle known)")"
+        echo "- both oracles − default: $(paired "$(cell oracle oracle known)" "$(cell noisy planner sensed)")"
         echo
         if [ "$SEEDS2" = 1 ]; then
-            local c2="$d/sweep_s2/cells"
             echo "## Second seed ($s2)"
             echo
-            echo "The same episodes and cells at run seed $s2 (every simulator and agent draw differs):"
+            c="$d/sweep_s2/cells"
+            table "noisy detector, true pose + true map::$(cell noisy oracle known "$s2")" \
+                "noisy detector, estimated pose + sensed map (default)::$(cell noisy planner sensed "$s2")" \
+                "noisy detector, estimated pose + true map::$(cell noisy planner known "$s2")"
             echo
-            table "oracle detector, oracle navigator::$c2/detector=oracle__navigator=oracle__seed=$s2" \
-                "noisy detector, oracle navigator::$c2/detector=noisy__navigator=oracle__seed=$s2" \
-                "oracle detector, planner navigator::$c2/detector=oracle__navigator=planner__seed=$s2" \
-                "noisy detector, planner navigator (default)::$c2/detector=noisy__navigator=planner__seed=$s2"
-            echo
-            echo "Paired differences pooled over seeds $SEED and $s2 (pairs: episode × seed):"
-            echo
-            k2() { echo "$c/detector=$1__navigator=$2__seed=$SEED,$c2/detector=$1__navigator=$2__seed=$s2"; }
-            echo "- oracle navigator − planner (noisy detector): $(paired "$(k2 noisy oracle)" "$(k2 noisy planner)")"
-            echo "- oracle detector − noisy (planner navigator): $(paired "$(k2 oracle planner)" "$(k2 noisy planner)")"
-            echo "- oracle detector − noisy (oracle navigator): $(paired "$(k2 oracle oracle)" "$(k2 noisy oracle)")"
-            echo "- oracle navigator − planner (oracle detector): $(paired "$(k2 oracle oracle)" "$(k2 oracle planner)")"
-            echo "- both oracles − default: $(paired "$(k2 oracle oracle)" "$(k2 noisy planner)")"
-            echo
+            c="$d/sweep/cells"
         fi
         echo "## The paper (Table III)"
         echo
@@ -352,7 +373,10 @@ study_table3() {
         echo "| RAM+GDino+SAM | Oracle | 0.67 | 0.48 | 0.80 | 0.53 |"
         echo "| RAM+GDino+SAM | PointNav | 0.58 | 0.40 | 0.78 | 0.48 |"
         echo
-        echo "Pooled plots: [detector](table3/sweep_detector.svg), [navigator](table3/sweep_navigator.svg); CSVs in [table3/](table3/)."
+        echo "The paper's PointNav navigator sees only depth images, so its row is our *estimated pose + sensed map*;"
+        echo "its oracle navigator is our *true pose + true map*."
+        echo
+        echo "Plots: [detector](table3/sweep_detector.svg), [navigator](table3/sweep_navigator.svg), [map](table3/sweep_map.svg); CSVs in [table3/](table3/)."
         reading "$RESULTS/table3.md"
     } | write "$RESULTS/table3.md"
 }

@@ -1,7 +1,8 @@
 //! [`AgentConfig`]: every knob of the NL-SLAM agent, with documented defaults.
 //!
 //! Overridable with `--set key=value` through `nlslam-config` (`alpha=0.5`,
-//! `agent.association=joint`, `agent.navigation.lookahead_m=0.75`, ...).
+//! `agent.association=joint`, `agent.alpha=2`, ...; the navigator's keys are the run's
+//! `navigation.*` section).
 
 use nlslam_language::factors::FactorTable;
 use nlslam_nav::NavigatorConfig;
@@ -269,7 +270,10 @@ pub struct AgentConfig {
     pub joint: JointAssociationConfig,
     /// Navigation-target sampling.
     pub target: TargetConfig,
-    /// The navigator's parameters.
+    /// The navigator's parameters. Not part of the agent's config section: a run's navigator is
+    /// configured once for every method, in the top-level `navigation` section, which the
+    /// runner copies here (`nlslam_eval::RunConfig::navigation`).
+    #[serde(skip)]
     pub navigation: NavigatorConfig,
     /// The factor table (defaults: the language crate's `data/factor_table.toml`).
     pub factor_table: FactorTable,
@@ -345,21 +349,6 @@ impl AgentConfig {
             ("joint.same_object_m", self.joint.same_object_m),
             ("target.resample_shift_m", self.target.resample_shift_m),
             ("target.sigma_scale", self.target.sigma_scale),
-            ("navigation.lookahead_m", self.navigation.lookahead_m),
-            ("navigation.turn_step_deg", self.navigation.turn_step_deg),
-            ("navigation.arrive_m", self.navigation.arrive_m),
-            (
-                "navigation.bump_mark_distance_m",
-                self.navigation.bump_mark_distance_m,
-            ),
-            (
-                "navigation.bump_mark_radius_m",
-                self.navigation.bump_mark_radius_m,
-            ),
-            (
-                "navigation.planning_resolution_m",
-                self.navigation.planning_resolution_m,
-            ),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -383,7 +372,6 @@ impl AgentConfig {
             ),
             ("joint.text_weight", self.joint.text_weight),
             ("joint.huber_k", self.joint.huber_k),
-            ("navigation.snap_radius_m", self.navigation.snap_radius_m),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -411,11 +399,11 @@ impl AgentConfig {
                 });
             }
         }
-        if let Err(problem) = self.navigation.sensed.validate("navigation.sensed") {
+        if let Err(e) = self.navigation.validate("navigation") {
             return Err(ConfigRangeError {
-                key: "navigation.sensed".into(),
-                value: String::new(),
-                problem,
+                key: e.key,
+                value: e.value,
+                problem: e.problem,
             });
         }
         if self.solver_iterations == 0 {
@@ -480,10 +468,13 @@ mod tests {
     fn overrides_through_nlslam_config() {
         let sets = [
             nlslam_config::Override::parse("association=joint").unwrap(),
-            nlslam_config::Override::parse("navigation.lookahead_m=0.75").unwrap(),
+            nlslam_config::Override::parse("alpha=0.75").unwrap(),
         ];
         let c: AgentConfig = nlslam_config::apply(&AgentConfig::default(), &sets, &[]).unwrap();
         assert_eq!(c.association, AssociationMode::Joint);
-        assert_eq!(c.navigation.lookahead_m, 0.75);
+        assert_eq!(c.alpha, 0.75);
+        // The navigator is configured in the run's `navigation` section, not here.
+        let nav = [nlslam_config::Override::parse("navigation.lookahead_m=0.75").unwrap()];
+        assert!(nlslam_config::apply(&AgentConfig::default(), &nav, &[]).is_err());
     }
 }

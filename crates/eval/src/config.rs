@@ -3,7 +3,7 @@
 //! fingerprinted into `run.json` so that a resumed run cannot mix configurations.
 
 use crate::summary::SummaryConfig;
-use nlslam_agent::AgentConfig;
+use nlslam_agent::{AgentConfig, NavigatorConfig};
 use nlslam_baselines::{ObjectNavConfig, OracleConfig, PlannerConfig};
 use nlslam_config::{ConfigError, Override};
 pub use nlslam_rollout::GraphSource;
@@ -60,10 +60,14 @@ pub struct BaselinesConfig {
 pub struct RunConfig {
     /// The simulator: robot, odometry, detector.
     pub sim: SimConfig,
-    /// The NL-SLAM agent (its `navigation` section also drives the baselines' navigator;
-    /// `navigation.turn_step_deg` and `max_steps` follow `sim.robot.turn_deg` and
-    /// `eval.max_steps` unless set explicitly: see [`RunConfig::resolve`]).
+    /// The NL-SLAM agent (`max_steps` follows `eval.max_steps` unless set explicitly: see
+    /// [`RunConfig::resolve`]).
     pub agent: AgentConfig,
+    /// The navigator every method drives with: the map it plans on (`map = sensed | known`),
+    /// the controller and the sensed map's parameters. Shared by `nlslam`, `objectnav` and
+    /// `planner`; the `oracle` method keeps the true map whatever `map` says.
+    /// `turn_step_deg` follows `sim.robot.turn_deg` unless set explicitly.
+    pub navigation: NavigatorConfig,
     /// Episode loop and metrics.
     pub eval: EvalConfig,
     /// Baseline methods.
@@ -77,7 +81,7 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("similarity_threshold", "agent.similarity_threshold"),
     ("association", "agent.association"),
     ("navigator", "agent.navigator"),
-    ("map", "agent.navigation.map"),
+    ("map", "navigation.map"),
     ("range", "sim.range.mode"),
     ("graph", "eval.inferred_graph"),
     ("detector", "sim.detector.mode"),
@@ -126,14 +130,18 @@ impl RunConfig {
     }
 
     /// Settings that follow others unless set explicitly (`explicit(key)` says which were):
-    /// the navigator turns by the simulator's step (`agent.navigation.turn_step_deg` and
+    /// the navigator turns by the simulator's step (`navigation.turn_step_deg` and
     /// `baselines.oracle.turn_deg` ← `sim.robot.turn_deg`), the agent gives up with the runner
-    /// (`agent.max_steps` ← `eval.max_steps`), the metrics' grid inflates by the robot radius
-    /// (`eval.grid.robot_radius_m` ← `sim.robot.radius_m`). An explicit value is kept as given,
+    /// (`agent.max_steps` ← `eval.max_steps`), the metrics' grid and the sensed map inflate by
+    /// the robot radius (`eval.grid.robot_radius_m` and `navigation.sensed.robot_radius_m` ←
+    /// `sim.robot.radius_m`). An explicit value is kept as given,
     /// even when it disagrees (an ablation may want a mismatched controller).
     pub fn derive(&mut self, explicit: impl Fn(&str) -> bool) {
-        if !explicit("agent.navigation.turn_step_deg") {
-            self.agent.navigation.turn_step_deg = self.sim.robot.turn_deg;
+        if !explicit("navigation.turn_step_deg") {
+            self.navigation.turn_step_deg = self.sim.robot.turn_deg;
+        }
+        if !explicit("navigation.sensed.robot_radius_m") {
+            self.navigation.sensed.robot_radius_m = self.sim.robot.radius_m;
         }
         if !explicit("baselines.oracle.turn_deg") {
             self.baselines.oracle.turn_deg = self.sim.robot.turn_deg;
@@ -161,7 +169,12 @@ impl RunConfig {
             }
             other => range("sim".into(), String::new(), other.to_string()),
         })?;
-        self.agent
+        self.navigation
+            .validate("navigation")
+            .map_err(|e| range(e.key, e.value, e.problem))?;
+        let mut agent = self.agent.clone();
+        agent.navigation = self.navigation.clone();
+        agent
             .validate()
             .map_err(|e| range(format!("agent.{}", e.key), e.value, e.problem))?;
         let baseline = |e: nlslam_baselines::BaselineError| match e {
@@ -306,14 +319,14 @@ mod tests {
     fn derived_settings_never_overwrite_an_explicit_choice() {
         // Derived: the navigator follows the simulator's turn step and radius.
         let c = resolve(&["sim.robot.turn_deg=30", "sim.robot.radius_m=0.2"]).unwrap();
-        assert_eq!(c.agent.navigation.turn_step_deg, 30.0);
+        assert_eq!(c.navigation.turn_step_deg, 30.0);
         assert_eq!(c.baselines.oracle.turn_deg, 30.0);
         assert_eq!(c.eval.grid.robot_radius_m, 0.2);
         let c = resolve(&["max_steps=200"]).unwrap();
         assert_eq!(c.agent.max_steps, 200);
         // Explicit: kept as given, whatever the order of the overrides.
-        let c = resolve(&["agent.navigation.turn_step_deg=10", "sim.robot.turn_deg=30"]).unwrap();
-        assert_eq!(c.agent.navigation.turn_step_deg, 10.0);
+        let c = resolve(&["navigation.turn_step_deg=10", "sim.robot.turn_deg=30"]).unwrap();
+        assert_eq!(c.navigation.turn_step_deg, 10.0);
         assert_eq!(c.baselines.oracle.turn_deg, 30.0);
         let c = resolve(&["agent.max_steps=100", "max_steps=300"]).unwrap();
         assert_eq!((c.agent.max_steps, c.eval.max_steps), (100, 300));

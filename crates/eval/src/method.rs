@@ -21,11 +21,11 @@ pub struct Oracle {
 }
 
 impl Oracle {
-    /// The method with `config`'s `baselines.oracle` and `agent.navigation` sections.
+    /// The method with `config`'s `baselines.oracle` and `navigation` sections.
     pub fn new(config: &RunConfig) -> Self {
         Oracle {
             config: config.baselines.oracle.clone(),
-            navigation: config.agent.navigation.clone(),
+            navigation: config.navigation.clone(),
         }
     }
 }
@@ -60,10 +60,13 @@ pub struct NlSlam {
 }
 
 impl NlSlam {
-    /// The method with `config`'s `agent` section and `eval.inferred_graph`.
+    /// The method with `config`'s `agent` and `navigation` sections and `eval.inferred_graph`.
     pub fn new(config: &RunConfig) -> Self {
         NlSlam {
-            agent: config.agent.clone(),
+            agent: AgentConfig {
+                navigation: config.navigation.clone(),
+                ..config.agent.clone()
+            },
             graph: config.eval.inferred_graph,
         }
     }
@@ -101,11 +104,11 @@ pub struct ObjectNav {
 }
 
 impl ObjectNav {
-    /// The method with `config`'s `baselines.objectnav`, `agent.navigation` and detector view.
+    /// The method with `config`'s `baselines.objectnav`, `navigation` section and detector view.
     pub fn new(config: &RunConfig) -> Self {
         ObjectNav {
             config: config.baselines.objectnav.clone(),
-            navigation: config.agent.navigation.clone(),
+            navigation: config.navigation.clone(),
             view: ViewConfig::from_detector(&config.sim.detector),
             graph: config.eval.inferred_graph,
         }
@@ -142,11 +145,11 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// The method with `config`'s `baselines.planner` and `agent.navigation` sections.
+    /// The method with `config`'s `baselines.planner` and `navigation` sections.
     pub fn new(config: &RunConfig) -> Self {
         Planner {
             config: config.baselines.planner.clone(),
-            navigation: config.agent.navigation.clone(),
+            navigation: config.navigation.clone(),
             graph: config.eval.inferred_graph,
         }
     }

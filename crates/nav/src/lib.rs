@@ -13,6 +13,6 @@ pub mod search;
 pub mod sensed_map;
 
 pub use grid::{Cell, NavError, NavGrid};
-pub use navigator::{MapSetting, NavDecision, Navigator, NavigatorConfig};
+pub use navigator::{MapSetting, NavConfigError, NavDecision, Navigator, NavigatorConfig};
 pub use search::{DistanceField, Replanner, SearchStats};
 pub use sensed_map::{CellState, MapChange, MapStats, SensedMap, SensedMapConfig};

@@ -68,6 +68,57 @@ pub struct NavigatorConfig {
     pub bump_memory_steps: usize,
 }
 
+/// A navigator parameter out of range: the full dotted key, its value and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key} = {value}: {problem}")]
+pub struct NavConfigError {
+    /// The key, under the prefix given to [`NavigatorConfig::validate`].
+    pub key: String,
+    /// The value as written.
+    pub value: String,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl NavigatorConfig {
+    /// Checks every number is finite and in range; keys are reported under `prefix` (the
+    /// config section, e.g. `navigation`).
+    pub fn validate(&self, prefix: &str) -> Result<(), NavConfigError> {
+        let err = |key: &str, v: f64, problem: &str| NavConfigError {
+            key: format!("{prefix}.{key}"),
+            value: v.to_string(),
+            problem: problem.into(),
+        };
+        let positive = [
+            ("lookahead_m", self.lookahead_m),
+            ("turn_step_deg", self.turn_step_deg),
+            ("arrive_m", self.arrive_m),
+            ("planning_resolution_m", self.planning_resolution_m),
+            ("bump_mark_distance_m", self.bump_mark_distance_m),
+            ("bump_mark_radius_m", self.bump_mark_radius_m),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(err(key, v, "must be finite and positive"));
+            }
+        }
+        if !(self.snap_radius_m.is_finite() && self.snap_radius_m >= 0.0) {
+            return Err(err(
+                "snap_radius_m",
+                self.snap_radius_m,
+                "must be finite and non-negative",
+            ));
+        }
+        self.sensed
+            .validate(&format!("{prefix}.sensed"))
+            .map_err(|problem| NavConfigError {
+                key: format!("{prefix}.sensed"),
+                value: String::new(),
+                problem,
+            })
+    }
+}
+
 /// Margin (m) added around the world grid's extent for the sensed map.
 const SENSED_MARGIN_M: f64 = 1.0;
 

@@ -24,7 +24,7 @@ pub struct Args {
     /// Only the first N episodes (0, the default: all). The generator interleaves worlds, so
     /// any prefix covers every world. With the default sensed map, all 1,400 episodes × 4 methods
     /// take roughly 13 min on 2 cores (estimated from 200 episodes per method), about 1 min
-    /// with `--set agent.navigation.map=known`.
+    /// with `--set map=known` (`navigation.map`).
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
     /// Where the run directories go (resumable: a rerun skips finished episodes).
