@@ -387,3 +387,46 @@ fn timings_of_the_microsecond_format_still_resume() {
     );
     assert!(m["step_latency_us"]["max"].as_f64().unwrap() >= 3.0);
 }
+
+/// The sensed map is built from seeded scans at each method's own pose estimate: every method
+/// that maps (nlslam, objectnav, planner) gives byte-identical episodes on 1 and 2 threads, and
+/// run.json records the map setting (`navigation.map = sensed`, the default).
+#[test]
+fn sensed_map_runs_are_thread_independent_for_every_mapping_method() {
+    let t = tempfile::tempdir().unwrap();
+    let root = crate::common::repo_root();
+    let eps = root.join("instructions/oc2d.jsonl");
+    let worlds = root.join("worlds");
+    for method in ["nlslam", "objectnav", "planner"] {
+        let base = [
+            "eval",
+            "--episodes",
+            eps.to_str().unwrap(),
+            "--worlds",
+            worlds.to_str().unwrap(),
+            "--method",
+            method,
+            "--limit",
+            "4",
+            "--set",
+            "max_steps=120",
+        ];
+        let (a, b) = (format!("{method}-1"), format!("{method}-2"));
+        ok(nlslam(
+            t.path(),
+            &[&base[..], &["--threads", "1", "--out", &a]].concat(),
+        ));
+        ok(nlslam(
+            t.path(),
+            &[&base[..], &["--threads", "2", "--out", &b]].concat(),
+        ));
+        assert_eq!(
+            read(&t.path().join(&a).join("episodes.jsonl")),
+            read(&t.path().join(&b).join("episodes.jsonl")),
+            "{method}: threads 1 vs 2"
+        );
+        let run: serde_json::Value =
+            serde_json::from_str(&read(&t.path().join(&a).join("run.json"))).unwrap();
+        assert_eq!(run["config"]["navigation"]["map"], "sensed", "{method}");
+    }
+}

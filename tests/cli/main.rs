@@ -1,5 +1,6 @@
 //! End-to-end tests of the `nlslam` binary: each runs the real executable in a temp dir.
 
+mod benchmark;
 mod common;
 mod eval;
 mod generate;

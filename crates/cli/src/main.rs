@@ -37,7 +37,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The main job: run the standard benchmark (all methods on instructions/oc2d.jsonl) and print the table.
+    /// The main job: run every method on one split (default val_unseen; --split train|test) and print the table.
     Benchmark(cmd::benchmark::Args),
     /// Check, render or import worlds.
     #[command(subcommand)]

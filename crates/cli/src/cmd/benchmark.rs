@@ -1,17 +1,66 @@
-//! `nlslam benchmark`: the main job. Runs every method on the standard episode set, resumably,
-//! and prints the metrics table (also written with a plot to `--report`).
+//! `nlslam benchmark`: the main job. Runs every method on one split of the standard episode
+//! sets, resumably, and prints the metrics table (also written with a plot to `--report`). A run
+//! of the `test` split is appended to the committed log `results/test_runs.jsonl`.
 
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::write_report_with_worlds;
 use nlslam_eval::{METHODS, RunConfig, RunRequest, evaluate, method_by_name};
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The committed log every `--split test` run is appended to (one JSON object a line).
+pub const TEST_LOG: &str = "results/test_runs.jsonl";
+/// The fingerprint of the default configuration the committed test results were made with.
+/// A default change must update it on purpose (`tests/cli/benchmark.rs` checks it).
+pub const DEFAULTS_FINGERPRINT: &str = "results/defaults.fingerprint";
+
+/// The standard splits (see `instructions/README.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Split {
+    /// `instructions/oc2d.jsonl`: the 14 worlds every default was chosen on.
+    Train,
+    /// `instructions/val_unseen.jsonl`: unseen worlds for decisions (the default).
+    ValUnseen,
+    /// `instructions/test.jsonl`: unseen worlds for the final tables, run with frozen defaults;
+    /// each run is logged in `results/test_runs.jsonl`.
+    Test,
+}
+
+impl Split {
+    /// The split's name as written in reports and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::ValUnseen => "val_unseen",
+            Split::Test => "test",
+        }
+    }
+    /// The split's episode file, relative to the repository root.
+    pub fn episodes(self) -> &'static str {
+        match self {
+            Split::Train => "instructions/oc2d.jsonl",
+            Split::ValUnseen => "instructions/val_unseen.jsonl",
+            Split::Test => "instructions/test.jsonl",
+        }
+    }
+}
 
 /// Arguments of `nlslam benchmark`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The standard episode set.
-    #[arg(long, default_value = "instructions/oc2d.jsonl")]
-    pub episodes: PathBuf,
+    /// The split to run: its episode file is `instructions/oc2d.jsonl` (train),
+    /// `instructions/val_unseen.jsonl` or `instructions/test.jsonl`. A `test` run is appended to
+    /// `results/test_runs.jsonl` (commit, config fingerprint, date, metrics).
+    #[arg(
+        long,
+        value_enum,
+        default_value = "val-unseen",
+        conflicts_with = "episodes"
+    )]
+    pub split: Split,
+    /// Another episode file instead of a split.
+    #[arg(long)]
+    pub episodes: Option<PathBuf>,
     /// Methods, comma-separated (default: all).
     #[arg(long, value_delimiter = ',')]
     pub methods: Vec<String>,
@@ -22,17 +71,16 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Only the first N episodes (0, the default: all). The generator interleaves worlds, so
-    /// any prefix covers every world. With the default sensed map, all 1,400 episodes × 4 methods
-    /// take roughly 13 min on 2 cores (estimated from 200 episodes per method), about 1 min
-    /// with `--set map=known` (`navigation.map`).
+    /// any prefix covers every world.
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
-    /// Where the run directories go (resumable: a rerun skips finished episodes).
-    #[arg(long, default_value = "target/nlslam-benchmark")]
-    pub runs: PathBuf,
-    /// Where the table (README.md) and plot (metrics.svg) go.
-    #[arg(long, default_value = "results/benchmark")]
-    pub report: PathBuf,
+    /// Where the run directories go (resumable: a rerun skips finished episodes); default
+    /// `target/nlslam-benchmark/<split>`.
+    #[arg(long)]
+    pub runs: Option<PathBuf>,
+    /// Where the table (README.md) and plot (metrics.svg) go; default `results/benchmark/<split>`.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Folder of world files (default: `worlds/` beside the episode file's folder).
     #[arg(long)]
     pub worlds: Option<PathBuf>,
@@ -49,12 +97,26 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !args.episodes.exists() {
+    let split = args.episodes.is_none().then_some(args.split);
+    let label = split.map_or("custom", Split::name);
+    let episodes = args
+        .episodes
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(args.split.episodes()));
+    if !episodes.exists() {
         anyhow::bail!(
             "{}: not found (run from the repository root, or pass --episodes)",
-            args.episodes.display()
+            episodes.display()
         );
     }
+    let runs = args
+        .runs
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("target/nlslam-benchmark").join(label));
+    let report = args
+        .report
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results/benchmark").join(label));
     let config = RunConfig::resolve(args.config.as_deref(), &super::eval::overrides(&args.set)?)?;
     let methods: Vec<String> = if args.methods.is_empty() {
         METHODS.iter().map(|s| s.to_string()).collect()
@@ -65,7 +127,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         dir: args
             .worlds
             .clone()
-            .unwrap_or_else(|| super::eval::default_worlds(&args.episodes)),
+            .unwrap_or_else(|| super::eval::default_worlds(&episodes)),
         grid: config.eval.grid.clone(),
     };
     // Every method is built (and so every name checked) before the first episode runs.
@@ -75,10 +137,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let mut dirs = Vec::new();
     let mut invalid = Vec::new();
+    let mut summaries = Vec::new();
     for (name, method) in &built {
-        let out = args.runs.join(name);
+        let out = runs.join(name);
         let req = RunRequest {
-            episodes_file: args.episodes.clone(),
+            episodes_file: episodes.clone(),
             method: name.to_string(),
             seed: args.seed,
             threads: args.threads.max(1),
@@ -106,6 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.metrics.episodes_per_s,
             out.display()
         );
+        summaries.push((name.to_string(), r.metrics.clone()));
         if !r.invalid.is_empty() {
             invalid.push((out.clone(), r));
         }
@@ -115,12 +179,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
         .join(" ");
-    let table = write_report_with_worlds(&dirs, &args.report, &command, Some(&args.episodes))?;
+    let table = write_report_with_worlds(&dirs, &report, &command, Some(&episodes))?;
+    if split == Some(Split::Test) {
+        let line = test_log_line(&args, &config, &episodes, &summaries, &command)?;
+        append_line(Path::new(TEST_LOG), &line)?;
+        eprintln!("test run logged in {TEST_LOG}");
+    }
     outln!(
-        "oc2d benchmark: {} (seed {}, {} threads{})\n",
-        args.episodes.display(),
+        "{label} benchmark: {} (seed {}, {} threads, map {}{})\n",
+        episodes.display(),
         args.seed,
         args.threads,
+        map_setting(&config),
         if args.limit > 0 {
             format!(", first {} episodes; --limit 0 for all", args.limit)
         } else {
@@ -128,9 +198,123 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     )?;
     out!("{table}")?;
-    outln!("\nreport: {}/README.md", args.report.display())?;
+    outln!("\nreport: {}/README.md", report.display())?;
     for (out, r) in &invalid {
         super::eval::check_invalid(r, args.allow_invalid, out)?;
     }
     Ok(())
+}
+
+/// The map setting of a run, as written in tables (`sensed` or `known`).
+fn map_setting(config: &RunConfig) -> &'static str {
+    match config.navigation.map {
+        nlslam_agent::MapSetting::Sensed => "sensed",
+        nlslam_agent::MapSetting::Known => "known",
+    }
+}
+
+/// One record of the test-run log: when, from which commit, with which configuration (and
+/// whether it is the committed default), on which episodes, and the headline metrics.
+fn test_log_line(
+    args: &Args,
+    config: &RunConfig,
+    episodes: &Path,
+    summaries: &[(String, nlslam_eval::MetricsFile)],
+    command: &str,
+) -> anyhow::Result<String> {
+    let fingerprint = config.fingerprint();
+    let committed = std::fs::read_to_string(DEFAULTS_FINGERPRINT)
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| !l.starts_with('#'))
+                .map(|l| l.trim().to_string())
+        });
+    let defaults = committed.as_deref() == Some(fingerprint.as_str());
+    if !defaults {
+        eprintln!(
+            "warning: the configuration ({fingerprint}) is not the committed default \
+             ({DEFAULTS_FINGERPRINT}: {}); the log records it as such",
+            committed.as_deref().unwrap_or("missing")
+        );
+    }
+    let methods: serde_json::Map<String, serde_json::Value> = summaries
+        .iter()
+        .map(|(name, m)| {
+            (
+                name.clone(),
+                serde_json::json!({
+                    "episodes": m.episodes,
+                    "worlds": m.worlds,
+                    "SR": m.means.get("SR"),
+                    "SPL": m.means.get("SPL"),
+                    "OSR": m.means.get("OSR"),
+                    "nDTW": m.means.get("nDTW"),
+                    "ci95_world": m.ci95_world,
+                }),
+            )
+        })
+        .collect();
+    let record = serde_json::json!({
+        "date_utc": utc_now(),
+        "commit": git(&["rev-parse", "HEAD"]),
+        "dirty": git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()),
+        "config_fingerprint": fingerprint,
+        "committed_defaults": defaults,
+        "map": map_setting(config),
+        "episodes_file": episodes.display().to_string(),
+        "episodes_hash": nlslam_eval::rundir::fnv1a_hex(&std::fs::read(episodes)?),
+        "limit": args.limit,
+        "seed": args.seed,
+        "command": command,
+        "methods": methods,
+    });
+    Ok(serde_json::to_string(&record)?)
+}
+
+/// Appends one line to `path` in a single write (a reader never sees half a record), synced.
+fn append_line(path: &Path, line: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    f.write_all(format!("{line}\n").as_bytes())?;
+    f.sync_all()?;
+    Ok(())
+}
+
+/// `git ARGS` in the current directory, trimmed; `None` when git or the repository is missing.
+fn git(args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git").args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian, from the system clock).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Days since 1970-01-01 to a civil date (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
