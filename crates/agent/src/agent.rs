@@ -349,10 +349,14 @@ impl NlSlamAgent {
             }
         };
         let oracle = self.config.navigator == NavigatorKind::Oracle;
-        let kf = match self
-            .estimator
-            .add_keyframe(oracle.then_some((obs.true_pose, &self.config.start_sigma)))
-        {
+        // The keyframe's absolute anchor: the true pose for the oracle navigator, else the pose
+        // sensor's reading when the robot carries one (odometry alone otherwise).
+        let anchor = if oracle {
+            Some((obs.true_pose, &self.config.start_sigma))
+        } else {
+            obs.pose_sensor.map(|p| (p, &self.config.pose_sensor_sigma))
+        };
+        let kf = match self.estimator.add_keyframe(anchor) {
             Ok(k) => k,
             Err(e) => {
                 self.stats.solver_failures += 1;

@@ -243,6 +243,12 @@ pub struct AgentConfig {
     /// Prior σ on the start pose `[x_m, y_m, θ_rad]` (the start pose is given). Default
     /// `[0.01, 0.01, 0.01]`.
     pub start_sigma: [f64; 3],
+    /// σ `[x_m, y_m, θ_rad]` the agent assumes for a pose-sensor reading: when the observation
+    /// carries one (`sim.pose_sensor.mode = gps_compass`), each keyframe gets a prior at the
+    /// reading with this σ, so SLAM is anchored to the sensor as well as to odometry and
+    /// landmarks. Default `[0.05, 0.05, 0.02]` (a floor also for an exact sensor: a zero σ would
+    /// make the prior singular).
+    pub pose_sensor_sigma: [f64; 3],
     /// σ of the tie between the start pose and waypoint `w0` `[x_m, y_m, θ_rad]`. Default
     /// `[0.05, 0.05, 0.05]`.
     pub start_waypoint_sigma: [f64; 3],
@@ -297,6 +303,7 @@ impl Default for AgentConfig {
             stop_arrival_max_trace_m2: 0.25,
             max_steps: 500,
             start_sigma: [0.01, 0.01, 0.01],
+            pose_sensor_sigma: [0.05, 0.05, 0.02],
             start_waypoint_sigma: [0.05, 0.05, 0.05],
             odometry_noise: OdometryNoise::default(),
             landmark_noise: LandmarkNoise::default(),
@@ -332,6 +339,9 @@ impl AgentConfig {
             ("start_sigma[0]", self.start_sigma[0]),
             ("start_sigma[1]", self.start_sigma[1]),
             ("start_sigma[2]", self.start_sigma[2]),
+            ("pose_sensor_sigma[0]", self.pose_sensor_sigma[0]),
+            ("pose_sensor_sigma[1]", self.pose_sensor_sigma[1]),
+            ("pose_sensor_sigma[2]", self.pose_sensor_sigma[2]),
             ("start_waypoint_sigma[0]", self.start_waypoint_sigma[0]),
             ("start_waypoint_sigma[1]", self.start_waypoint_sigma[1]),
             ("start_waypoint_sigma[2]", self.start_waypoint_sigma[2]),

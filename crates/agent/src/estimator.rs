@@ -441,12 +441,14 @@ impl Estimator {
         ad * kf * ad.transpose() + self.since_kf_cov
     }
 
-    /// Adds a keyframe at the current estimate, with an odometry factor from the previous one
-    /// (or, with `true_pose`, a tight prior at it instead: the oracle ablation). Returns its key.
+    /// Adds a keyframe with an odometry factor from the previous one, at the current estimate,
+    /// or, with `anchor = (pose, σ)`, initialised at `pose` with a prior there as well: the true
+    /// pose for the oracle ablation (tight σ), or a pose-sensor reading. Returns its key.
     pub fn add_keyframe(
         &mut self,
-        true_pose: Option<([f64; 3], &[f64; 3])>,
+        anchor: Option<([f64; 3], &[f64; 3])>,
     ) -> Result<Key, EstimatorError> {
+        let true_pose = anchor;
         let prev = self.last_keyframe();
         let key = Key::pose(self.keyframes as u64);
         let init = match true_pose {

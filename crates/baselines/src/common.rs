@@ -98,19 +98,24 @@ pub enum Localization {
     /// Dead reckoning of the reported odometry from the start pose (the default: no SLAM).
     #[default]
     DeadReckoning,
-    /// The simulator's true pose (an oracle, like Habitat's GPS+compass that VLFM is given in
-    /// ObjectNav): separates the baseline's decisions from its drift in ablations.
+    /// The simulator's true pose (an oracle): separates the baseline's decisions from its drift
+    /// in ablations.
     TruePose,
+    /// The pose sensor's reading (`sim.pose_sensor.mode = gps_compass`, as Habitat gives VLFM in
+    /// ObjectNav); dead reckoning on a step without a reading (the run's configuration check
+    /// refuses this setting when the robot carries no pose sensor).
+    GpsCompass,
 }
 
 impl Localization {
     /// The pose to act on this step: updates `dead_reckoning` with the observation's odometry
-    /// either way, and returns the estimate or the true pose.
+    /// either way, and returns the estimate, the true pose or the pose sensor's reading.
     pub fn pose(self, dead_reckoning: &mut DeadReckoning, observation: &Observation) -> [f64; 3] {
         let estimate = dead_reckoning.update(&observation.odometry);
         match self {
             Localization::DeadReckoning => estimate,
             Localization::TruePose => observation.true_pose,
+            Localization::GpsCompass => observation.pose_sensor.unwrap_or(estimate),
         }
     }
 }

@@ -83,6 +83,7 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("navigator", "agent.navigator"),
     ("map", "navigation.map"),
     ("range", "sim.range.mode"),
+    ("pose_sensor", "sim.pose_sensor.mode"),
     ("graph", "eval.inferred_graph"),
     ("detector", "sim.detector.mode"),
     ("fov", "sim.detector.fov_deg"),
@@ -185,6 +186,25 @@ impl RunConfig {
             }
             other => range("baselines".into(), String::new(), other.to_string()),
         };
+        let no_sensor = self.sim.pose_sensor.mode == nlslam_sim::PoseSensorMode::None;
+        for (key, loc) in [
+            (
+                "baselines.objectnav.localization",
+                self.baselines.objectnav.localization,
+            ),
+            (
+                "baselines.planner.localization",
+                self.baselines.planner.localization,
+            ),
+        ] {
+            if no_sensor && loc == nlslam_baselines::Localization::GpsCompass {
+                return Err(range(
+                    key.into(),
+                    "gps_compass".into(),
+                    "needs a pose sensor: set sim.pose_sensor.mode=gps_compass".into(),
+                ));
+            }
+        }
         self.baselines.objectnav.validate().map_err(baseline)?;
         self.baselines.planner.validate().map_err(baseline)?;
         self.baselines.oracle.validate().map_err(baseline)?;
@@ -330,5 +350,23 @@ mod tests {
         assert_eq!(c.baselines.oracle.turn_deg, 30.0);
         let c = resolve(&["agent.max_steps=100", "max_steps=300"]).unwrap();
         assert_eq!((c.agent.max_steps, c.eval.max_steps), (100, 300));
+    }
+
+    #[test]
+    fn gps_compass_localization_needs_the_pose_sensor() {
+        let e = resolve(&["baselines.planner.localization=gps_compass"]).unwrap_err();
+        assert!(
+            e.to_string().contains("baselines.planner.localization"),
+            "{e}"
+        );
+        let c = resolve(&[
+            "pose_sensor=gps_compass",
+            "baselines.planner.localization=gps_compass",
+        ])
+        .unwrap();
+        assert_eq!(
+            c.sim.pose_sensor.mode,
+            nlslam_sim::PoseSensorMode::GpsCompass
+        );
     }
 }

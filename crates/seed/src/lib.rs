@@ -48,6 +48,8 @@ pub enum Purpose {
     Bootstrap,
     /// Range sensor (depth fan / lidar): range noise, dropouts, spurious max-range readings.
     RangeSensor,
+    /// Pose sensor (GPS+compass): the noise of its readings.
+    PoseSensor,
     /// Anything else, named by a free string (hashed into the stream key).
     Other(&'static str),
 }
@@ -63,6 +65,7 @@ impl Purpose {
             Purpose::EpisodeGen => 6,
             Purpose::Bootstrap => 7,
             Purpose::RangeSensor => 8,
+            Purpose::PoseSensor => 9,
             Purpose::Other(s) => fnv1a(s.as_bytes()) | (1 << 63),
         }
     }

@@ -8,7 +8,7 @@
 use crate::error::SimError;
 use serde::{Deserialize, Serialize};
 
-/// All simulator parameters: robot body, odometry and landmark detector.
+/// All simulator parameters: robot body, odometry, landmark detector, range and pose sensors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
@@ -20,6 +20,45 @@ pub struct SimConfig {
     pub detector: DetectorConfig,
     /// Range sensor (depth fan or lidar) the robot maps with.
     pub range: RangeSensorConfig,
+    /// Pose sensor (GPS+compass), off by default.
+    pub pose_sensor: PoseSensorConfig,
+}
+
+/// Whether the robot carries a pose sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseSensorMode {
+    /// No pose sensor: the robot knows its start pose and its odometry (the default, as in
+    /// VLN-CE, the paper's setting).
+    #[default]
+    None,
+    /// GPS+compass: every observation carries the robot's pose in the world frame, with the
+    /// configured noise (Habitat gives this sensor, noiseless, to ObjectNav agents such as VLFM).
+    GpsCompass,
+}
+
+/// The pose sensor: a reading is the true pose plus independent Gaussian noise on x, y (metres)
+/// and heading (degrees). Every observation consumes exactly three normal draws from the
+/// [`nlslam_seed::Purpose::PoseSensor`] stream when the sensor is on, none when it is off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PoseSensorConfig {
+    /// `none` (default) or `gps_compass`.
+    pub mode: PoseSensorMode,
+    /// Position noise σ per axis, metres. Default 0 (Habitat's GPS+compass is exact).
+    pub sigma_xy_m: f64,
+    /// Heading noise σ, degrees. Default 0.
+    pub sigma_theta_deg: f64,
+}
+
+impl Default for PoseSensorConfig {
+    fn default() -> Self {
+        PoseSensorConfig {
+            mode: PoseSensorMode::None,
+            sigma_xy_m: 0.0,
+            sigma_theta_deg: 0.0,
+        }
+    }
 }
 
 /// Which range sensor the robot carries.
@@ -367,6 +406,16 @@ impl SimConfig {
             ("sim.robot.max_slides", f64::from(r.max_slides), 0.0, 16.0),
         ];
         let g = &self.range;
+        let p = &self.pose_sensor;
+        let pose_checks = [
+            ("sim.pose_sensor.sigma_xy_m", p.sigma_xy_m, 0.0, 100.0),
+            (
+                "sim.pose_sensor.sigma_theta_deg",
+                p.sigma_theta_deg,
+                0.0,
+                180.0,
+            ),
+        ];
         let range_checks: [(&str, f64, f64, f64); 8] = [
             ("sim.range.fov_deg", g.fov_deg, 1.0, 360.0),
             ("sim.range.rays_per_degree", g.rays_per_degree, 0.01, 20.0),
@@ -395,7 +444,7 @@ impl SimConfig {
                 ),
             });
         }
-        for (key, value, lo, hi) in checks.into_iter().chain(range_checks) {
+        for (key, value, lo, hi) in checks.into_iter().chain(range_checks).chain(pose_checks) {
             if !(value.is_finite() && value >= lo && value <= hi) {
                 return Err(SimError::Config {
                     key: key.to_string(),

@@ -63,6 +63,10 @@ pub struct Observation {
     /// The range sensor's scan at the current pose (robot frame; empty when the sensor is off).
     #[serde(default)]
     pub scan: RangeScan,
+    /// The pose sensor's reading `[x_m, y_m, theta_rad]` (world frame, noisy), when the robot
+    /// carries one (`sim.pose_sensor.mode = gps_compass`); `None` otherwise.
+    #[serde(default)]
+    pub pose_sensor: Option<[f64; 3]>,
     /// The true pose `[x_m, y_m, theta_rad]` in the world frame after the last action. **For oracle
     /// modes only** (oracle navigator, oracle baseline): a non-oracle agent never reads it.
     pub true_pose: [f64; 3],

@@ -50,8 +50,8 @@ pub mod world_bridge;
 
 pub use actions::parse_actions;
 pub use config::{
-    DetectorConfig, DetectorMode, OdometryConfig, RangeMode, RangeSensorConfig, RobotConfig,
-    SimConfig,
+    DetectorConfig, DetectorMode, OdometryConfig, PoseSensorConfig, PoseSensorMode, RangeMode,
+    RangeSensorConfig, RobotConfig, SimConfig,
 };
 pub use detector::{Detector, Landmark};
 pub use error::SimError;

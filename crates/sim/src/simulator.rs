@@ -1,13 +1,13 @@
 //! The simulator: one robot in one world, stepping through VLN-CE actions.
 //!
-//! Four independent random streams, keyed by (run seed, episode id, purpose):
+//! Five independent random streams, keyed by (run seed, episode id, purpose):
 //! [`Purpose::Actuation`] for the body, [`Purpose::Odometry`] for the reported motion,
-//! [`Purpose::Detector`] for the landmark detector and [`Purpose::RangeSensor`] for the range
-//! sensor. Each consumes a number of draws per step that does not depend on the others, so
-//! changing the detector or range-sensor configuration never changes the trajectory or the
-//! odometry.
+//! [`Purpose::Detector`] for the landmark detector, [`Purpose::RangeSensor`] for the range
+//! sensor and [`Purpose::PoseSensor`] for the pose sensor. Each consumes a number of draws per
+//! step that does not depend on the others, so changing a sensor's configuration never changes
+//! the trajectory or the odometry.
 
-use crate::config::SimConfig;
+use crate::config::{PoseSensorConfig, PoseSensorMode, SimConfig};
 use crate::detector::{Detector, Landmark};
 use crate::error::SimError;
 use crate::geometry::Geometry;
@@ -19,6 +19,7 @@ use crate::robot::Robot;
 use nalgebra::Isometry2;
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_world::Vocabulary;
+use rand_distr::{Distribution, StandardNormal};
 
 /// A running simulation over a borrowed geometry `G`.
 pub struct Simulator<'g, G: Geometry + ?Sized> {
@@ -36,6 +37,8 @@ pub struct Simulator<'g, G: Geometry + ?Sized> {
     odometry_rng: Rng,
     detector_rng: Rng,
     range_rng: Rng,
+    pose_sensor: PoseSensorConfig,
+    pose_rng: Rng,
 }
 
 impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
@@ -92,6 +95,8 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
             odometry_rng: Stream::new(run_seed, episode_id, Purpose::Odometry),
             detector_rng: Stream::new(run_seed, episode_id, Purpose::Detector),
             range_rng: Stream::new(run_seed, episode_id, Purpose::RangeSensor),
+            pose_sensor: config.pose_sensor.clone(),
+            pose_rng: Stream::new(run_seed, episode_id, Purpose::PoseSensor),
         })
     }
 
@@ -101,14 +106,32 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
     pub fn observe(&mut self) -> Observation {
         let detections = self.detect();
         let scan = self.scan();
+        let pose_sensor = self.read_pose();
         Observation {
             step: self.steps,
             odometry: self.last_odometry,
             detections,
             collided: self.last_collided,
             scan,
+            pose_sensor,
             true_pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
         }
+    }
+
+    /// One pose-sensor reading at the current pose (`None` when the robot carries none).
+    fn read_pose(&mut self) -> Option<[f64; 3]> {
+        if self.pose_sensor.mode == PoseSensorMode::None {
+            return None;
+        }
+        let c = &self.pose_sensor;
+        let n: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(&mut self.pose_rng));
+        Some([
+            self.pose.x_m + c.sigma_xy_m * n[0],
+            self.pose.y_m + c.sigma_xy_m * n[1],
+            crate::kinematics::wrap_angle(
+                self.pose.theta_rad + c.sigma_theta_deg.to_radians() * n[2],
+            ),
+        ])
     }
 
     /// Apply `action` (with actuation noise and collision handling), then observe. `stop`

@@ -275,3 +275,53 @@ mod properties {
         }
     }
 }
+
+/// The pose sensor: off, observations carry no reading; on and exact, the reading is the true
+/// pose; on and noisy, the noise has the configured spread, is seeded, and never moves the
+/// robot (its stream is independent of the body's and the other sensors').
+#[test]
+fn pose_sensor_reads_the_true_pose_with_the_configured_noise() {
+    let off = SimConfig::default();
+    let (obs_off, traj_off) = run(&off, 5, "ep");
+    assert!(obs_off.iter().all(|o| o.pose_sensor.is_none()));
+    let mut exact = SimConfig::default();
+    exact.pose_sensor.mode = nlslam_sim::PoseSensorMode::GpsCompass;
+    let (obs_exact, traj_exact) = run(&exact, 5, "ep");
+    assert_eq!(traj_off, traj_exact, "the pose sensor moved the robot");
+    for o in &obs_exact {
+        assert_eq!(o.pose_sensor, Some(o.true_pose));
+    }
+    let mut noisy = exact.clone();
+    noisy.pose_sensor.sigma_xy_m = 0.2;
+    noisy.pose_sensor.sigma_theta_deg = 3.0;
+    let (obs_noisy, traj_noisy) = run(&noisy, 5, "ep");
+    assert_eq!(traj_off, traj_noisy);
+    assert_eq!(
+        obs_noisy,
+        run(&noisy, 5, "ep").0,
+        "same seed, same readings"
+    );
+    let errs: Vec<[f64; 3]> = obs_noisy
+        .iter()
+        .map(|o| {
+            let (r, t) = (o.pose_sensor.unwrap(), o.true_pose);
+            [
+                r[0] - t[0],
+                r[1] - t[1],
+                nlslam_sim::wrap_angle(r[2] - t[2]),
+            ]
+        })
+        .collect();
+    let rms = |k: usize| (errs.iter().map(|e| e[k] * e[k]).sum::<f64>() / errs.len() as f64).sqrt();
+    assert!(
+        (rms(0) - 0.2).abs() < 0.04 && (rms(1) - 0.2).abs() < 0.04,
+        "{} {}",
+        rms(0),
+        rms(1)
+    );
+    assert!(
+        (rms(2) - 3f64.to_radians()).abs() < 0.6f64.to_radians(),
+        "{}",
+        rms(2)
+    );
+}
