@@ -197,7 +197,8 @@ impl TextSimilarity for EmbeddingSimilarity {
 /// repeat every step; the embedding lookup does not need to).
 pub struct SimilarityMemo {
     similarity: std::sync::Arc<dyn TextSimilarity>,
-    memo: std::collections::BTreeMap<(String, String), f64>,
+    /// phrase → observed text → similarity (looked up by `&str`: a hit allocates nothing).
+    memo: std::collections::BTreeMap<String, std::collections::BTreeMap<String, f64>>,
 }
 
 impl SimilarityMemo {
@@ -211,13 +212,15 @@ impl SimilarityMemo {
 
     /// `similarity(phrase, observed)`, computed once per pair; non-finite values become −1.
     pub fn get(&mut self, phrase: &str, observed: &str) -> f64 {
-        if let Some(&s) = self.memo.get(&(phrase.to_string(), observed.to_string())) {
+        if let Some(&s) = self.memo.get(phrase).and_then(|m| m.get(observed)) {
             return s;
         }
         let s = self.similarity.similarity(phrase, observed);
         let s = if s.is_finite() { s } else { -1.0 };
         self.memo
-            .insert((phrase.to_string(), observed.to_string()), s);
+            .entry(phrase.to_string())
+            .or_default()
+            .insert(observed.to_string(), s);
         s
     }
 }

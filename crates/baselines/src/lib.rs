@@ -33,7 +33,7 @@ pub use common::{
     AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
     TextSimilarity, ViewConfig, WordOverlap,
 };
-pub use explore::{ExplorationMap, Frontier};
-pub use objectnav::{ObjectNavAgent, ObjectNavConfig};
+pub use explore::{ExplorationMap, Frontier, FrontierDistances};
+pub use objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStats};
 pub use oracle::{OracleAgent, OracleConfig};
 pub use planner::{PlannerAgent, PlannerConfig};

@@ -19,13 +19,14 @@ use crate::common::{
     AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
     TextSimilarity, ViewConfig, match_text, nearest_navigable_point,
 };
-use crate::explore::ExplorationMap;
+use crate::explore::{ExplorationMap, FrontierDistances};
 use nlslam_episodes::Episode;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
 use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+use std::time::Instant;
 
 /// Parameters of the [`ObjectNavAgent`] (keys under `objectnav.` in the run config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -167,6 +168,36 @@ pub enum ObjectNavStop {
     LastTargetNotFound,
 }
 
+/// Counters of the agent's exploration work (deterministic, for profiles and tests).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObjectNavStats {
+    /// Frontier rankings (frontier search, geodesic distances, scores).
+    pub rankings: usize,
+    /// Geodesic distance fields computed for them (a ranking from the same cell over the same
+    /// free space reuses the last one).
+    pub distance_fields: usize,
+}
+
+/// Wall-clock time of the agent's stages, nanoseconds summed over the episode (not
+/// deterministic; [`Agent::stage_times_ns`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct StageClock {
+    /// Scan integration into the navigator's sensed map.
+    mapping_ns: u64,
+    /// The exploration map's view update (seen cells, value map).
+    value_map_ns: u64,
+    /// The frontier rankings (frontier search, geodesic distances, scores).
+    frontiers_ns: u64,
+    /// The navigator's decisions and approach points.
+    navigation_ns: u64,
+    /// All of `act`.
+    total_ns: u64,
+}
+
+fn ns_since(t: Instant) -> u64 {
+    t.elapsed().as_nanos().min(u128::from(u64::MAX)) as u64
+}
+
 /// The VLFM-like baseline agent for one episode.
 pub struct ObjectNavAgent {
     config: ObjectNavConfig,
@@ -178,6 +209,14 @@ pub struct ObjectNavAgent {
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     map: ExplorationMap,
+    /// The known grid (coarsened to `exploration_resolution_m`) the map is built over when the
+    /// navigator plans on the known map; `None` on the sensed map, whose planning grid the map is
+    /// built over (passed by reference on each call, never held, so the navigator's map updates
+    /// do not copy it).
+    known_space: Option<Arc<NavGrid>>,
+    distances: FrontierDistances,
+    stats: ObjectNavStats,
+    clock: StageClock,
     navigator: Navigator,
     view: ViewConfig,
     collided: bool,
@@ -218,14 +257,21 @@ impl ObjectNavAgent {
             });
         }
         let phrases = targets.iter().map(|t| t.similarity_phrase()).collect();
-        let factor = (config.exploration_resolution_m / grid.resolution_m())
-            .round()
-            .max(1.0) as usize;
-        let grid = if factor > 1 {
-            Arc::new(grid.coarsen(factor))
+        // On the sensed map the exploration map lives on the navigator's planning grid: the
+        // known grid gives only the start check above.
+        let known_space = if navigator.sensed_map().is_some() {
+            None
         } else {
-            grid
+            let factor = (config.exploration_resolution_m / grid.resolution_m())
+                .round()
+                .max(1.0) as usize;
+            Some(if factor > 1 {
+                Arc::new(grid.coarsen(factor))
+            } else {
+                grid
+            })
         };
+        let map = ExplorationMap::new(exploration_space(known_space.as_deref(), &navigator));
         Ok(ObjectNavAgent {
             phrases,
             memory: ObjectMemory::new(config.merge_radius_m),
@@ -236,13 +282,11 @@ impl ObjectNavAgent {
             skipped: 0,
             dead_reckoning: DeadReckoning::new(s),
             banned_objects: Vec::new(),
-            // On the sensed map the exploration map lives on the navigator's planning grid: the
-            // known grid gives only the start check above.
-            map: ExplorationMap::new(if navigator.sensed_map().is_some() {
-                navigator.grid_arc()
-            } else {
-                grid
-            }),
+            map,
+            known_space,
+            distances: FrontierDistances::new(),
+            stats: ObjectNavStats::default(),
+            clock: StageClock::default(),
             navigator,
             view,
             collided: false,
@@ -278,6 +322,18 @@ impl ObjectNavAgent {
     /// The exploration map built so far.
     pub fn map(&self) -> &ExplorationMap {
         &self.map
+    }
+    /// The free space the exploration map is built over: the navigator's sensed planning grid,
+    /// or the known grid coarsened to `exploration_resolution_m`.
+    pub fn exploration_grid(&self) -> &NavGrid {
+        exploration_space(self.known_space.as_deref(), &self.navigator)
+    }
+    /// Counters of the exploration work so far.
+    pub fn stats(&self) -> ObjectNavStats {
+        ObjectNavStats {
+            distance_fields: self.distances.fields_computed(),
+            ..self.stats
+        }
     }
     /// The objects detected so far.
     pub fn memory(&self) -> &ObjectMemory {
@@ -320,21 +376,34 @@ impl ObjectNavAgent {
     }
 
     fn rank_frontiers(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+        let t = Instant::now();
+        let goal = self.rank_frontiers_untimed(pose);
+        self.clock.frontiers_ns += ns_since(t);
+        goal
+    }
+
+    fn rank_frontiers_untimed(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+        self.stats.rankings += 1;
         if let Some(m) = self.navigator.sensed_map() {
             // Real frontiers: free sensed cells next to cells the robot has no evidence about.
             self.map.seen_from(m);
         }
-        let near = |a: [f64; 2], b: [f64; 2]| dist(a, b) <= 2.0 * self.map.space().resolution_m();
+        let space = exploration_space(self.known_space.as_deref(), &self.navigator);
+        let res = space.resolution_m();
+        let near = |a: [f64; 2], b: [f64; 2]| dist(a, b) <= 2.0 * res;
         let frontiers: Vec<_> = self
             .map
-            .frontiers(self.config.min_frontier_cells)
+            .frontiers(space, self.config.min_frontier_cells)
             .into_iter()
             .filter(|f| !self.visited_frontiers.iter().any(|&v| near(v, f.goal_m)))
             .collect();
         let cells: Vec<_> = frontiers.iter().map(|f| f.cell).collect();
-        let d =
-            self.map
-                .geodesic_distances([pose[0], pose[1]], self.config.approach_radius_m, &cells);
+        let d = self.distances.distances(
+            space,
+            [pose[0], pose[1]],
+            self.config.approach_radius_m,
+            &cells,
+        );
         let mut best: Option<(f64, [f64; 2])> = None;
         for (f, d) in frontiers.iter().zip(d) {
             let Some(d) = d else { continue };
@@ -349,6 +418,14 @@ impl ObjectNavAgent {
         best.map(|(_, g)| g)
     }
 
+    /// [`Navigator::step`], timed as navigation.
+    fn navigate(&mut self, pose: [f64; 3], goal: [f64; 2]) -> NavDecision {
+        let t = Instant::now();
+        let d = self.navigator.step(pose, goal, self.collided);
+        self.clock.navigation_ns += ns_since(t);
+        d
+    }
+
     fn decide(&mut self, pose: [f64; 3]) -> Action {
         for _ in 0..self.config.max_decisions_per_step {
             let here = [pose[0], pose[1]];
@@ -361,14 +438,18 @@ impl ObjectNavAgent {
                         None => continue,
                     }
                 }
-                let goal = if self.navigator.sensed_map().is_some() {
-                    self.navigator
-                        .approach_point(obj, self.config.approach_radius_m)
-                } else {
-                    nearest_navigable_point(self.map.space(), obj, self.config.approach_radius_m)
+                let t = Instant::now();
+                let goal = match self.known_space.as_deref() {
+                    None => self
+                        .navigator
+                        .approach_point(obj, self.config.approach_radius_m),
+                    Some(space) => {
+                        nearest_navigable_point(space, obj, self.config.approach_radius_m)
+                    }
                 }
                 .unwrap_or(obj);
-                match self.navigator.step(pose, goal, self.collided) {
+                self.clock.navigation_ns += ns_since(t);
+                match self.navigate(pose, goal) {
                     NavDecision::Act(a) if a != Action::Stop => return a,
                     NavDecision::Act(_) | NavDecision::Arrived => {
                         match self.advance(ObjectNavStop::ReachedLastTarget) {
@@ -401,7 +482,7 @@ impl ObjectNavAgent {
                     None => continue,
                 }
             };
-            match self.navigator.step(pose, goal, self.collided) {
+            match self.navigate(pose, goal) {
                 NavDecision::Act(a) if a != Action::Stop => return a,
                 _ => {
                     // Reached (or cannot reach) this frontier: never pick it again for this target.
@@ -415,12 +496,41 @@ impl ObjectNavAgent {
     }
 }
 
+/// The free space the exploration map is built over: the known grid when there is one, else the
+/// navigator's (sensed) planning grid.
+fn exploration_space<'a>(known: Option<&'a NavGrid>, navigator: &'a Navigator) -> &'a NavGrid {
+    known.unwrap_or_else(|| navigator.grid())
+}
+
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 impl Agent for ObjectNavAgent {
     fn act(&mut self, observation: &Observation) -> Action {
+        let t0 = Instant::now();
+        let action = self.act_untimed(observation);
+        self.clock.total_ns += ns_since(t0);
+        action
+    }
+
+    fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
+        let c = self.clock;
+        let parts = [
+            ("mapping", c.mapping_ns),
+            ("value_map", c.value_map_ns),
+            ("frontiers", c.frontiers_ns),
+            ("navigation", c.navigation_ns),
+        ];
+        let counted: u64 = parts.iter().map(|p| p.1).sum();
+        let mut v = parts.to_vec();
+        v.push(("other", c.total_ns.saturating_sub(counted)));
+        v
+    }
+}
+
+impl ObjectNavAgent {
+    fn act_untimed(&mut self, observation: &Observation) -> Action {
         if self.stop.is_some() {
             return Action::Stop;
         }
@@ -445,12 +555,14 @@ impl Agent for ObjectNavAgent {
             }
         }
         self.collided = observation.collided;
+        let t = Instant::now();
         self.navigator.observe_at(pose, &observation.scan);
-        if self.navigator.sensed_map().is_some() {
-            // Exploration runs over the sensed map: what the robot has mapped, not the world.
-            self.map.set_space(self.navigator.grid_arc());
-        }
-        self.map.observe(pose, &self.view, score);
+        self.clock.mapping_ns += ns_since(t);
+        // On the sensed map exploration runs over what the robot has mapped, not the world.
+        let t = Instant::now();
+        let space = exploration_space(self.known_space.as_deref(), &self.navigator);
+        self.map.observe(space, pose, &self.view, score);
+        self.clock.value_map_ns += ns_since(t);
         self.decide(pose)
     }
 }

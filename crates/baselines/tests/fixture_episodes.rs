@@ -110,6 +110,30 @@ fn objectnav_explores_through_the_door() {
 }
 
 #[test]
+fn objectnav_reports_its_exploration_work_and_stage_times() {
+    use nlslam_sim::Agent;
+    let f = two_rooms();
+    let config = ObjectNavConfig {
+        localization: Localization::TruePose,
+        ..Default::default()
+    };
+    let mut a = objectnav_with(&f, [10.0, 6.0], config);
+    let out = run(&f, &mut a, 1, 500);
+    let stats = a.stats();
+    // Frontiers are ranked every `replan_every_steps` at most (plus when a frontier is done);
+    // a ranking from the same cell over the same free space reuses the last distance field.
+    assert!(stats.rankings >= 1, "{stats:?}");
+    assert!(stats.rankings <= out.actions.len(), "{stats:?}");
+    assert!(stats.distance_fields <= stats.rankings, "{stats:?}");
+    let names: Vec<&str> = a.stage_times_ns().iter().map(|s| s.0).collect();
+    assert_eq!(
+        names,
+        ["mapping", "value_map", "frontiers", "navigation", "other"]
+    );
+    assert!(a.stage_times_ns().iter().any(|s| s.1 > 0));
+}
+
+#[test]
 fn planner_compiles_and_follows_the_instruction() {
     let f = single_room();
     let plan = compile_plan(&f.episode.gold, &PlannerConfig::default());
