@@ -396,14 +396,12 @@ impl ExplorationMap {
 }
 
 /// Geodesic distances (metres, 8-connected moves over navigable cells, the nav crate's
-/// [`DistanceField`]) from the robot to frontier cells. The last field is kept with the cell and
-/// the free space it was computed on, and reused by a query from the same cell over the same
-/// free space (several rankings within one step, or while the robot turns in place and the map's
-/// free space does not change).
+/// [`DistanceField`]) from the robot to the frontier cells it ranks, searched only as far as
+/// the ranking needs (see [`FrontierDistances::for_ranking`]).
 #[derive(Debug, Clone, Default)]
 pub struct FrontierDistances {
-    last: Option<(NavGrid, Cell, DistanceField)>,
     fields_computed: usize,
+    cells_settled: u64,
 }
 
 impl FrontierDistances {
@@ -414,38 +412,71 @@ impl FrontierDistances {
 
     /// Distances (m) over the navigable cells of `space` from the cell of `from_m` (snapped to
     /// the nearest navigable cell within `snap_radius_m` when it is not navigable, as an
-    /// estimated pose near a wall may be) to each of `targets`; `None` where unreachable.
-    pub fn distances(
+    /// estimated pose near a wall may be) to `targets[i]`, for a ranking that scores target `i`
+    /// as `upper[i] − cost_per_m · distance` and takes the best. The search settles cells in
+    /// order of distance and stops once no target left could score as high as the best one
+    /// found (or every target is settled): a target not reached by then is `None`, exactly as
+    /// an unreachable one, and could not have won. So the best target and its distance are
+    /// those of a complete search, at the cost of the area within the winner's reach.
+    pub fn for_ranking(
         &mut self,
         space: &NavGrid,
         from_m: [f64; 2],
         snap_radius_m: f64,
         targets: &[Cell],
+        upper: &[f64],
+        cost_per_m: f64,
     ) -> Vec<Option<f64>> {
+        assert_eq!(targets.len(), upper.len(), "one upper bound per target");
+        let mut out = vec![None; targets.len()];
         let start = match space.cell_of(from_m) {
             Some(c) if space.is_navigable(c) => Some(c),
             _ => space.nearest_navigable(from_m, snap_radius_m),
         };
         let Some(start) = start else {
-            return vec![None; targets.len()];
+            return out;
         };
-        let field = match &self.last {
-            Some((s, c, f)) if *c == start && s == space => f,
-            _ => {
-                self.fields_computed += 1;
-                let f = DistanceField::compute(space, start);
-                &self.last.insert((space.clone(), start, f)).2
+        self.fields_computed += 1;
+        // Targets by cell, and in decreasing order of their best possible score.
+        let mut by_cell: std::collections::BTreeMap<Cell, Vec<usize>> = Default::default();
+        for (i, &c) in targets.iter().enumerate() {
+            by_cell.entry(c).or_default().push(i);
+        }
+        let mut order: Vec<usize> = (0..targets.len()).collect();
+        order.sort_by(|&a, &b| upper[b].total_cmp(&upper[a]).then(a.cmp(&b)));
+        let mut next = 0;
+        let mut best = f64::NEG_INFINITY;
+        let mut settled = 0u64;
+        let cost = cost_per_m.max(0.0);
+        DistanceField::compute_until(space, start, |c, d| {
+            settled += 1;
+            if let Some(ids) = by_cell.get(&c) {
+                for &i in ids {
+                    out[i] = Some(d);
+                    best = best.max(upper[i] - cost * d);
+                }
             }
-        };
-        targets
-            .iter()
-            .map(|&c| Some(field.distance_m(c)).filter(|d| d.is_finite()))
-            .collect()
+            while next < order.len() && out[order[next]].is_some() {
+                next += 1;
+            }
+            if next == order.len() || upper[order[next]] - cost * d < best {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        });
+        self.cells_settled += settled;
+        out
     }
 
-    /// Distance fields computed so far (queries that could not reuse the last one).
+    /// Searches run so far (one per ranking with a start cell).
     pub fn fields_computed(&self) -> usize {
         self.fields_computed
+    }
+
+    /// Cells settled by those searches, in all.
+    pub fn cells_settled(&self) -> u64 {
+        self.cells_settled
     }
 }
 
@@ -590,37 +621,57 @@ mod tests {
     fn geodesic_goes_around_the_wall() {
         let space = corridor();
         let mut g = FrontierDistances::new();
-        let d = g.distances(&space, [2.05, 0.55], 1.0, &[(80, 5), (50, 5)]);
+        // Equal bounds and no distance cost: every target is searched for.
+        let d = g.for_ranking(
+            &space,
+            [2.05, 0.55],
+            1.0,
+            &[(80, 5), (50, 5)],
+            &[0.0, 0.0],
+            0.0,
+        );
         // Straight line is 6 m; through the door at y≈2 it is longer.
         let d0 = d[0].unwrap();
         assert!(d0 > 7.0 && d0 < 9.5, "{d0}");
         assert_eq!(d[1], None, "a wall cell is unreachable");
     }
 
+    /// The bounded search picks the same best target, at the same distance, as scoring every
+    /// target on a complete field, and settles fewer cells when a near target wins.
     #[test]
-    fn distance_field_is_reused_only_from_the_same_cell_over_the_same_space() {
+    fn ranking_search_stops_early_and_keeps_the_winner() {
         let space = corridor();
-        let mut g = FrontierDistances::new();
-        let targets = [(80, 5), (30, 30)];
-        let d = g.distances(&space, [2.05, 0.55], 1.0, &targets);
-        // Same cell (another point in it): reused, same answer.
-        assert_eq!(g.distances(&space, [2.01, 0.59], 1.0, &targets), d);
-        assert_eq!(g.fields_computed(), 1);
-        // Another cell: a new field.
-        g.distances(&space, [2.15, 0.55], 1.0, &targets);
-        assert_eq!(g.fields_computed(), 2);
-        // Same cell, the door closed: a new field, and the far side is unreachable.
-        let mut free: Vec<bool> = (0..40)
-            .flat_map(|j| (0..100).map(move |i| (i, j)))
-            .map(|c| space.is_navigable(c))
-            .collect();
-        for j in 18..22 {
-            free[j * 100 + 50] = false;
+        let targets = [(30, 5), (80, 30), (10, 35), (95, 5), (45, 20)];
+        let full = DistanceField::compute(&space, space.cell_of([2.05, 0.55]).unwrap());
+        for (upper, cost) in [
+            ([0.5, 0.9, 0.2, 0.1, 0.3], 0.05),
+            ([0.0, 0.0, 0.0, 0.0, 0.0], 0.05),
+            ([0.1, 2.0, 0.1, 0.1, 0.1], 0.05),
+            ([0.3, 0.3, 0.3, 0.3, 0.3], 0.0),
+            ([1.0, 0.1, 0.1, 0.1, 0.1], 0.05),
+        ] {
+            let mut g = FrontierDistances::new();
+            let d = g.for_ranking(&space, [2.05, 0.55], 1.0, &targets, &upper, cost);
+            let argmax = |dist: &dyn Fn(usize) -> Option<f64>| {
+                let mut best: Option<(f64, usize)> = None;
+                for i in 0..targets.len() {
+                    if let Some(d) = dist(i) {
+                        let s = upper[i] - cost * d;
+                        if best.is_none_or(|(b, _)| s > b) {
+                            best = Some((s, i));
+                        }
+                    }
+                }
+                best
+            };
+            let complete = argmax(&|i| Some(full.distance_m(targets[i])).filter(|d| d.is_finite()));
+            let bounded = argmax(&|i| d[i]);
+            assert_eq!(bounded, complete, "{upper:?} {cost}");
+            if upper[0] == 1.0 {
+                // The near target wins by far: the search stops once it is settled (about 1 m
+                // away), long before the corridor's 3,600 free cells.
+                assert!(g.cells_settled() < 600, "{}", g.cells_settled());
+            }
         }
-        let closed = NavGrid::new([0.0, 0.0], 0.1, 100, 40, free).unwrap();
-        let d = g.distances(&closed, [2.15, 0.55], 1.0, &targets);
-        assert_eq!(g.fields_computed(), 3);
-        assert_eq!(d[0], None);
-        assert!(d[1].is_some());
     }
 }

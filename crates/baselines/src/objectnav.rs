@@ -398,19 +398,28 @@ impl ObjectNavAgent {
             .filter(|f| !self.visited_frontiers.iter().any(|&v| near(v, f.goal_m)))
             .collect();
         let cells: Vec<_> = frontiers.iter().map(|f| f.cell).collect();
-        let d = self.distances.distances(
+        // A frontier's score at distance 0: its value, plus the margin that keeps the current
+        // goal (so the robot does not switch for a marginally better one).
+        let upper: Vec<f64> = frontiers
+            .iter()
+            .map(|f| {
+                let keep = self.frontier_goal.is_some_and(|g| near(g, f.goal_m));
+                f.value + if keep { self.config.switch_margin } else { 0.0 }
+            })
+            .collect();
+        let cost = self.config.distance_cost_per_m;
+        let d = self.distances.for_ranking(
             space,
             [pose[0], pose[1]],
             self.config.approach_radius_m,
             &cells,
+            &upper,
+            cost,
         );
         let mut best: Option<(f64, [f64; 2])> = None;
-        for (f, d) in frontiers.iter().zip(d) {
+        for ((f, d), u) in frontiers.iter().zip(d).zip(&upper) {
             let Some(d) = d else { continue };
-            let mut score = f.value - self.config.distance_cost_per_m * d;
-            if self.frontier_goal.is_some_and(|g| near(g, f.goal_m)) {
-                score += self.config.switch_margin;
-            }
+            let score = u - cost.max(0.0) * d;
             if best.is_none_or(|(bs, _)| score > bs) {
                 best = Some((score, f.goal_m));
             }

@@ -23,6 +23,7 @@
 use crate::grid::{Cell, NavGrid};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::ops::ControlFlow;
 
 /// Cost of a straight move, in search units (one cell size).
 pub const STRAIGHT: u32 = 5741;
@@ -105,6 +106,20 @@ impl DistanceField {
     /// Dijkstra from `target` over the navigable cells of `grid`. Unreachable cells (and every
     /// cell, when `target` is not navigable) are at `f64::INFINITY`.
     pub fn compute(grid: &NavGrid, target: Cell) -> DistanceField {
+        DistanceField::compute_until(grid, target, |_, _| ControlFlow::Continue(()))
+    }
+
+    /// [`DistanceField::compute`] that reports each cell as it is settled, in order of distance
+    /// (ties by cell index): `visit(cell, distance_m)`. When `visit` returns
+    /// `ControlFlow::Break`, the search stops: the cells settled so far (the visited one
+    /// included) keep their exact distance, every other cell is at `f64::INFINITY`. A caller
+    /// that needs only the nearest cells of some kind, or can bound what farther cells could
+    /// give, so pays for the area it needs instead of the whole grid.
+    pub fn compute_until(
+        grid: &NavGrid,
+        target: Cell,
+        mut visit: impl FnMut(Cell, f64) -> ControlFlow<()>,
+    ) -> DistanceField {
         let n = grid.width * grid.height;
         let mut dist = vec![INF; n];
         if grid.is_navigable(target) {
@@ -112,10 +127,17 @@ impl DistanceField {
             let t = grid.idx(target);
             dist[t] = 0;
             heap.push(Reverse((0u32, t as u32)));
+            let mut settled = vec![false; n];
+            let mut stopped = false;
             while let Some(Reverse((d, u))) = heap.pop() {
                 let u = u as usize;
-                if d > dist[u] {
+                if d > dist[u] || settled[u] {
                     continue;
+                }
+                settled[u] = true;
+                if visit((u % grid.width, u / grid.width), to_m(d, grid)).is_break() {
+                    stopped = true;
+                    break;
                 }
                 for k in 0..NEIGHBOURS.len() {
                     if let Some((v, c)) = grid.edge(u, k) {
@@ -124,6 +146,14 @@ impl DistanceField {
                             dist[v] = nd;
                             heap.push(Reverse((nd, v as u32)));
                         }
+                    }
+                }
+            }
+            if stopped {
+                // Tentative distances are only upper bounds: not reported.
+                for (d, s) in dist.iter_mut().zip(&settled) {
+                    if !s {
+                        *d = INF;
                     }
                 }
             }
@@ -552,6 +582,37 @@ mod tests {
         assert!(path.iter().all(|c| g.is_navigable(*c)));
         assert_eq!(*path.last().unwrap(), f.target());
         assert!(path.iter().any(|c| g.center(*c)[1] > 2.2));
+    }
+
+    #[test]
+    fn a_stopped_field_keeps_exact_distances_of_the_settled_cells_only() {
+        let g = room();
+        let target = g.cell_of([3.0, 0.5]).unwrap();
+        let full = DistanceField::compute(&g, target);
+        let mut order = Vec::new();
+        let part = DistanceField::compute_until(&g, target, |c, d| {
+            order.push(d);
+            assert_eq!(d, full.distance_m(c));
+            if d > 1.5 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        assert!(
+            order.windows(2).all(|w| w[0] <= w[1]),
+            "settled out of order"
+        );
+        let (w, h) = g.dims();
+        for j in 0..h {
+            for i in 0..w {
+                let (a, b) = (part.distance_m((i, j)), full.distance_m((i, j)));
+                assert!(
+                    a == b || (a.is_infinite() && b > 1.5 - 1e-12),
+                    "{i},{j}: {a} {b}"
+                );
+            }
+        }
     }
 
     #[test]
