@@ -81,8 +81,10 @@ struct StageClock {
     policy_ns: u64,
     /// Navigator calls (distance fields, lookahead, motion decision).
     navigation_ns: u64,
-    /// Range-scan integration into the sensed map, loop-closure rebuilds included.
+    /// Range-scan integration into the sensed map.
     mapping_ns: u64,
+    /// Loop-closure checks of the sensed map and the rebuilds they trigger.
+    map_rebuild_ns: u64,
     /// Whole `act` calls.
     total_ns: u64,
 }
@@ -461,15 +463,17 @@ impl NlSlamAgent {
         if self.navigator.sensed_map().is_none() {
             return;
         }
+        if solved && self.config.navigator == NavigatorKind::Planner {
+            let t = Instant::now();
+            let est = &self.estimator;
+            self.navigator
+                .relocalise(|k| est.keyframe_pose(k).map(|p| [p.x, p.y, p.theta]));
+            self.clock.map_rebuild_ns += ns_since(t);
+        }
         let t = Instant::now();
         match self.config.navigator {
             NavigatorKind::Oracle => self.navigator.observe_at(obs.true_pose, &obs.scan),
             NavigatorKind::Planner => {
-                if solved {
-                    let est = &self.estimator;
-                    self.navigator
-                        .relocalise(|k| est.keyframe_pose(k).map(|p| [p.x, p.y, p.theta]));
-                }
                 let kf = self.estimator.keyframes() as u64 - 1;
                 let at = self.estimator.keyframe_pose(kf).unwrap_or_default();
                 let rel = self.estimator.pose_since_keyframe();
@@ -742,6 +746,7 @@ impl Agent for NlSlamAgent {
             ("policy", c.policy_ns),
             ("navigation", c.navigation_ns),
             ("mapping", c.mapping_ns),
+            ("map_rebuild", c.map_rebuild_ns),
         ];
         let counted: u64 = parts.iter().map(|p| p.1).sum();
         let mut v = parts.to_vec();

@@ -1,13 +1,19 @@
 //! One range scan + sensed-map update per step, as the navigator does it: the default 91-ray
-//! fan cast in a real world (first `worlds/*.json`) and integrated into the sensed map at the
-//! pose, along a fixed loop of poses, against the scan alone (same run).
+//! fan cast in a real world (first `worlds/*.json`, its known grid coarsened ×2 as the map's
+//! extent, as the runner does) and integrated into the sensed map at the pose, along a fixed
+//! walk of 256 poses, against the scan alone and the map update alone (same run). Two more
+//! groups: a 360-ray lidar scan + update (`navigation`'s other sensor mode), and a loop-closure
+//! rebuild of the map from 256 stored scans (what [`SensedMap::relocalise`] does when a keyframe
+//! moved; the runner times it as the agent's "map_rebuild" stage).
 //!
 //! `cargo bench -p nlslam-nav --bench sensed_map`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nlslam_nav::{NavGrid, SensedMap, SensedMapConfig};
 use nlslam_seed::{Purpose, Stream};
-use nlslam_sim::{Geometry, Pose2, RangeSensor, RangeSensorConfig, default_start};
+use nlslam_sim::{
+    Geometry, Pose2, RangeMode, RangeScan, RangeSensor, RangeSensorConfig, default_start,
+};
 use nlslam_world::{GridConfig, NavigableGrid, Scene, World};
 use std::hint::black_box;
 use std::path::Path;
@@ -45,6 +51,7 @@ fn bench(c: &mut Criterion) {
         };
         poses.push(p);
     }
+    let at = |q: &Pose2| [q.x_m, q.y_m, q.theta_rad];
     let sensor = RangeSensor::new(&RangeSensorConfig::default());
     let mut group = c.benchmark_group(format!("sensed_map/{}", world.name));
     let mut rng = Stream::new(1, "bench", Purpose::RangeSensor);
@@ -55,7 +62,7 @@ fn bench(c: &mut Criterion) {
             black_box(sensor.scan(&scene, &poses[k], &mut rng))
         })
     });
-    let scans: Vec<_> = poses
+    let scans: Vec<RangeScan> = poses
         .iter()
         .map(|q| sensor.scan(&scene, q, &mut rng))
         .collect();
@@ -64,8 +71,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("map_update_only", |b| {
         b.iter(|| {
             k = (k + 1) % poses.len();
-            let q = poses[k];
-            black_box(map.integrate_at(&mut grid, [q.x_m, q.y_m, q.theta_rad], &scans[k]))
+            black_box(map.integrate_at(&mut grid, at(&poses[k]), &scans[k]))
         })
     });
     let (mut map, mut grid) = SensedMap::new(&extent, SensedMapConfig::default());
@@ -73,9 +79,35 @@ fn bench(c: &mut Criterion) {
     group.bench_function("scan_and_map_update", |b| {
         b.iter(|| {
             k = (k + 1) % poses.len();
-            let q = poses[k];
-            let s = sensor.scan(&scene, &q, &mut rng);
-            black_box(map.integrate_at(&mut grid, [q.x_m, q.y_m, q.theta_rad], &s))
+            let s = sensor.scan(&scene, &poses[k], &mut rng);
+            black_box(map.integrate_at(&mut grid, at(&poses[k]), &s))
+        })
+    });
+    let lidar = RangeSensor::new(&RangeSensorConfig {
+        mode: RangeMode::Lidar,
+        ..RangeSensorConfig::default()
+    });
+    let (mut map, mut grid) = SensedMap::new(&extent, SensedMapConfig::default());
+    let mut k = 0;
+    group.bench_function("lidar_360_rays_scan_and_map_update", |b| {
+        b.iter(|| {
+            k = (k + 1) % poses.len();
+            let s = lidar.scan(&scene, &poses[k], &mut rng);
+            black_box(map.integrate_at(&mut grid, at(&poses[k]), &s))
+        })
+    });
+    // Rebuild: 256 scans stored under one anchor, which every iteration moves by ±0.3 m (past
+    // `rebuild_shift_m`), so every call replays all 256 scans.
+    let (mut map, mut grid) = SensedMap::new(&extent, SensedMapConfig::default());
+    for (q, s) in poses.iter().zip(&scans) {
+        map.integrate(&mut grid, 0, [0.0; 3], at(q), s);
+    }
+    let mut shifted = false;
+    group.bench_function("rebuild_from_256_scans", |b| {
+        b.iter(|| {
+            shifted = !shifted;
+            let x = if shifted { 0.3 } else { 0.0 };
+            black_box(map.relocalise(&mut grid, |_| Some([x, 0.0, 0.0])))
         })
     });
     group.finish();

@@ -195,6 +195,12 @@ pub struct SensedMap {
     stats: MapStats,
     /// Whether the first scan (which also frees the robot's footprint) has been taken.
     started: bool,
+    /// During a rebuild: occupancy-class flips leave `occupied_near` and the planning grid alone
+    /// (both are recomputed once at the end).
+    deferred: bool,
+    /// Scratch: each ray's world-frame unit direction in the scan being applied (kept to avoid
+    /// an allocation per scan).
+    dirs: Vec<[f64; 2]>,
 }
 
 impl SensedMap {
@@ -237,6 +243,8 @@ impl SensedMap {
             bumps: Vec::new(),
             stats: MapStats::default(),
             started: false,
+            deferred: false,
+            dirs: Vec::new(),
             config,
         };
         (map, grid)
@@ -316,6 +324,7 @@ impl SensedMap {
 
     /// Sets cell `k`'s log-odds to `l`, keeping the inflation counts and `grid` in step and
     /// recording navigability flips in `change`.
+    #[inline(always)]
     fn set_log_odds(&mut self, k: usize, l: f32, grid: &mut NavGrid, change: &mut MapChange) {
         let old = self.log_odds[k];
         if old == l {
@@ -324,9 +333,23 @@ impl SensedMap {
         self.stats.cell_updates += 1;
         let (was, now) = (self.classify(old), self.classify(l));
         self.log_odds[k] = l;
-        if was == now {
-            return;
+        if was != now && !self.deferred {
+            self.class_flipped(k, was, now, grid, change);
         }
+    }
+
+    /// Cell `k` changed occupancy class from `was` to `now`: update the inflation counts of its
+    /// disc (when it became or stopped being occupied) and the navigability of the cells touched.
+    #[cold]
+    #[inline(never)]
+    fn class_flipped(
+        &mut self,
+        k: usize,
+        was: CellState,
+        now: CellState,
+        grid: &mut NavGrid,
+        change: &mut MapChange,
+    ) {
         let (ci, cj) = ((k % self.width) as i32, (k / self.width) as i32);
         if (was == CellState::Occupied) != (now == CellState::Occupied) {
             let up = now == CellState::Occupied;
@@ -360,10 +383,31 @@ impl SensedMap {
         }
     }
 
+    #[inline(always)]
     fn update(&mut self, k: usize, delta: f32, grid: &mut NavGrid, change: &mut MapChange) {
         let c = &self.config;
         let l = (self.log_odds[k] + delta).clamp(c.log_odds_min, c.log_odds_max);
         self.set_log_odds(k, l, grid, change);
+    }
+
+    /// A miss on cell `k` in the scan stamped `stamp`: `log_odds_miss` unless the cell was
+    /// already updated in this scan. A cell at `log_odds_min` is left alone without stamping
+    /// it: the miss would change nothing, and so would any later miss in the same scan (hits
+    /// come first, so no hit can follow).
+    #[inline(always)]
+    fn miss(
+        &mut self,
+        k: usize,
+        miss: f32,
+        stamp: u32,
+        grid: &mut NavGrid,
+        change: &mut MapChange,
+    ) {
+        if self.log_odds[k] <= self.config.log_odds_min || self.stamp[k] == stamp {
+            return;
+        }
+        self.stamp[k] = stamp;
+        self.update(k, miss, grid, change);
     }
 
     fn index_of(&self, p: [f64; 2]) -> Option<usize> {
@@ -435,18 +479,23 @@ impl SensedMap {
         }
         let max_m = s.max_range_m.min(self.config.max_integrate_range_m);
         let (hit, miss) = (self.config.log_odds_hit, self.config.log_odds_miss);
-        // Pass 1: returns.
-        let dir = |k: usize| {
+        // Each ray's direction, once (dropouts get a placeholder they never use).
+        let mut dirs = std::mem::take(&mut self.dirs);
+        dirs.clear();
+        dirs.extend(s.ranges_m.iter().enumerate().map(|(k, r)| {
+            if r.is_nan() {
+                return [0.0; 2];
+            }
             let a = pose[2] + s.angle_min_rad + k as f64 * s.angle_increment_rad;
             let (sn, cs) = a.sin_cos();
             [cs, sn]
-        };
-        for (k, &r) in s.ranges_m.iter().enumerate() {
+        }));
+        // Pass 1: returns.
+        for (&r, &d) in s.ranges_m.iter().zip(&dirs) {
             let r = f64::from(r);
             if r.is_nan() || r >= s.max_range_m || r > max_m {
                 continue;
             }
-            let d = dir(k);
             if let Some(m) = self.index_of([pose[0] + r * d[0], pose[1] + r * d[1]]) {
                 if self.stamp[m] != stamp {
                     self.stamp[m] = stamp;
@@ -455,7 +504,7 @@ impl SensedMap {
             }
         }
         // Pass 2: the cells each ray crosses before its end.
-        for (k, &r) in s.ranges_m.iter().enumerate() {
+        for (&r, &d) in s.ranges_m.iter().zip(&dirs) {
             let r = f64::from(r);
             if r.is_nan() {
                 continue;
@@ -465,7 +514,7 @@ impl SensedMap {
             self.trace(
                 grid,
                 [pose[0], pose[1]],
-                dir(k),
+                d,
                 len,
                 is_return,
                 stamp,
@@ -473,6 +522,7 @@ impl SensedMap {
                 change,
             );
         }
+        self.dirs = dirs;
     }
 
     /// Amanatides–Woo traversal from `p` along unit `d` for `len` metres: every cell crossed
@@ -512,29 +562,39 @@ impl SensedMap {
             let next = if d[1] > 0.0 { j as f64 + 1.0 } else { j as f64 };
             ((next - gy) * res / d[1], res / d[1].abs())
         };
+        // The cell index `k = j·width + i` moves with (i, j); only the coordinate that stepped
+        // is bounds-checked (a negative one wraps to a huge u64).
+        let (w, h) = (self.width as u64, self.height as u64);
+        let mut k = j as usize * self.width + i as usize;
+        let step_k_j = if step_j > 0 {
+            self.width as isize
+        } else {
+            -(self.width as isize)
+        };
         loop {
             let t_exit = t_i.min(t_j);
             let last = t_exit >= len;
             if last && is_return {
                 return; // The end cell took the hit in pass 1.
             }
-            let k = j as usize * self.width + i as usize;
-            if self.stamp[k] != stamp {
-                self.stamp[k] = stamp;
-                self.update(k, miss, grid, change);
-            }
+            self.miss(k, miss, stamp, grid, change);
             if last {
                 return;
             }
             if t_i < t_j {
                 i += step_i;
+                if i as u64 >= w {
+                    return;
+                }
+                k = k.wrapping_add_signed(step_i as isize);
                 t_i += dt_i;
             } else {
                 j += step_j;
+                if j as u64 >= h {
+                    return;
+                }
+                k = k.wrapping_add_signed(step_k_j);
                 t_j += dt_j;
-            }
-            if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
-                return;
             }
         }
     }
@@ -621,11 +681,9 @@ impl SensedMap {
             .map(|k| grid.is_navigable((k % self.width, k / self.width)))
             .collect();
         self.log_odds.iter_mut().for_each(|l| *l = 0.0);
-        self.occupied_near.iter_mut().for_each(|c| *c = 0);
-        let init = self.config.unknown_traversable;
-        for k in 0..self.width * self.height {
-            grid.set_navigable((k % self.width, k / self.width), init);
-        }
+        // Replay with the inflation counts and the planning grid deferred: occupancy classes
+        // flip back and forth while the scans are replayed, and only the end state matters.
+        self.deferred = true;
         self.started = false;
         let scans = std::mem::take(&mut self.scans);
         let mut scratch = MapChange::default();
@@ -642,6 +700,8 @@ impl SensedMap {
                 self.set_log_odds(k, l, grid, &mut scratch);
             }
         }
+        self.deferred = false;
+        self.recount(grid);
         for (k, was) in before.into_iter().enumerate() {
             let c = (k % self.width, k / self.width);
             match (was, grid.is_navigable(c)) {
@@ -651,6 +711,28 @@ impl SensedMap {
             }
         }
         change
+    }
+
+    /// Recomputes every cell's inflation count from the occupancy and sets every cell of `grid`
+    /// to its navigability (what the incremental updates maintain, from scratch).
+    fn recount(&mut self, grid: &mut NavGrid) {
+        self.occupied_near.iter_mut().for_each(|c| *c = 0);
+        let (w, h) = (self.width as i32, self.height as i32);
+        for k in 0..self.log_odds.len() {
+            if self.classify(self.log_odds[k]) != CellState::Occupied {
+                continue;
+            }
+            let (ci, cj) = ((k % self.width) as i32, (k / self.width) as i32);
+            for &(di, dj) in &self.disc {
+                let (i, j) = (ci + di, cj + dj);
+                if i >= 0 && j >= 0 && i < w && j < h {
+                    self.occupied_near[j as usize * self.width + i as usize] += 1;
+                }
+            }
+        }
+        for k in 0..self.log_odds.len() {
+            grid.set_navigable((k % self.width, k / self.width), self.navigable_value(k));
+        }
     }
 
     /// Number of stored scans.

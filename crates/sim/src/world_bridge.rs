@@ -19,12 +19,12 @@ impl Geometry for Scene {
     }
 
     fn ray_distance(&self, origin: [f64; 2], unit_dir: [f64; 2], max_m: f64) -> Option<f64> {
-        self.cast_ray(
+        // Bit for bit `cast_ray(..).map(|h| h.distance_m)`, through the scene's ray grid.
+        self.ray_distance_m(
             Point2::new(origin[0], origin[1]),
             Vector2::new(unit_dir[0], unit_dir[1]),
             max_m,
         )
-        .map(|h| h.distance_m)
     }
 }
 

@@ -2,6 +2,9 @@
 //!
 //! Static obstacles and **blocking** objects form one parry `Compound` (with its BVH); every
 //! object (blocking or not) also keeps its own box so that line-of-sight tests can target it.
+//! Range-sensor rays ([`Scene::ray_distance_m`]) walk a uniform grid of the parts' boxes
+//! instead of the BVH (see [`RayGrid`]): the same parry ray cast on each candidate part, fewer
+//! candidates, so the same distances bit for bit.
 //! The API speaks nalgebra (`Point2`, `Vector2`); parry 0.31 uses glam inside.
 
 use crate::model::World;
@@ -41,6 +44,8 @@ pub struct Scene {
     parts: Vec<Hit>,
     /// Every object's box: (id, pose, shape, blocking), in world order.
     objects: Vec<(u32, Pose, SharedShape, bool)>,
+    /// The parts of `compound` bucketed by cell, for range rays; `None` without a compound.
+    ray_grid: Option<RayGrid>,
 }
 
 fn v(p: [f64; 2]) -> Vector {
@@ -74,10 +79,12 @@ impl Scene {
             objects.push((o.id, pose, shape, o.blocking));
         }
         let compound = (!shapes.is_empty()).then(|| Compound::new(shapes));
+        let ray_grid = compound.as_ref().map(|c| RayGrid::new(c.aabbs()));
         Scene {
             compound,
             parts,
             objects,
+            ray_grid,
         }
     }
 
@@ -126,6 +133,36 @@ impl Scene {
         })
     }
 
+    /// Distance (m) to the first obstacle or blocking object along the ray `origin + t·unit_dir`,
+    /// `0 ≤ t < max_m` (0 when `origin` is inside one); `None` when there is none. The same
+    /// value as [`Scene::cast_ray`]'s `distance_m` bit for bit (each candidate part gets the
+    /// same parry ray cast), found by walking [`RayGrid`] cells from the origin instead of the
+    /// BVH: cheaper for the short, mostly-blocked rays of a range scan.
+    pub fn ray_distance_m(
+        &self,
+        origin: Point2<f64>,
+        unit_dir: Vector2<f64>,
+        max_m: f64,
+    ) -> Option<f64> {
+        let (c, g) = (self.compound.as_ref()?, self.ray_grid.as_ref()?);
+        if !(max_m.is_finite() && max_m >= 0.0) {
+            return None;
+        }
+        let ray = Ray::new(
+            Vector::new(origin.x, origin.y),
+            Vector::new(unit_dir.x, unit_dir.y),
+        );
+        g.cast(
+            [origin.x, origin.y],
+            [unit_dir.x, unit_dir.y],
+            max_m,
+            |part, best| {
+                let (pose, shape) = &c.shapes()[part as usize];
+                shape.cast_ray(pose, &ray, best, true)
+            },
+        )
+    }
+
     /// Whether object `object_id` is in line of sight from `from`: the segment from `from` to
     /// the object's centre reaches the object's box before any wall or *other* blocking object.
     /// `false` for unknown ids.
@@ -159,4 +196,189 @@ impl Scene {
     pub fn num_objects(&self) -> usize {
         self.objects.len()
     }
+}
+
+/// Side of a [`RayGrid`] cell, metres (grown when the grid would exceed [`RAY_GRID_MAX_CELLS`]).
+const RAY_GRID_CELL_M: f64 = 0.5;
+/// Upper bound on the number of [`RayGrid`] cells.
+const RAY_GRID_MAX_CELLS: f64 = 262_144.0;
+/// Each part's box is grown by this before bucketing and box tests, metres: far more than the
+/// rounding of a hit point or of the cell walk (~1e-12 m), so no part that a ray hits inside a
+/// walked cell is missed.
+const RAY_GRID_MARGIN_M: f64 = 1e-6;
+
+/// A uniform grid over the parts of the scene's compound: each cell lists the parts whose
+/// (grown) bounding box overlaps it. A ray visits the cells it crosses in order (Amanatides &
+/// Woo), casts on each listed part whose box it enters before the nearest hit so far, and stops
+/// after the first cell whose exit lies beyond that hit: every part hit nearer has its hit point
+/// in a visited cell, so it was cast on. The distance is the minimum over the same per-part casts
+/// the BVH would make, hence identical.
+#[derive(Debug, Clone)]
+struct RayGrid {
+    /// Lower-left corner of cell (0, 0), world frame, metres.
+    min: [f64; 2],
+    cell_m: f64,
+    nx: usize,
+    ny: usize,
+    /// Cell `k`'s parts are `parts[start[k]..start[k + 1]]` (row-major `k = j·nx + i`).
+    start: Vec<u32>,
+    parts: Vec<u32>,
+    /// Each part's grown box `[min_x, min_y, max_x, max_y]`, metres.
+    boxes: Vec<[f64; 4]>,
+}
+
+impl RayGrid {
+    fn new(aabbs: &[parry2d_f64::bounding_volume::Aabb]) -> RayGrid {
+        let m = RAY_GRID_MARGIN_M;
+        let boxes: Vec<[f64; 4]> = aabbs
+            .iter()
+            .map(|b| [b.mins.x - m, b.mins.y - m, b.maxs.x + m, b.maxs.y + m])
+            .collect();
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for b in &boxes {
+            lo = [lo[0].min(b[0]), lo[1].min(b[1])];
+            hi = [hi[0].max(b[2]), hi[1].max(b[3])];
+        }
+        if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+            lo = [0.0; 2];
+            hi = [0.0; 2];
+        }
+        let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let cell_m = RAY_GRID_CELL_M.max((w * h / RAY_GRID_MAX_CELLS).sqrt());
+        let nx = ((w / cell_m).ceil() as usize).max(1);
+        let ny = ((h / cell_m).ceil() as usize).max(1);
+        let cell_range = |a: f64, b: f64, lo: f64, n: usize| {
+            let i0 = (((a - lo) / cell_m).floor().max(0.0) as usize).min(n - 1);
+            let i1 = (((b - lo) / cell_m).floor().max(0.0) as usize).min(n - 1);
+            i0..=i1
+        };
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for (p, b) in boxes.iter().enumerate() {
+            for j in cell_range(b[1], b[3], lo[1], ny) {
+                for i in cell_range(b[0], b[2], lo[0], nx) {
+                    lists[j * nx + i].push(p as u32);
+                }
+            }
+        }
+        let mut start = Vec::with_capacity(nx * ny + 1);
+        let mut parts = Vec::new();
+        for l in &lists {
+            start.push(parts.len() as u32);
+            parts.extend_from_slice(l);
+        }
+        start.push(parts.len() as u32);
+        RayGrid {
+            min: lo,
+            cell_m,
+            nx,
+            ny,
+            start,
+            parts,
+            boxes,
+        }
+    }
+
+    /// The smallest `cast(part, best)` (a part's hit distance below `best`, metres) over the
+    /// parts the ray `o + t·d`, `0 ≤ t < max_m`, can reach, when below `max_m`.
+    fn cast(
+        &self,
+        o: [f64; 2],
+        d: [f64; 2],
+        max_m: f64,
+        cast: impl Fn(u32, f64) -> Option<f64>,
+    ) -> Option<f64> {
+        let grid_box = [
+            self.min[0],
+            self.min[1],
+            self.min[0] + self.nx as f64 * self.cell_m,
+            self.min[1] + self.ny as f64 * self.cell_m,
+        ];
+        let t0 = slab_entry(&grid_box, o, d, max_m)?;
+        // The cell holding the entry point (clamped: the entry lies on the grid's border).
+        let cell_of = |x: f64, lo: f64, n: usize| {
+            (((x - lo) / self.cell_m).floor().max(0.0) as usize).min(n - 1)
+        };
+        let (mut i, mut j) = (
+            cell_of(o[0] + t0 * d[0], self.min[0], self.nx),
+            cell_of(o[1] + t0 * d[1], self.min[1], self.ny),
+        );
+        // Ray parameter at the next vertical / horizontal cell boundary, and per cell.
+        let axis = |c: usize, o: f64, d: f64, lo: f64| {
+            if d > 0.0 {
+                ((lo + (c + 1) as f64 * self.cell_m - o) / d, self.cell_m / d)
+            } else if d < 0.0 {
+                ((lo + c as f64 * self.cell_m - o) / d, -self.cell_m / d)
+            } else {
+                (f64::INFINITY, f64::INFINITY)
+            }
+        };
+        let (mut t_i, dt_i) = axis(i, o[0], d[0], self.min[0]);
+        let (mut t_j, dt_j) = axis(j, o[1], d[1], self.min[1]);
+        let mut best = max_m;
+        let mut found = false;
+        // Parts already cast on (the first 256; later ones may be cast on twice, harmlessly).
+        let mut seen = [0u64; 4];
+        loop {
+            let k = j * self.nx + i;
+            for &p in &self.parts[self.start[k] as usize..self.start[k + 1] as usize] {
+                if let Some(word) = seen.get_mut(p as usize / 64) {
+                    let bit = 1u64 << (p % 64);
+                    if *word & bit != 0 {
+                        continue;
+                    }
+                    *word |= bit;
+                }
+                if slab_entry(&self.boxes[p as usize], o, d, best).is_none() {
+                    continue;
+                }
+                if let Some(t) = cast(p, best).filter(|&t| t < best) {
+                    best = t;
+                    found = true;
+                }
+            }
+            let t_exit = t_i.min(t_j);
+            if best <= t_exit {
+                break;
+            }
+            if t_i < t_j {
+                if (d[0] > 0.0 && i + 1 >= self.nx) || (d[0] < 0.0 && i == 0) {
+                    break;
+                }
+                i = if d[0] > 0.0 { i + 1 } else { i - 1 };
+                t_i += dt_i;
+            } else {
+                if (d[1] > 0.0 && j + 1 >= self.ny) || (d[1] < 0.0 && j == 0) {
+                    break;
+                }
+                j = if d[1] > 0.0 { j + 1 } else { j - 1 };
+                t_j += dt_j;
+            }
+        }
+        found.then_some(best)
+    }
+}
+
+/// Entry parameter of the ray `o + t·d`, `0 ≤ t ≤ max_m`, into the box `[min_x, min_y, max_x,
+/// max_y]` (slab method; 0 when `o` is inside), `None` when it misses.
+#[inline]
+fn slab_entry(b: &[f64; 4], o: [f64; 2], d: [f64; 2], max_m: f64) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, max_m);
+    for k in 0..2 {
+        let (lo, hi) = (b[k], b[k + 2]);
+        if d[k] == 0.0 {
+            if o[k] < lo || o[k] > hi {
+                return None;
+            }
+        } else {
+            let inv = 1.0 / d[k];
+            let (a, c) = ((lo - o[k]) * inv, (hi - o[k]) * inv);
+            t0 = t0.max(a.min(c));
+            t1 = t1.min(a.max(c));
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some(t0)
 }

@@ -256,3 +256,56 @@ fn empty_world_and_bad_config_are_errors() {
         .to_string();
     assert!(e.contains("resolution_m"), "{e}");
 }
+
+/// `Scene::ray_distance_m` (the ray grid) must give `cast_ray`'s distance (the compound's BVH)
+/// bit for bit: origins on a grid over and beyond every committed world's bounds (inside
+/// obstacles too), 64 directions (axis-aligned ones included), ranges 0, 0.3, 4 and 10 m.
+#[test]
+fn ray_grid_distance_equals_bvh_cast_bit_for_bit() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .expect("worlds/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    let mut worlds: Vec<World> = files
+        .iter()
+        .map(|f| World::load(f).expect("world"))
+        .collect();
+    worlds.push(two_rooms());
+    let (mut rays, mut hits) = (0usize, 0usize);
+    for world in &worlds {
+        let s = Scene::new(world);
+        let (lo, hi) = world.bounds().expect("bounds");
+        for a in 0..=14 {
+            for b in 0..=14 {
+                let o = Point2::new(
+                    lo.x - 1.0 + (hi.x - lo.x + 2.0) * a as f64 / 14.0,
+                    lo.y - 1.0 + (hi.y - lo.y + 2.0) * b as f64 / 14.0,
+                );
+                for k in 0..64 {
+                    let (sn, cs) = (std::f64::consts::TAU * k as f64 / 64.0).sin_cos();
+                    let d = if k % 16 == 0 {
+                        Vector2::new(cs.round(), sn.round())
+                    } else {
+                        Vector2::new(cs, sn)
+                    };
+                    for max in [0.0, 0.3, 4.0, 10.0] {
+                        let bvh = s.cast_ray(o, d, max).map(|h| h.distance_m.to_bits());
+                        let grid = s.ray_distance_m(o, d, max).map(f64::to_bits);
+                        assert_eq!(
+                            grid, bvh,
+                            "{}: from {o:?} along {d:?} max {max}",
+                            world.name
+                        );
+                        rays += 1;
+                        hits += usize::from(bvh.is_some());
+                    }
+                }
+            }
+        }
+    }
+    // Enough of both outcomes to mean something.
+    assert!(hits > rays / 4 && hits < rays, "{hits} hits of {rays}");
+}
