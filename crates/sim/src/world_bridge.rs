@@ -19,7 +19,7 @@ impl Geometry for Scene {
     }
 
     fn ray_distance(&self, origin: [f64; 2], unit_dir: [f64; 2], max_m: f64) -> Option<f64> {
-        // Bit for bit `cast_ray(..).map(|h| h.distance_m)`, through the scene's ray grid.
+        // `cast_ray(..).map(|h| h.distance_m)` (bit for bit but at ties), via the ray grid.
         self.ray_distance_m(
             Point2::new(origin[0], origin[1]),
             Vector2::new(unit_dir[0], unit_dir[1]),

@@ -4,13 +4,13 @@
 //! object (blocking or not) also keeps its own box so that line-of-sight tests can target it.
 //! Range-sensor rays ([`Scene::ray_distance_m`]) walk a uniform grid of the parts' boxes
 //! instead of the BVH (see [`RayGrid`]): the same parry ray cast on each candidate part, fewer
-//! candidates, so the same distances bit for bit.
+//! candidates, the same distances (bit for bit but at ties between parts, see [`RayGrid`]).
 //! The API speaks nalgebra (`Point2`, `Vector2`); parry 0.31 uses glam inside.
 
 use crate::model::World;
 use nalgebra::{Point2, Vector2};
 use parry2d_f64::math::{Pose, Vector};
-use parry2d_f64::query::Ray;
+use parry2d_f64::query::{Ray, RayCast};
 use parry2d_f64::shape::{Ball, CompositeShapeRef, Compound, SharedShape};
 
 /// What a ray hit.
@@ -135,9 +135,10 @@ impl Scene {
 
     /// Distance (m) to the first obstacle or blocking object along the ray `origin + t·unit_dir`,
     /// `0 ≤ t < max_m` (0 when `origin` is inside one); `None` when there is none. The same
-    /// value as [`Scene::cast_ray`]'s `distance_m` bit for bit (each candidate part gets the
-    /// same parry ray cast), found by walking [`RayGrid`] cells from the origin instead of the
-    /// BVH: cheaper for the short, mostly-blocked rays of a range scan.
+    /// value as [`Scene::cast_ray`]'s `distance_m` (each candidate part gets the same parry ray
+    /// cast; bit for bit except at ties between two parts, see [`RayGrid`]), found by walking
+    /// [`RayGrid`] cells from the origin instead of the BVH: cheaper for the short,
+    /// mostly-blocked rays of a range scan.
     pub fn ray_distance_m(
         &self,
         origin: Point2<f64>,
@@ -157,6 +158,13 @@ impl Scene {
             [unit_dir.x, unit_dir.y],
             max_m,
             |part, best| {
+                // The BVH's leaf test first: parry's own ray-box cast on the part's exact box,
+                // entry strictly before the best hit (a ray grazing a box corner by 1e-15 m can
+                // still "touch" the polygon within GJK's tolerance: the BVH never asks).
+                let entry = c.aabbs()[part as usize].cast_local_ray(&ray, best, true)?;
+                if !(entry < best) {
+                    return None;
+                }
                 let (pose, shape) = &c.shapes()[part as usize];
                 shape.cast_ray(pose, &ray, best, true)
             },
@@ -209,10 +217,13 @@ const RAY_GRID_MARGIN_M: f64 = 1e-6;
 
 /// A uniform grid over the parts of the scene's compound: each cell lists the parts whose
 /// (grown) bounding box overlaps it. A ray visits the cells it crosses in order (Amanatides &
-/// Woo), casts on each listed part whose box it enters before the nearest hit so far, and stops
-/// after the first cell whose exit lies beyond that hit: every part hit nearer has its hit point
-/// in a visited cell, so it was cast on. The distance is the minimum over the same per-part casts
-/// the BVH would make, hence identical.
+/// Woo), hands each listed part to the caller's cast (which applies the BVH's own leaf test),
+/// and stops after the first cell whose exit lies beyond the nearest hit so far: every part hit
+/// nearer has its hit point in a visited cell, so it was cast on. The distance is the minimum
+/// over the same per-part casts the BVH would make, hence identical, except when two parts are
+/// hit at the same point (a ray into a corner where walls meet): their GJK values may differ in
+/// the last bits, and which one is kept depends on the order the parts are tried in (the BVH's
+/// pruning by box entry is order-dependent there too). Then the two distances differ by ulps.
 #[derive(Debug, Clone)]
 struct RayGrid {
     /// Lower-left corner of cell (0, 0), world frame, metres.
@@ -223,8 +234,6 @@ struct RayGrid {
     /// Cell `k`'s parts are `parts[start[k]..start[k + 1]]` (row-major `k = j·nx + i`).
     start: Vec<u32>,
     parts: Vec<u32>,
-    /// Each part's grown box `[min_x, min_y, max_x, max_y]`, metres.
-    boxes: Vec<[f64; 4]>,
 }
 
 impl RayGrid {
@@ -275,7 +284,6 @@ impl RayGrid {
             ny,
             start,
             parts,
-            boxes,
         }
     }
 
@@ -328,9 +336,6 @@ impl RayGrid {
                         continue;
                     }
                     *word |= bit;
-                }
-                if slab_entry(&self.boxes[p as usize], o, d, best).is_none() {
-                    continue;
                 }
                 if let Some(t) = cast(p, best).filter(|&t| t < best) {
                     best = t;

@@ -257,11 +257,14 @@ fn empty_world_and_bad_config_are_errors() {
     assert!(e.contains("resolution_m"), "{e}");
 }
 
-/// `Scene::ray_distance_m` (the ray grid) must give `cast_ray`'s distance (the compound's BVH)
-/// bit for bit: origins on a grid over and beyond every committed world's bounds (inside
-/// obstacles too), 64 directions (axis-aligned ones included), ranges 0, 0.3, 4 and 10 m.
+/// `Scene::ray_distance_m` (the ray grid) must give `cast_ray`'s distance (the compound's BVH):
+/// origins on a grid over and beyond every committed world's bounds (inside obstacles too), 64
+/// directions (axis-aligned ones included), ranges 0, 0.3, 4 and 10 m. Bit for bit except where
+/// two parts are hit at the same point (a ray into a corner where walls meet): which of their
+/// GJK values, a few ulps apart, wins depends on the order the parts are tried in, so those may
+/// differ by at most 1e-9 m, and must be rare.
 #[test]
-fn ray_grid_distance_equals_bvh_cast_bit_for_bit() {
+fn ray_grid_distance_equals_bvh_cast() {
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .expect("worlds/")
@@ -274,7 +277,7 @@ fn ray_grid_distance_equals_bvh_cast_bit_for_bit() {
         .map(|f| World::load(f).expect("world"))
         .collect();
     worlds.push(two_rooms());
-    let (mut rays, mut hits) = (0usize, 0usize);
+    let (mut rays, mut hits, mut inexact) = (0usize, 0usize, 0usize);
     for world in &worlds {
         let s = Scene::new(world);
         let (lo, hi) = world.bounds().expect("bounds");
@@ -292,13 +295,14 @@ fn ray_grid_distance_equals_bvh_cast_bit_for_bit() {
                         Vector2::new(cs, sn)
                     };
                     for max in [0.0, 0.3, 4.0, 10.0] {
-                        let bvh = s.cast_ray(o, d, max).map(|h| h.distance_m.to_bits());
-                        let grid = s.ray_distance_m(o, d, max).map(f64::to_bits);
-                        assert_eq!(
-                            grid, bvh,
-                            "{}: from {o:?} along {d:?} max {max}",
-                            world.name
-                        );
+                        let bvh = s.cast_ray(o, d, max).map(|h| h.distance_m);
+                        let grid = s.ray_distance_m(o, d, max);
+                        let at = || format!("{}: from {o:?} along {d:?} max {max}", world.name);
+                        assert_eq!(grid.is_some(), bvh.is_some(), "{}", at());
+                        if let (Some(g), Some(b)) = (grid, bvh) {
+                            assert!((g - b).abs() <= 1e-9, "{}: {g} vs {b}", at());
+                            inexact += usize::from(g.to_bits() != b.to_bits());
+                        }
                         rays += 1;
                         hits += usize::from(bvh.is_some());
                     }
@@ -306,6 +310,10 @@ fn ray_grid_distance_equals_bvh_cast_bit_for_bit() {
             }
         }
     }
-    // Enough of both outcomes to mean something.
+    // Enough of both outcomes to mean something; ties rare.
     assert!(hits > rays / 4 && hits < rays, "{hits} hits of {rays}");
+    assert!(
+        inexact * 1000 < hits,
+        "{inexact} of {hits} hits not bit for bit"
+    );
 }
