@@ -54,27 +54,51 @@ fn to_m(units: u32, grid: &NavGrid) -> f64 {
 }
 
 impl NavGrid {
-    /// The neighbour of cell index `u` in direction `k` of [`NEIGHBOURS`] and the cost of the move,
-    /// or `None` when there is no such edge (off the grid, either end blocked, a cut corner).
+    /// The moves out of cell index `u`: `(neighbour index, cost)` in [`NEIGHBOURS`] order, the
+    /// first `n` entries of the array (none when `u` is blocked). A move needs both ends
+    /// navigable, and a diagonal one also both cells it passes between (no corner cutting).
     #[inline]
-    pub(crate) fn edge(&self, u: usize, k: usize) -> Option<(usize, u32)> {
-        let (w, h) = (self.width, self.height);
+    pub(crate) fn edges(&self, u: usize) -> ([(usize, u32); 8], usize) {
+        let mut out = [(0usize, 0u32); 8];
+        let nav = &self.navigable;
+        if !nav[u] {
+            return (out, 0);
+        }
+        let w = self.width;
         let (ui, uj) = (u % w, u / w);
-        let (di, dj) = NEIGHBOURS[k];
-        let vi = ui.checked_add_signed(di).filter(|&v| v < w)?;
-        let vj = uj.checked_add_signed(dj).filter(|&v| v < h)?;
-        let v = vj * w + vi;
-        if !self.navigable[u] || !self.navigable[v] {
-            return None;
-        }
-        if di != 0 && dj != 0 {
-            if !self.navigable[uj * w + vi] || !self.navigable[vj * w + ui] {
-                return None;
+        let east = ui + 1 < w && nav[u + 1];
+        let west = ui > 0 && nav[u - 1];
+        let north = uj + 1 < self.height && nav[u + w];
+        let south = uj > 0 && nav[u - w];
+        let mut n = 0;
+        let mut push = |ok: bool, v: usize, c: u32| {
+            if ok {
+                out[n] = (v, c);
+                n += 1;
             }
-            Some((v, DIAGONAL))
-        } else {
-            Some((v, STRAIGHT))
-        }
+        };
+        // The order of NEIGHBOURS: (1,0), (-1,0), (0,1), (0,-1), (1,1), (1,-1), (-1,1), (-1,-1).
+        push(east, u + 1, STRAIGHT);
+        push(west, u.wrapping_sub(1), STRAIGHT);
+        push(north, u + w, STRAIGHT);
+        push(south, u.wrapping_sub(w), STRAIGHT);
+        push(east && north && nav[u + w + 1], u + w + 1, DIAGONAL);
+        push(
+            east && south && nav[u + 1 - w],
+            (u + 1).wrapping_sub(w),
+            DIAGONAL,
+        );
+        push(
+            west && north && nav[u + w - 1],
+            (u + w).wrapping_sub(1),
+            DIAGONAL,
+        );
+        push(
+            west && south && nav[u - w - 1],
+            u.wrapping_sub(w + 1),
+            DIAGONAL,
+        );
+        (out, n)
     }
 
     /// Octile distance between two cell indices, in search units: the exact distance on an
@@ -139,13 +163,12 @@ impl DistanceField {
                     stopped = true;
                     break;
                 }
-                for k in 0..NEIGHBOURS.len() {
-                    if let Some((v, c)) = grid.edge(u, k) {
-                        let nd = d + c;
-                        if nd < dist[v] {
-                            dist[v] = nd;
-                            heap.push(Reverse((nd, v as u32)));
-                        }
+                let (moves, n_moves) = grid.edges(u);
+                for &(v, c) in &moves[..n_moves] {
+                    let nd = d + c;
+                    if nd < dist[v] {
+                        dist[v] = nd;
+                        heap.push(Reverse((nd, v as u32)));
                     }
                 }
             }
@@ -194,16 +217,15 @@ impl DistanceField {
             return None;
         }
         let mut best: Option<(u32, u32, usize)> = None;
-        for k in 0..NEIGHBOURS.len() {
-            if let Some((v, cost)) = self.grid.edge(u, k) {
-                let d = self.dist[v];
-                if d == INF {
-                    continue;
-                }
-                let total = cost + d;
-                if best.is_none_or(|(b, bd, _)| total < b || (total == b && d < bd)) {
-                    best = Some((total, d, v));
-                }
+        let (moves, n_moves) = self.grid.edges(u);
+        for &(v, cost) in &moves[..n_moves] {
+            let d = self.dist[v];
+            if d == INF {
+                continue;
+            }
+            let total = cost + d;
+            if best.is_none_or(|(b, bd, _)| total < b || (total == b && d < bd)) {
+                best = Some((total, d, v));
             }
         }
         best.map(|(_, _, v)| (v % self.width, v / self.width))
@@ -268,6 +290,8 @@ pub struct Replanner {
     nodes: Vec<Node>,
     heap: BinaryHeap<Reverse<Key>>,
     stats: SearchStats,
+    /// Reused buffer of the cells a repair touches.
+    scratch: Vec<usize>,
 }
 
 impl Replanner {
@@ -290,6 +314,7 @@ impl Replanner {
             ],
             heap: BinaryHeap::new(),
             stats: SearchStats::default(),
+            scratch: Vec::new(),
         };
         r.restart(grid, target, start);
         r
@@ -392,12 +417,11 @@ impl Replanner {
     /// `min over successors s' of c(s, s') + g(s')`.
     fn best_rhs(&self, grid: &NavGrid, s: usize) -> u32 {
         let mut best = INF;
-        for k in 0..NEIGHBOURS.len() {
-            if let Some((v, c)) = grid.edge(s, k) {
-                let g = self.node(v).g;
-                if g != INF {
-                    best = best.min(c + g);
-                }
+        let (moves, n_moves) = grid.edges(s);
+        for &(v, c) in &moves[..n_moves] {
+            let g = self.node(v).g;
+            if g != INF {
+                best = best.min(c + g);
             }
         }
         best
@@ -428,6 +452,10 @@ impl Replanner {
     /// edge touching them changed, so they and their neighbours get their `rhs` recomputed.
     pub fn cells_changed(&mut self, grid: &NavGrid, cells: &[Cell]) {
         let (w, h) = (grid.width, grid.height);
+        // The changed cells and their neighbours, each once (changes come in blobs: a wall
+        // line and its inflation disc).
+        let mut affected = std::mem::take(&mut self.scratch);
+        affected.clear();
         for &c in cells {
             if c.0 >= w || c.1 >= h {
                 continue;
@@ -438,25 +466,30 @@ impl Replanner {
                 else {
                     continue;
                 };
-                if i >= w || j >= h {
-                    continue;
+                if i < w && j < h {
+                    affected.push(j * w + i);
                 }
-                let s = j * w + i;
-                if s == self.target {
-                    if !grid.navigable[s] {
-                        // A blocked target reaches nothing.
-                        let n = self.node_mut(s);
-                        n.rhs = INF;
-                    } else if self.node(s).rhs != 0 {
-                        self.node_mut(s).rhs = 0;
-                    }
-                } else {
-                    let rhs = self.best_rhs(grid, s);
-                    self.node_mut(s).rhs = rhs;
-                }
-                self.update_vertex(grid, s);
             }
         }
+        affected.sort_unstable();
+        affected.dedup();
+        for &s in &affected {
+            if s == self.target {
+                if !grid.navigable[s] {
+                    // A blocked target reaches nothing.
+                    self.node_mut(s).rhs = INF;
+                } else if self.node(s).rhs != 0 {
+                    self.node_mut(s).rhs = 0;
+                }
+            } else {
+                let rhs = self.best_rhs(grid, s);
+                if rhs != self.node(s).rhs {
+                    self.node_mut(s).rhs = rhs;
+                }
+            }
+            self.update_vertex(grid, s);
+        }
+        self.scratch = affected;
     }
 
     /// Runs the search until the start's distance is exact; returns it in search units
@@ -483,26 +516,24 @@ impl Replanner {
                 let nm = self.node_mut(u);
                 nm.g = g;
                 nm.queued = NOT_QUEUED;
-                for k in 0..NEIGHBOURS.len() {
-                    if let Some((s, c)) = grid.edge(u, k) {
-                        if s != self.target && c + g < self.node(s).rhs {
-                            self.node_mut(s).rhs = c + g;
-                            self.update_vertex(grid, s);
-                        }
+                let (moves, n_moves) = grid.edges(u);
+                for &(s, c) in &moves[..n_moves] {
+                    if s != self.target && c + g < self.node(s).rhs {
+                        self.node_mut(s).rhs = c + g;
+                        self.update_vertex(grid, s);
                     }
                 }
             } else {
                 let g_old = n.g;
                 self.node_mut(u).g = INF;
                 // Under-consistent: u's dependants re-derive their rhs, u itself is re-queued.
-                for k in 0..NEIGHBOURS.len() {
-                    if let Some((s, c)) = grid.edge(u, k) {
-                        if s != self.target && g_old != INF && self.node(s).rhs == c + g_old {
-                            let rhs = self.best_rhs(grid, s);
-                            self.node_mut(s).rhs = rhs;
-                        }
-                        self.update_vertex(grid, s);
+                let (moves, n_moves) = grid.edges(u);
+                for &(s, c) in &moves[..n_moves] {
+                    if s != self.target && g_old != INF && self.node(s).rhs == c + g_old {
+                        let rhs = self.best_rhs(grid, s);
+                        self.node_mut(s).rhs = rhs;
                     }
+                    self.update_vertex(grid, s);
                 }
                 self.update_vertex(grid, u);
             }
@@ -531,16 +562,15 @@ impl Replanner {
         // Ties (equal cost + distance) go to the neighbour nearest the target (the smaller
         // distance: diagonal moves first), then to the first in NEIGHBOURS order.
         let mut best: Option<(u32, u32, usize)> = None;
-        for k in 0..NEIGHBOURS.len() {
-            if let Some((v, cost)) = grid.edge(u, k) {
-                let g = self.node(v).g;
-                if g == INF {
-                    continue;
-                }
-                let total = cost + g;
-                if best.is_none_or(|(b, bg, _)| total < b || (total == b && g < bg)) {
-                    best = Some((total, g, v));
-                }
+        let (moves, n_moves) = grid.edges(u);
+        for &(v, cost) in &moves[..n_moves] {
+            let g = self.node(v).g;
+            if g == INF {
+                continue;
+            }
+            let total = cost + g;
+            if best.is_none_or(|(b, bg, _)| total < b || (total == b && g < bg)) {
+                best = Some((total, g, v));
             }
         }
         best.filter(|&(_, g, _)| g < here)

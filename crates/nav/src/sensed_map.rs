@@ -23,7 +23,11 @@
 //! keyframe: its id and `T_anchor_robot`). [`SensedMap::relocalise`] compares each anchor's
 //! current estimate with the one the map was built with; when one moved by more than
 //! `rebuild_shift_m` (or turned by more than `rebuild_turn_deg`), the whole map is rebuilt from
-//! the stored scans at the corrected poses.
+//! the stored scans at the corrected poses. A rebuild replays the scans taken once the robot had
+//! moved `rebuild_min_travel_m` or turned `rebuild_min_turn_deg` since the previous replayed one
+//! (gmapping's update thresholds), plus the last `rebuild_recent_scans`: consecutive scans of a
+//! 90° fan overlap almost entirely, and replaying every one made rebuilds the costliest part of
+//! mapping.
 //!
 //! Frames: poses `[x_m, y_m, theta_rad]` in the world frame; scans in the robot frame.
 
@@ -61,6 +65,15 @@ pub struct SensedMapConfig {
     pub rebuild_shift_m: f64,
     /// Loop closure: … or its heading by more than this, degrees. Default 5.
     pub rebuild_turn_deg: f64,
+    /// Rebuild replay: a stored scan is replayed when the robot had travelled at least this far
+    /// since the last replayed scan (metres, at the pose it was integrated at), as gmapping's
+    /// `linearUpdate`. Default 0.75 (three forward steps).
+    pub rebuild_min_travel_m: f64,
+    /// … or turned at least this much, degrees (gmapping's `angularUpdate`). Default 45 (half
+    /// the depth camera's field of view: consecutive replayed views still overlap).
+    pub rebuild_min_turn_deg: f64,
+    /// … and the most recent scans are always replayed, this many. Default 20.
+    pub rebuild_recent_scans: usize,
 }
 
 impl Default for SensedMapConfig {
@@ -77,6 +90,9 @@ impl Default for SensedMapConfig {
             max_integrate_range_m: 10.0,
             rebuild_shift_m: 0.25,
             rebuild_turn_deg: 5.0,
+            rebuild_min_travel_m: 0.75,
+            rebuild_min_turn_deg: 45.0,
+            rebuild_recent_scans: 20,
         }
     }
 }
@@ -85,7 +101,14 @@ impl SensedMapConfig {
     /// Checks ranges and orderings; the error names the key (under `prefix`, e.g.
     /// `agent.navigation.sensed`).
     pub fn validate(&self, prefix: &str) -> Result<(), String> {
-        let checks: [(&str, f64, f64, f64); 10] = [
+        let checks: [(&str, f64, f64, f64); 12] = [
+            ("rebuild_min_travel_m", self.rebuild_min_travel_m, 0.0, 1e3),
+            (
+                "rebuild_min_turn_deg",
+                self.rebuild_min_turn_deg,
+                0.0,
+                360.0,
+            ),
             ("robot_radius_m", self.robot_radius_m, 0.0, 10.0),
             ("log_odds_hit", f64::from(self.log_odds_hit), 1e-3, 100.0),
             (
@@ -142,6 +165,8 @@ struct StoredScan {
     angle_increment_rad: f64,
     max_range_m: f64,
     ranges_m: Vec<f32>,
+    /// Whether a rebuild replays it (see [`SensedMapConfig::rebuild_min_travel_m`]).
+    replay: bool,
 }
 
 /// What one update changed, for the planner (cells whose navigability flipped).
@@ -169,6 +194,8 @@ pub struct MapStats {
     pub cell_updates: u64,
     /// Full rebuilds after loop closures.
     pub rebuilds: u64,
+    /// Stored scans replayed by those rebuilds.
+    pub replayed: u64,
 }
 
 /// The online occupancy map and its planning grid (see the module docs).
@@ -195,6 +222,8 @@ pub struct SensedMap {
     stats: MapStats,
     /// Whether the first scan (which also frees the robot's footprint) has been taken.
     started: bool,
+    /// The pose of the last scan marked for replay (see [`StoredScan::replay`]).
+    last_replayed: Option<[f64; 3]>,
     /// During a rebuild: occupancy-class flips leave `occupied_near` and the planning grid alone
     /// (both are recomputed once at the end).
     deferred: bool,
@@ -243,6 +272,7 @@ impl SensedMap {
             bumps: Vec::new(),
             stats: MapStats::default(),
             started: false,
+            last_replayed: None,
             deferred: false,
             dirs: Vec::new(),
             config,
@@ -429,7 +459,17 @@ impl SensedMap {
         scan: &RangeScan,
     ) -> MapChange {
         let built_with = *self.anchors.entry(anchor).or_insert(t_world_anchor);
+        let at = compose(built_with, t_anchor_robot);
+        let replay = self.last_replayed.is_none_or(|q| {
+            (at[0] - q[0]).hypot(at[1] - q[1]) >= self.config.rebuild_min_travel_m
+                || crate::navigator::wrap(at[2] - q[2]).abs()
+                    >= self.config.rebuild_min_turn_deg.to_radians()
+        });
+        if replay {
+            self.last_replayed = Some(at);
+        }
         let stored = StoredScan {
+            replay,
             anchor,
             t_anchor_robot,
             angle_min_rad: scan.angle_min_rad,
@@ -442,12 +482,7 @@ impl SensedMap {
                 .collect(),
         };
         let mut change = MapChange::default();
-        self.apply(
-            grid,
-            &stored,
-            compose(built_with, t_anchor_robot),
-            &mut change,
-        );
+        self.apply(grid, &stored, at, &mut change);
         self.scans.push(stored);
         change
     }
@@ -672,8 +707,10 @@ impl SensedMap {
         Some(self.rebuild(grid))
     }
 
-    /// Clears the map and integrates every stored scan and bump again at the anchors' current
-    /// poses (in the order they were taken).
+    /// Clears the map and integrates the stored scans and every bump again at the anchors'
+    /// current poses (in the order they were taken): the replayed scans are those taken after
+    /// the robot travelled or turned enough since the previous replayed one, and the most recent
+    /// ones (see [`SensedMapConfig::rebuild_min_travel_m`]).
     fn rebuild(&mut self, grid: &mut NavGrid) -> MapChange {
         self.stats.rebuilds += 1;
         let mut change = MapChange::default();
@@ -687,7 +724,12 @@ impl SensedMap {
         self.started = false;
         let scans = std::mem::take(&mut self.scans);
         let mut scratch = MapChange::default();
-        for s in &scans {
+        let recent = scans.len().saturating_sub(self.config.rebuild_recent_scans);
+        for (k, s) in scans.iter().enumerate() {
+            if !s.replay && k < recent {
+                continue;
+            }
+            self.stats.replayed += 1;
             let at = self.anchors.get(&s.anchor).copied().unwrap_or([0.0; 3]);
             self.apply(grid, s, compose(at, s.t_anchor_robot), &mut scratch);
         }
