@@ -496,8 +496,7 @@ impl Replanner {
     /// (`None` when the target is unreachable from the start).
     fn compute(&mut self, grid: &NavGrid) -> Option<u32> {
         let start = self.start;
-        loop {
-            let Some(top) = self.top() else { break };
+        while let Some(top) = self.top() {
             let sn = self.node(start);
             if top >= self.key(grid, start) && sn.rhs == sn.g {
                 break;
