@@ -22,7 +22,7 @@
 //! `c_old ← (c_old² + c²)/(c_old + c)`.
 
 use crate::common::ViewConfig;
-use nlslam_nav::{Cell, CellState, DistanceField, NavGrid, SensedMap};
+use nlslam_nav::{Cell, DistanceField, NavGrid, SensedMap};
 use std::f64::consts::PI;
 
 /// A frontier: a connected group of seen free cells that border unseen free cells.
@@ -184,9 +184,8 @@ impl ExplorationMap {
     /// (free or occupied), so frontiers are the sensed map's own (free cells next to unknown
     /// ones). The sensed map must have this map's cells.
     pub fn seen_from(&mut self, map: &SensedMap) {
-        let w = self.width;
-        for (k, s) in self.seen.iter_mut().enumerate() {
-            *s = map.state((k % w, k / w)) != CellState::Unknown;
+        for (s, known) in self.seen.iter_mut().zip(map.known_cells()) {
+            *s = known;
         }
     }
 

@@ -283,8 +283,9 @@ pub struct SearchStats {
 #[derive(Debug, Clone)]
 pub struct Replanner {
     target: usize,
-    /// The start the keys are computed for (`s_last` of the paper).
+    /// The start the keys are computed for (`s_last` of the paper), and its `(column, row)`.
     start: usize,
+    start_xy: Cell,
     km: u64,
     stamp: u32,
     nodes: Vec<Node>,
@@ -292,6 +293,8 @@ pub struct Replanner {
     stats: SearchStats,
     /// Reused buffer of the cells a repair touches.
     scratch: Vec<usize>,
+    /// Marks of the cells already in `scratch` (all false between repairs).
+    touched: Vec<bool>,
 }
 
 impl Replanner {
@@ -301,6 +304,7 @@ impl Replanner {
         let mut r = Replanner {
             target: 0,
             start: 0,
+            start_xy: (0, 0),
             km: 0,
             stamp: 0,
             nodes: vec![
@@ -315,6 +319,7 @@ impl Replanner {
             heap: BinaryHeap::new(),
             stats: SearchStats::default(),
             scratch: Vec::new(),
+            touched: Vec::new(),
         };
         r.restart(grid, target, start);
         r
@@ -334,6 +339,7 @@ impl Replanner {
         self.km = 0;
         self.target = grid.idx(target);
         self.start = grid.idx(start);
+        self.start_xy = start;
         self.stats.searches += 1;
         let t = self.target;
         if grid.navigable[t] {
@@ -394,7 +400,13 @@ impl Replanner {
         if m == INF {
             return pack(u64::MAX, INF, s);
         }
-        pack(u64::from(m) + grid.octile(self.start, s) + self.km, m, s)
+        // Octile distance from the start, whose coordinates are kept (one division, not two).
+        let w = grid.width;
+        let dx = ((s % w).abs_diff(self.start_xy.0)) as u64;
+        let dy = ((s / w).abs_diff(self.start_xy.1)) as u64;
+        let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+        let h = u64::from(DIAGONAL) * lo + u64::from(STRAIGHT) * (hi - lo);
+        pack(u64::from(m) + h + self.km, m, s)
     }
 
     fn enqueue(&mut self, s: usize, key: Key) {
@@ -445,6 +457,7 @@ impl Replanner {
         if s != self.start {
             self.km += grid.octile(self.start, s);
             self.start = s;
+            self.start_xy = start;
         }
     }
 
@@ -471,8 +484,15 @@ impl Replanner {
                 }
             }
         }
-        affected.sort_unstable();
-        affected.dedup();
+        // Each touched cell once (marked in a bitmap). The order does not matter: a repair reads
+        // only `g` values, which it does not change, and every queue key names its cell.
+        if self.touched.len() != w * h {
+            self.touched = vec![false; w * h];
+        }
+        affected.retain(|&s| !std::mem::replace(&mut self.touched[s], true));
+        for &s in &affected {
+            self.touched[s] = false;
+        }
         for &s in &affected {
             if s == self.target {
                 if !grid.navigable[s] {

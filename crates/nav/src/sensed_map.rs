@@ -319,6 +319,13 @@ impl SensedMap {
         n
     }
 
+    /// Whether each cell holds evidence (free or occupied), row-major: one pass over the map.
+    pub fn known_cells(&self) -> impl Iterator<Item = bool> + '_ {
+        self.log_odds
+            .iter()
+            .map(|&l| self.classify(l) != CellState::Unknown)
+    }
+
     /// Whether `c` is a frontier cell: free, with an unknown 4-neighbour.
     pub fn is_frontier(&self, c: Cell) -> bool {
         if self.state(c) != CellState::Free {

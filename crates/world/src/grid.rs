@@ -391,12 +391,13 @@ const NEIGHBOURS: [(isize, isize); 8] = [
 /// `w`-wide grid with mask `nav`. Diagonals need both orthogonal neighbours navigable.
 #[inline]
 pub(crate) fn for_each_move(w: usize, nav: &[bool], i: usize, mut f: impl FnMut(usize, f64)) {
-    let h = nav.len() / w;
-    let (x, y) = (i % w, i / w);
+    // `nav` is `w × h`: the row checks need no division (`y > 0` ⟺ `i ≥ w`, `y + 1 < h` ⟺
+    // `i + w < len`).
+    let x = i % w;
     let left = x > 0 && nav[i - 1];
     let right = x + 1 < w && nav[i + 1];
-    let down = y > 0 && nav[i - w];
-    let up = y + 1 < h && nav[i + w];
+    let down = i >= w && nav[i - w];
+    let up = i + w < nav.len() && nav[i + w];
     if left {
         f(i - 1, 1.0);
     }
@@ -708,7 +709,9 @@ impl GeodesicField {
             let mut bucket = std::mem::take(&mut buckets[slot]);
             for &i in &bucket {
                 pending -= 1;
-                if done[i] || dist[i].floor() as usize != current {
+                // Distances are finite and non-negative here: `as usize` truncates, which is
+                // `floor` for them, without the libm call.
+                if done[i] || dist[i] as usize != current {
                     continue;
                 }
                 done[i] = true;
@@ -717,7 +720,7 @@ impl GeodesicField {
                     let nd = di + w;
                     if nd < dist[j] {
                         dist[j] = nd;
-                        buckets[(nd.floor() as usize) % NB].push(j);
+                        buckets[(nd as usize) % NB].push(j);
                         pending += 1;
                     }
                 });
