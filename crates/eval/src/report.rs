@@ -374,14 +374,19 @@ pub fn write_report_with_worlds(
             message: e.to_string(),
         })?;
         let worlds = eps.into_iter().map(|e| (e.id, e.world)).collect();
-        let mut with_records = Vec::new();
-        for ((d, _), (name, m)) in runs.iter().zip(&named) {
-            let recs = crate::rundir::read_records(d)?
-                .into_iter()
-                .map(|l| l.value)
-                .collect();
-            with_records.push((name.clone(), m.clone(), recs));
-        }
+        // The runs' records, read in parallel (large files: every path point); order kept.
+        use rayon::prelude::*;
+        let with_records = runs
+            .par_iter()
+            .zip(named.par_iter())
+            .map(|((d, _), (name, m))| {
+                let recs = crate::rundir::read_records(d)?
+                    .into_iter()
+                    .map(|l| l.value)
+                    .collect();
+                Ok((name.clone(), m.clone(), recs))
+            })
+            .collect::<Result<Vec<_>, crate::EvalError>>()?;
         let section = cluster_section(&with_records, &worlds);
         md.push_str(&section);
         table.push_str(&section);
