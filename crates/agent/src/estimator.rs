@@ -448,10 +448,9 @@ impl Estimator {
         &mut self,
         anchor: Option<([f64; 3], &[f64; 3])>,
     ) -> Result<Key, EstimatorError> {
-        let true_pose = anchor;
         let prev = self.last_keyframe();
         let key = Key::pose(self.keyframes as u64);
-        let init = match true_pose {
+        let init = match anchor {
             Some((p, _)) => pose_of(p),
             None => self.current_pose(),
         };
@@ -459,7 +458,7 @@ impl Estimator {
         let noise = Gaussian::from_covariance(&DMatrix::from_fn(3, 3, |i, j| cov[(i, j)]))?;
         let odo = Factor::between_pose2(prev, key, self.since_kf, noise);
         odo.validate(self.pending.len())?;
-        let prior = match true_pose {
+        let prior = match anchor {
             Some((p, sigma)) => {
                 let f = Factor::prior_pose2(key, pose_of(p), gaussian(sigma)?);
                 f.validate(self.pending.len())?;

@@ -281,3 +281,17 @@ impl NavGrid {
         }
     }
 }
+
+/// Test fixture shared by the module tests: a 4 m × 3 m room at 0.1 m with a wall at
+/// x ∈ [2.0, 2.2) from y = 0 to 2.2 m (gap above).
+#[cfg(test)]
+pub(crate) fn test_room() -> NavGrid {
+    let (w, h) = (40, 30);
+    let mut nav = vec![true; w * h];
+    for j in 0..22 {
+        for i in 20..22 {
+            nav[j * w + i] = false;
+        }
+    }
+    NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
+}

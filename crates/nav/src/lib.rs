@@ -14,5 +14,5 @@ pub mod sensed_map;
 
 pub use grid::{Cell, NavError, NavGrid};
 pub use navigator::{MapSetting, NavConfigError, NavDecision, Navigator, NavigatorConfig};
-pub use search::{DistanceField, Replanner, SearchStats};
+pub use search::{DistanceField, Replanner};
 pub use sensed_map::{CellState, MapChange, MapStats, SensedMap, SensedMapConfig};

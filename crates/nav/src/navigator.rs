@@ -19,7 +19,7 @@
 //! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
 
 pub(crate) use crate::grid::{Cell, NavGrid};
-use crate::search::{Replanner, SearchStats};
+use crate::search::Replanner;
 use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig};
 use nlslam_sim::{Action, RangeScan};
 use serde::{Deserialize, Serialize};
@@ -192,8 +192,6 @@ pub struct Navigator {
     sensed: Option<SensedMap>,
     /// Cells whose navigability flipped, in order; each cached search has repaired a prefix.
     changes: Vec<Cell>,
-    /// Work counters of the searches evicted so far.
-    evicted_stats: SearchStats,
     /// The anchor (id, pose) of the last scan, which bump marks are stored relative to.
     bump_anchor: (u64, [f64; 3]),
 }
@@ -294,7 +292,6 @@ impl Navigator {
             fields_computed: 0,
             sensed: None,
             changes: Vec::new(),
-            evicted_stats: SearchStats::default(),
             bump_anchor: (0, [0.0; 3]),
         }
     }
@@ -310,17 +307,6 @@ impl Navigator {
     /// worth it).
     pub fn fields_computed(&self) -> usize {
         self.fields_computed
-    }
-    /// Work counters of every search so far (kept and evicted).
-    pub fn search_stats(&self) -> SearchStats {
-        let mut t = self.evicted_stats;
-        for c in &self.cache {
-            let s = c.search.stats();
-            t.searches += s.searches;
-            t.expansions += s.expansions;
-            t.repairs += s.repairs;
-        }
-        t
     }
     /// Index in the cache of the (cached or new) search to the navigable cell nearest `target`
     /// (moved to the most-recently-used end), started at `start` and repaired up to the latest
@@ -351,12 +337,7 @@ impl Navigator {
             let search = if self.cache.len() >= self.config.cached_fields.max(1) {
                 // Reuse the least recently used search's buffers.
                 let mut old = self.cache.remove(0).search;
-                let st = old.stats();
-                self.evicted_stats.searches += st.searches;
-                self.evicted_stats.expansions += st.expansions;
-                self.evicted_stats.repairs += st.repairs;
                 old.restart(&self.grid, cell, start);
-                old.reset_stats();
                 old
             } else {
                 Replanner::new(&self.grid, cell, start)
@@ -618,19 +599,7 @@ pub(crate) fn wrap(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::NavError;
-
-    /// 4 m × 3 m room at 0.1 m with a wall at x ∈ [2.0, 2.2) from y = 0 to 2.2 m (gap above).
-    fn room() -> NavGrid {
-        let (w, h) = (40, 30);
-        let mut nav = vec![true; w * h];
-        for j in 0..22 {
-            for i in 20..22 {
-                nav[j * w + i] = false;
-            }
-        }
-        NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
-    }
+    use crate::grid::{NavError, test_room as room};
 
     #[test]
     fn bad_grids_are_typed_errors() {

@@ -122,8 +122,6 @@ pub struct DistanceField {
     height: usize,
     resolution_m: f64,
     dist: Vec<u32>,
-    /// The grid the field was computed on (for [`DistanceField::descend`]'s edges).
-    grid: NavGrid,
 }
 
 impl DistanceField {
@@ -187,7 +185,6 @@ impl DistanceField {
             height: grid.height,
             resolution_m: grid.resolution_m,
             dist,
-            grid: grid.clone(),
         }
     }
     /// The target cell.
@@ -207,8 +204,9 @@ impl DistanceField {
     }
     /// The next cell from `c` along a shortest path (the neighbour minimising move cost plus
     /// distance; on ties the one nearer the target, then the first in [`NEIGHBOURS`] order, as
-    /// [`Replanner::next`]); `None` at the target or when `c` is unreachable.
-    pub fn descend(&self, c: Cell) -> Option<Cell> {
+    /// [`Replanner::next`]); `None` at the target or when `c` is unreachable. `grid` is the grid
+    /// the field was computed on.
+    pub fn descend(&self, grid: &NavGrid, c: Cell) -> Option<Cell> {
         if c.0 >= self.width || c.1 >= self.height {
             return None;
         }
@@ -217,7 +215,7 @@ impl DistanceField {
             return None;
         }
         let mut best: Option<(u32, u32, usize)> = None;
-        let (moves, n_moves) = self.grid.edges(u);
+        let (moves, n_moves) = grid.edges(u);
         for &(v, cost) in &moves[..n_moves] {
             let d = self.dist[v];
             if d == INF {
@@ -231,14 +229,14 @@ impl DistanceField {
         best.map(|(_, _, v)| (v % self.width, v / self.width))
     }
     /// The shortest path from `c` to the target as cells (`c` first, the target last); empty
-    /// when unreachable.
-    pub fn path_from(&self, c: Cell) -> Vec<Cell> {
+    /// when unreachable. `grid` is the grid the field was computed on.
+    pub fn path_from(&self, grid: &NavGrid, c: Cell) -> Vec<Cell> {
         if !self.distance_m(c).is_finite() {
             return Vec::new();
         }
         let mut path = vec![c];
         let mut cur = c;
-        while let Some(n) = self.descend(cur) {
+        while let Some(n) = self.descend(grid, cur) {
             path.push(n);
             cur = n;
         }
@@ -267,17 +265,6 @@ struct Node {
 
 const NOT_QUEUED: Key = Key::MAX;
 
-/// Work counters of a [`Replanner`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct SearchStats {
-    /// Searches started from scratch (new targets, or repairs too large to be worth it).
-    pub searches: u64,
-    /// Cells expanded (popped and made consistent or under-consistent).
-    pub expansions: u64,
-    /// Cells whose navigability change was repaired incrementally.
-    pub repairs: u64,
-}
-
 /// D* Lite shortest paths to one target cell from a moving start, repaired incrementally as
 /// cells change (see the module docs).
 #[derive(Debug, Clone)]
@@ -290,7 +277,6 @@ pub struct Replanner {
     stamp: u32,
     nodes: Vec<Node>,
     heap: BinaryHeap<Reverse<Key>>,
-    stats: SearchStats,
     /// Reused buffer of the cells a repair touches.
     scratch: Vec<usize>,
     /// Marks of the cells already in `scratch` (all false between repairs).
@@ -317,7 +303,6 @@ impl Replanner {
                 grid.width * grid.height
             ],
             heap: BinaryHeap::new(),
-            stats: SearchStats::default(),
             scratch: Vec::new(),
             touched: Vec::new(),
         };
@@ -340,7 +325,6 @@ impl Replanner {
         self.target = grid.idx(target);
         self.start = grid.idx(start);
         self.start_xy = start;
-        self.stats.searches += 1;
         let t = self.target;
         if grid.navigable[t] {
             self.node_mut(t).rhs = 0;
@@ -352,16 +336,6 @@ impl Replanner {
     /// The target cell.
     pub fn target(&self, grid: &NavGrid) -> Cell {
         (self.target % grid.width, self.target / grid.width)
-    }
-
-    /// Work counters.
-    pub fn stats(&self) -> SearchStats {
-        self.stats
-    }
-
-    /// Zeroes the work counters.
-    pub fn reset_stats(&mut self) {
-        self.stats = SearchStats::default();
     }
 
     #[inline]
@@ -473,7 +447,6 @@ impl Replanner {
             if c.0 >= w || c.1 >= h {
                 continue;
             }
-            self.stats.repairs += 1;
             for (di, dj) in NEIGHBOURS.iter().chain(&[(0, 0)]) {
                 let (Some(i), Some(j)) = (c.0.checked_add_signed(*di), c.1.checked_add_signed(*dj))
                 else {
@@ -528,7 +501,6 @@ impl Replanner {
                 continue;
             }
             self.heap.pop();
-            self.stats.expansions += 1;
             let n = self.node(u);
             if n.g > n.rhs {
                 let g = n.rhs;
@@ -600,19 +572,8 @@ impl Replanner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grid::test_room as room;
     use proptest::prelude::*;
-
-    /// 4 m × 3 m at 0.1 m with a wall at x ∈ [2.0, 2.2) from y = 0 to 2.2 m (gap above).
-    fn room() -> NavGrid {
-        let (w, h) = (40, 30);
-        let mut nav = vec![true; w * h];
-        for j in 0..22 {
-            for i in 20..22 {
-                nav[j * w + i] = false;
-            }
-        }
-        NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
-    }
 
     #[test]
     fn diagonal_cost_is_sqrt2() {
@@ -627,7 +588,7 @@ mod tests {
         let d = f.distance_m(g.cell_of([1.0, 0.5]).unwrap());
         // Straight line is 2 m; around the wall top (y ≈ 2.25) it is ≈ 2·hypot(1.1,1.75) ≈ 4.1.
         assert!(d > 3.9 && d < 4.8, "{d}");
-        let path = f.path_from(g.cell_of([1.0, 0.5]).unwrap());
+        let path = f.path_from(&g, g.cell_of([1.0, 0.5]).unwrap());
         assert!(path.iter().all(|c| g.is_navigable(*c)));
         assert_eq!(*path.last().unwrap(), f.target());
         assert!(path.iter().any(|c| g.center(*c)[1] > 2.2));
