@@ -38,7 +38,9 @@ pub use nlslam_rollout::{
 };
 pub use record::{EpisodeRecord, Failure, TimingRecord};
 pub use rundir::{RunIdentity, Shard};
-pub use runner::{MetricsFile, RunReport, RunRequest, evaluate, merge, run_episode};
+pub use runner::{
+    MetricsFile, Run, RunReport, RunRequest, evaluate, evaluate_together, merge, run_episode,
+};
 
 /// Re-exported for the CLI's progress bars.
 pub use indicatif;

@@ -208,6 +208,41 @@ pub fn evaluate(
     worlds: &dyn WorldSource,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RunReport, EvalError> {
+    let run = Run {
+        request: req,
+        config,
+        method,
+    };
+    let mut reports = evaluate_together(&[run], worlds, progress)?;
+    Ok(reports.pop().expect("one report per run"))
+}
+
+/// One evaluation of [`evaluate_together`]: a request, its resolved config and its method.
+#[derive(Clone, Copy)]
+pub struct Run<'a> {
+    /// What to run and where to write it.
+    pub request: &'a RunRequest,
+    /// The run's resolved configuration.
+    pub config: &'a RunConfig,
+    /// The method under evaluation.
+    pub method: &'a dyn Method,
+}
+
+/// A run made ready: its directory owned, its episodes read, what is left to do.
+struct Prepared {
+    episodes: Vec<Episode>,
+    id: RunIdentity,
+    _lock: RunLock,
+    todo: Vec<usize>,
+    skipped: usize,
+    repaired: Option<rundir::RepairReport>,
+    /// Summed wall time of this run's episodes in this invocation (ns).
+    episode_ns: std::sync::atomic::AtomicU64,
+}
+
+/// Open (or resume) the run directory of `req`: identity checked or written, `--repair`
+/// applied, torn lines cut, the episodes still to run listed.
+fn prepare(req: &RunRequest, config: &RunConfig) -> Result<Prepared, EvalError> {
     let bytes =
         std::fs::read(&req.episodes_file).map_err(|e| EvalError::io(&req.episodes_file, e))?;
     let episodes = nlslam_episodes::read_jsonl(&req.episodes_file)?;
@@ -215,7 +250,7 @@ pub fn evaluate(
     std::fs::create_dir_all(&req.out).map_err(|e| EvalError::io(&req.out, e))?;
     // One process owns the directory from here to the end (released on drop, or by the OS
     // when the process dies).
-    let _lock = RunLock::acquire(&req.out)?;
+    let lock = RunLock::acquire(&req.out)?;
     if let Some(existing) = rundir::read_identity(&req.out)? {
         if let Some((field, a, b)) = existing.mismatch(&id) {
             return Err(EvalError::RunMismatch {
@@ -267,32 +302,86 @@ pub fn evaluate(
         .filter(|i| !finished.contains(&episodes[*i].id))
         .collect();
     let skipped = selected.len() - todo.len();
+    Ok(Prepared {
+        episodes,
+        id,
+        _lock: lock,
+        todo,
+        skipped,
+        repaired,
+        episode_ns: std::sync::atomic::AtomicU64::new(0),
+    })
+}
+
+/// Run (or resume) several evaluations on one thread pool (the largest `threads` of their
+/// requests), each into its own directory exactly as [`evaluate`] would write it: the
+/// episodes of all runs are interleaved (episode 0 of every run, then episode 1, …), so the
+/// pool has one tail instead of one per run and a world's geodesic field to one goal serves
+/// every run of that episode. Every directory is owned and checked before the first episode
+/// starts. `progress(done, total)` counts the episodes of all runs.
+///
+/// `metrics.json`'s `episodes_per_s` of a run that shared the pool is its episodes over its
+/// share of the pool's time (the summed wall time of its episodes divided by the threads); a
+/// run alone gets episodes over wall time, as before.
+pub fn evaluate_together(
+    runs: &[Run<'_>],
+    worlds: &dyn WorldSource,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<RunReport>, EvalError> {
+    use std::sync::atomic::Ordering::Relaxed;
+    let prepared: Vec<Prepared> = runs
+        .iter()
+        .map(|r| prepare(r.request, r.config))
+        .collect::<Result<_, _>>()?;
+    // Episode-major: job k of every run, then job k + 1.
+    let longest = prepared.iter().map(|p| p.todo.len()).max().unwrap_or(0);
+    let jobs: Vec<(usize, usize)> = (0..longest)
+        .flat_map(|k| {
+            prepared
+                .iter()
+                .enumerate()
+                .filter_map(move |(r, p)| p.todo.get(k).map(|&i| (r, i)))
+        })
+        .collect();
+    let threads = runs
+        .iter()
+        .map(|r| r.request.threads.max(1))
+        .max()
+        .unwrap_or(1);
 
     // faer's own parallelism only slows factorisations down when episodes already use every core.
     nlslam_solver::set_sequential();
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(req.threads.max(1))
+        .num_threads(threads)
         .build()
         .map_err(|e| EvalError::ThreadPool(e.to_string()))?;
     let t0 = Instant::now();
-    let total = todo.len();
+    let total = jobs.len();
     pool.install(|| -> Result<(), EvalError> {
         // Worlds once each, in parallel, in a stable map.
-        let names: BTreeSet<&str> = todo.iter().map(|i| episodes[*i].world.as_str()).collect();
+        let names: BTreeSet<&str> = jobs
+            .iter()
+            .map(|&(r, i)| prepared[r].episodes[i].world.as_str())
+            .collect();
         let loaded: Vec<(String, Arc<dyn EnvWorld>)> = names
             .into_par_iter()
             .map(|n| worlds.load(n).map(|w| (n.to_string(), w)))
             .collect::<Result<_, _>>()?;
         let world_of: BTreeMap<String, Arc<dyn EnvWorld>> = loaded.into_iter().collect();
-        let appender = Mutex::new(Appender::open(&req.out)?);
+        let appenders = runs
+            .iter()
+            .map(|r| Appender::open(&r.request.out).map(Mutex::new))
+            .collect::<Result<Vec<_>, _>>()?;
         let counter = std::sync::atomic::AtomicUsize::new(0);
-        todo.par_iter().try_for_each(|&i| {
-            let ep = &episodes[i];
+        jobs.par_iter().try_for_each(|&(r, i)| {
+            let Run { config, method, .. } = runs[r];
+            let p = &prepared[r];
+            let ep = &p.episodes[i];
             let world = &world_of[ep.world.as_str()];
             // A panic in a method's code becomes this episode's error, not a torn-down pool;
             // the episodes finished so far stay in the directory.
             let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run_episode(i, ep, world.as_ref(), method, config, req.seed)
+                run_episode(i, ep, world.as_ref(), method, config, runs[r].request.seed)
             }))
             .map_err(|p| {
                 let msg = p
@@ -305,48 +394,67 @@ pub fn evaluate(
                     message: format!("{} panicked: {msg}", method.name()),
                 }
             })?;
-            appender
+            p.episode_ns.fetch_add(out.timing.episode_ns, Relaxed);
+            appenders[r]
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .append(&out.record, &out.timing)?;
-            let n = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            let n = counter.fetch_add(1, Relaxed) + 1;
             progress(n, total);
             Ok(())
         })
     })?;
     let wall_s = t0.elapsed().as_secs_f64();
-    let previous_rate = read_metrics(&req.out).ok().map(|m| m.episodes_per_s);
-    let episodes_per_s = if total > 0 && wall_s > 0.0 {
-        total as f64 / wall_s
-    } else {
-        previous_rate.unwrap_or(0.0)
-    };
-    let world_of: BTreeMap<String, String> = episodes
-        .iter()
-        .map(|e| (e.id.clone(), e.world.clone()))
-        .collect();
-    let metrics = finalize(
-        &req.out,
-        &id,
-        episodes_per_s,
-        req.threads.max(1),
-        Some(&world_of),
-    )?;
-    let invalid = rundir::read_records(&req.out)?
-        .into_iter()
-        .filter_map(|l| {
-            l.value
-                .invalid_reason
-                .clone()
-                .map(|reason| (l.value.id.clone(), reason))
+    let shared = runs.len() > 1;
+    let finish = |(run, p): (&Run<'_>, &Prepared)| -> Result<RunReport, EvalError> {
+        let req = run.request;
+        let ran = p.todo.len();
+        let busy_s = if shared {
+            p.episode_ns.load(Relaxed) as f64 * 1e-9 / threads as f64
+        } else {
+            wall_s
+        };
+        let previous_rate = read_metrics(&req.out).ok().map(|m| m.episodes_per_s);
+        let episodes_per_s = if ran > 0 && busy_s > 0.0 {
+            ran as f64 / busy_s
+        } else {
+            previous_rate.unwrap_or(0.0)
+        };
+        let world_of: BTreeMap<String, String> = p
+            .episodes
+            .iter()
+            .map(|e| (e.id.clone(), e.world.clone()))
+            .collect();
+        let metrics = finalize(
+            &req.out,
+            &p.id,
+            episodes_per_s,
+            req.threads.max(1),
+            Some(&world_of),
+        )?;
+        let invalid = rundir::read_records(&req.out)?
+            .into_iter()
+            .filter_map(|l| {
+                l.value
+                    .invalid_reason
+                    .clone()
+                    .map(|reason| (l.value.id.clone(), reason))
+            })
+            .collect();
+        Ok(RunReport {
+            ran,
+            skipped: p.skipped,
+            invalid,
+            repaired: p.repaired.clone(),
+            metrics,
         })
-        .collect();
-    Ok(RunReport {
-        ran: total,
-        skipped,
-        invalid,
-        repaired,
-        metrics,
+    };
+    // The runs' summaries (bootstraps) in parallel too.
+    pool.install(|| {
+        runs.par_iter()
+            .zip(prepared.par_iter())
+            .map(finish)
+            .collect::<Result<Vec<_>, _>>()
     })
 }
 

@@ -3,7 +3,9 @@
 use nlslam_eval::fixture::{RoomWorlds, room_episodes};
 use nlslam_eval::metrics::{ndtw, path_length, spl};
 use nlslam_eval::rundir::{self, Shard};
-use nlslam_eval::{EvalError, RunConfig, RunRequest, evaluate, merge, method_by_name};
+use nlslam_eval::{
+    EvalError, Run, RunConfig, RunRequest, evaluate, evaluate_together, merge, method_by_name,
+};
 use std::path::{Path, PathBuf};
 
 const N: usize = 24;
@@ -315,5 +317,74 @@ fn smoke_set_on_real_worlds() {
             assert_eq!(r.metrics.means["SR"], 1.0, "{:?}", r.metrics.means);
             assert_eq!(r.metrics.means["SR@1m"], 1.0);
         }
+    }
+}
+
+/// `evaluate_together` (the benchmark's one pool, episodes interleaved across methods, geodesic
+/// fields shared through the world's memo) writes what separate `evaluate` calls write, also
+/// when one of its runs resumes a half-finished directory.
+#[test]
+fn runs_sharing_one_pool_write_what_separate_runs_write() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let eps = root.join("instructions/smoke.jsonl");
+    let worlds = nlslam_eval::env::FileWorlds {
+        dir: root.join("worlds"),
+        grid: nlslam_world::GridConfig::default(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = RunConfig::default();
+    let names = ["oracle", "planner", "objectnav"];
+    let methods: Vec<_> = names
+        .iter()
+        .map(|n| method_by_name(n, &cfg).unwrap())
+        .collect();
+    let req = |dir: &str, name: &str| {
+        let mut r = request(&eps, &tmp.path().join(dir).join(name), 2);
+        r.method = name.into();
+        r
+    };
+    for (name, m) in names.iter().zip(&methods) {
+        evaluate(&req("alone", name), &cfg, m.as_ref(), &worlds, &|_, _| {}).unwrap();
+    }
+    // The planner's directory already holds its first 7 episodes.
+    let mut first = req("together", "planner");
+    first.limit = Some(7);
+    evaluate(&first, &cfg, methods[1].as_ref(), &worlds, &|_, _| {}).unwrap();
+    let requests: Vec<RunRequest> = names.iter().map(|n| req("together", n)).collect();
+    let runs: Vec<Run<'_>> = requests
+        .iter()
+        .zip(&methods)
+        .map(|(request, m)| Run {
+            request,
+            config: &cfg,
+            method: m.as_ref(),
+        })
+        .collect();
+    let last = std::sync::atomic::AtomicUsize::new(0);
+    let reports = evaluate_together(&runs, &worlds, &|d, t| {
+        assert_eq!(t, 20 + 13 + 20);
+        last.fetch_max(d, std::sync::atomic::Ordering::Relaxed);
+    })
+    .unwrap();
+    assert_eq!(last.into_inner(), 53);
+    assert_eq!(
+        reports
+            .iter()
+            .map(|r| (r.ran, r.skipped))
+            .collect::<Vec<_>>(),
+        [(20, 0), (13, 7), (20, 0)]
+    );
+    for (name, r) in names.iter().zip(&reports) {
+        let alone = tmp.path().join("alone").join(name);
+        let together = tmp.path().join("together").join(name);
+        assert_eq!(
+            read(&alone.join("episodes.jsonl")),
+            read(&together.join("episodes.jsonl")),
+            "{name}"
+        );
+        let m = nlslam_eval::runner::read_metrics(&alone).unwrap();
+        assert_eq!(m.means, r.metrics.means, "{name}");
+        assert_eq!(m.ci95_world, r.metrics.ci95_world, "{name}");
+        assert!(r.metrics.episodes_per_s > 0.0);
     }
 }

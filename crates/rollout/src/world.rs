@@ -13,8 +13,9 @@ use nalgebra::Point2;
 use nlslam_nav::NavGrid;
 use nlslam_sim::{Aabb, BoxScene, Geometry, Landmark};
 use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World};
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// A world could not be loaded, or a goal in it has no geodesic field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -166,7 +167,13 @@ pub struct FileWorld {
     grid: NavigableGrid,
     nav: Arc<NavGrid>,
     landmarks: Vec<Landmark>,
+    /// The last few goals' geodesic fields (source point bits → field), newest last: the
+    /// runs of one episode by several methods share the field to its goal.
+    fields: Mutex<VecDeque<([u64; 2], Arc<GeodesicField>)>>,
 }
+
+/// How many goals' geodesic fields a [`FileWorld`] keeps (a few per worker thread).
+const GEODESIC_MEMO: usize = 8;
 
 impl FileWorld {
     /// Load `path` (named `name` in episodes) and build its grid with `grid`.
@@ -187,6 +194,7 @@ impl FileWorld {
             grid: nav,
             nav: Arc::new(nav_grid),
             landmarks,
+            fields: Mutex::new(VecDeque::new()),
         })
     }
 
@@ -198,6 +206,34 @@ impl FileWorld {
     /// The navigable grid (occupancy inflated by the robot radius).
     pub fn grid(&self) -> &NavigableGrid {
         &self.grid
+    }
+}
+
+impl FileWorld {
+    /// The geodesic field to `source`, from the memo when a recent episode asked for it (the
+    /// field is a pure function of grid and source, so sharing it changes no result).
+    fn field_to(&self, source: Point2<f64>) -> Result<Arc<GeodesicField>, String> {
+        let key = [source.x.to_bits(), source.y.to_bits()];
+        let memo = |f: &mut VecDeque<([u64; 2], Arc<GeodesicField>)>| {
+            f.iter()
+                .find(|(k, _)| *k == key)
+                .map(|(_, v)| Arc::clone(v))
+        };
+        if let Some(f) = memo(&mut self.fields.lock().unwrap_or_else(|p| p.into_inner())) {
+            return Ok(f);
+        }
+        // Computed outside the lock: another thread may compute the same field meanwhile;
+        // both are equal, one is kept.
+        let field = Arc::new(GeodesicField::new(&self.grid, source).map_err(|e| e.to_string())?);
+        let mut fields = self.fields.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(f) = memo(&mut fields) {
+            return Ok(f);
+        }
+        if fields.len() == GEODESIC_MEMO {
+            fields.pop_front();
+        }
+        fields.push_back((key, Arc::clone(&field)));
+        Ok(field)
     }
 }
 
@@ -231,7 +267,7 @@ impl EnvWorld for FileWorld {
                 .nearest_navigable(g)
                 .ok_or_else(|| err(format!("goal {goal:?}: no navigable cell nearby")))?
         };
-        let field = GeodesicField::new(&self.grid, source).map_err(|e| err(e.to_string()))?;
+        let field = self.field_to(source).map_err(|e| err(e.to_string()))?;
         Ok(Box::new(move |p: [f64; 2]| {
             let q = Point2::new(p[0], p[1]);
             field

@@ -4,7 +4,7 @@
 
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::write_report_with_worlds;
-use nlslam_eval::{METHODS, RunConfig, RunRequest, evaluate, method_by_name};
+use nlslam_eval::{METHODS, Run, RunConfig, RunRequest, evaluate_together, method_by_name};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -135,45 +135,59 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|name| method_by_name(name, &config).map(|m| (name, m)))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut dirs = Vec::new();
-    let mut invalid = Vec::new();
-    let mut summaries = Vec::new();
-    for (name, method) in &built {
-        let out = runs.join(name);
-        let req = RunRequest {
+    let requests: Vec<RunRequest> = built
+        .iter()
+        .map(|(name, _)| RunRequest {
             episodes_file: episodes.clone(),
             method: name.to_string(),
             seed: args.seed,
             threads: args.threads.max(1),
-            out: out.clone(),
+            out: runs.join(name),
             shard: None,
             limit: (args.limit > 0).then_some(args.limit),
             repair: false,
-        };
-        let bar = nlslam_eval::indicatif::ProgressBar::new(0);
-        bar.set_style(
-            nlslam_eval::indicatif::ProgressStyle::with_template(&format!(
-                "{name:>10} {{pos}}/{{len}} [{{elapsed_precise}}, eta {{eta}}]"
-            ))
-            .unwrap_or_else(|_| nlslam_eval::indicatif::ProgressStyle::default_bar()),
-        );
-        let r = evaluate(&req, &config, method.as_ref(), &worlds, &|d, t| {
-            bar.set_length(t as u64);
-            bar.set_position(d as u64);
-        })?;
-        bar.finish_and_clear();
+        })
+        .collect();
+    let together: Vec<Run<'_>> = requests
+        .iter()
+        .zip(&built)
+        .map(|(request, (_, method))| Run {
+            request,
+            config: &config,
+            method: method.as_ref(),
+        })
+        .collect();
+    // Every method on one pool, episode by episode: one tail, and each world's geodesic field
+    // to a goal computed once for all methods.
+    let bar = nlslam_eval::indicatif::ProgressBar::new(0);
+    bar.set_style(
+        nlslam_eval::indicatif::ProgressStyle::with_template(
+            "{pos}/{len} episode runs [{elapsed_precise}, eta {eta}]",
+        )
+        .unwrap_or_else(|_| nlslam_eval::indicatif::ProgressStyle::default_bar()),
+    );
+    let reports = evaluate_together(&together, &worlds, &|d, t| {
+        bar.set_length(t as u64);
+        bar.set_position(d as u64);
+    })?;
+    bar.finish_and_clear();
+    let mut dirs = Vec::new();
+    let mut invalid = Vec::new();
+    let mut summaries = Vec::new();
+    for (req, r) in requests.iter().zip(reports) {
+        let name = &req.method;
         eprintln!(
-            "{name}: {} episodes ({} run now, {:.1} episodes/s) -> {}",
+            "{name}: {} episodes ({} run now, {:.1} episodes/s of its share of the pool) -> {}",
             r.metrics.episodes,
             r.ran,
             r.metrics.episodes_per_s,
-            out.display()
+            req.out.display()
         );
         summaries.push((name.to_string(), r.metrics.clone()));
         if !r.invalid.is_empty() {
-            invalid.push((out.clone(), r));
+            invalid.push((req.out.clone(), r));
         }
-        dirs.push(out);
+        dirs.push(req.out.clone());
     }
     let command = std::iter::once("nlslam".to_string())
         .chain(std::env::args().skip(1))
