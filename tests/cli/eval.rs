@@ -237,6 +237,13 @@ fn report_writes_a_table_and_a_plot() {
     );
     let md = read(&t.path().join("rep/README.md"));
     assert!(md.contains("nlslam report a b --out rep") && md.contains("![metrics](metrics.svg)"));
+    // Every run states its map, localisation and source commit (issue 12: every table in
+    // results/ says what it was made with).
+    assert!(
+        md.contains("| map | localisation | source commit | config fingerprint |")
+            && md.contains("| true | true pose (true map) | `"),
+        "{md}"
+    );
     let svg = read(&t.path().join("rep/metrics.svg"));
     assert!(
         svg.starts_with("<svg") && svg.contains("<rect") && svg.contains("nDTW"),

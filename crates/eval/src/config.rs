@@ -104,6 +104,40 @@ pub const ALIASES: &[(&str, &str)] = &[
 ];
 
 impl RunConfig {
+    /// The map the methods plan on, as tables write it: `sensed` (built from the range scans)
+    /// or `known` (the world's grid, the ablation). The `oracle` method always plans on the
+    /// true map whatever this says.
+    pub fn map_setting(&self) -> &'static str {
+        match self.navigation.map {
+            nlslam_agent::MapSetting::Sensed => "sensed",
+            nlslam_agent::MapSetting::Known => "known",
+        }
+    }
+
+    /// Where `method` takes its pose from under this configuration, as tables write it.
+    pub fn localisation(&self, method: &str) -> String {
+        use nlslam_baselines::Localization as L;
+        let sensor = self.sim.pose_sensor.mode != nlslam_sim::PoseSensorMode::None;
+        let baseline = |l: L| match l {
+            L::DeadReckoning => "dead reckoning".to_string(),
+            L::TruePose => "true pose".to_string(),
+            L::GpsCompass => "GPS+compass".to_string(),
+        };
+        match method {
+            "nlslam" => match self.agent.navigator {
+                nlslam_agent::NavigatorKind::Oracle => "true pose (oracle navigator)".into(),
+                nlslam_agent::NavigatorKind::Planner if sensor => {
+                    "SLAM with GPS+compass priors".into()
+                }
+                nlslam_agent::NavigatorKind::Planner => "SLAM".into(),
+            },
+            "objectnav" => baseline(self.baselines.objectnav.localization),
+            "planner" => baseline(self.baselines.planner.localization),
+            "oracle" => "true pose (true map)".into(),
+            other => format!("(method `{other}`)"),
+        }
+    }
+
     /// The run's configuration, resolved once before any episode: defaults, then the config
     /// file (if any), then the overrides in order; then the derived settings
     /// ([`RunConfig::derive`]) for every key the user did not set; then every range checked

@@ -355,14 +355,21 @@ pub fn write_report_with_worlds(
         "SR/SPL/OSR at 3.0 m (VLN-CE), SR@1m/SPL@1m at 1.0 m; NE geodesic, TL Euclidean.\n\n",
     );
     md.push_str(&table);
-    md.push_str("\n![metrics](metrics.svg)\n\n| run | method | seed | episodes | config fingerprint |\n|---|---|---:|---:|---|\n");
+    md.push_str("\n![metrics](metrics.svg)\n\n| run | method | seed | episodes | map | localisation | source commit | config fingerprint |\n|---|---|---:|---:|---|---|---|---|\n");
     for (d, m) in &runs {
         md.push_str(&format!(
-            "| `{}` | {} | {} | {} | `{}` |\n",
+            "| `{}` | {} | {} | {} | {} | {} | `{}` | `{}` |\n",
             d.display(),
             m.method,
             m.seed,
             m.episodes,
+            if m.method == "oracle" {
+                "true"
+            } else {
+                m.config.map_setting()
+            },
+            m.config.localisation(&m.method),
+            m.source_commit.as_deref().unwrap_or("unknown"),
             crate::config::RunConfig::fingerprint(&m.config)
         ));
     }

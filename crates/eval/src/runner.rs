@@ -160,6 +160,11 @@ pub struct MetricsFile {
     pub episodes_per_s: f64,
     /// Worker threads of the last invocation (for a merged run, the sum over shards).
     pub threads: usize,
+    /// The source tree the last invocation ran in: `git rev-parse HEAD` of the working
+    /// directory, with `-dirty` when tracked files differed from it (`None` outside a
+    /// repository). Not deterministic.
+    #[serde(default)]
+    pub source_commit: Option<String>,
     /// Episodes recorded as `invalid_episode` (their start, goal or reference path cannot be
     /// run as written): counted here, left out of every mean and interval.
     #[serde(default)]
@@ -458,6 +463,24 @@ pub fn evaluate_together(
     })
 }
 
+/// `git rev-parse HEAD` of the working directory, `-dirty` appended when tracked files differ
+/// from it; `None` without git or outside a repository.
+pub fn source_commit() -> Option<String> {
+    let git = |args: &[&str]| {
+        let out = std::process::Command::new("git").args(args).output().ok()?;
+        out.status
+            .success()
+            .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+    };
+    let head = git(&["rev-parse", "HEAD"])?;
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])?;
+    Some(if dirty.is_empty() {
+        head
+    } else {
+        format!("{head}-dirty")
+    })
+}
+
 /// Read `metrics.json` of a run directory.
 pub fn read_metrics(dir: &Path) -> Result<MetricsFile, EvalError> {
     let path = dir.join(rundir::METRICS_FILE);
@@ -546,6 +569,7 @@ fn metrics_file(
         stage_profile: profile,
         episodes_per_s,
         threads,
+        source_commit: source_commit(),
         invalid_episodes,
         config: id.config.clone(),
     })

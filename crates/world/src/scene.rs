@@ -3,8 +3,9 @@
 //! Static obstacles and **blocking** objects form one parry `Compound` (with its BVH); every
 //! object (blocking or not) also keeps its own box so that line-of-sight tests can target it.
 //! Range-sensor rays ([`Scene::ray_distance_m`]) walk a uniform grid of the parts' boxes
-//! instead of the BVH (see [`RayGrid`]): the same parry ray cast on each candidate part, fewer
-//! candidates, the same distances (bit for bit but at ties between parts, see [`RayGrid`]).
+//! instead of the BVH (see [`RayGrid`]), and cut the walls' convex polygons analytically
+//! (half-plane clipping) instead of by parry's GJK: fewer candidates, cheaper casts, the same
+//! hits, distances within 1e-11 m of the BVH cast (tested on every committed world).
 //! The API speaks nalgebra (`Point2`, `Vector2`); parry 0.31 uses glam inside.
 
 use crate::model::World;
@@ -46,6 +47,56 @@ pub struct Scene {
     objects: Vec<(u32, Pose, SharedShape, bool)>,
     /// The parts of `compound` bucketed by cell, for range rays; `None` without a compound.
     ray_grid: Option<RayGrid>,
+    /// Each part of `compound` as the range rays cast on it (parallel to `parts`).
+    ray_parts: Vec<RayPart>,
+}
+
+/// A part of the compound as [`Scene::ray_distance_m`] casts on it.
+#[derive(Debug, Clone)]
+enum RayPart {
+    /// A convex polygon as its edges' half-planes `n·x ≤ c` (outward unit normal `n`), cast
+    /// on analytically (Cyrus–Beck clipping) instead of by parry's GJK.
+    HalfPlanes(Vec<([f64; 2], f64)>),
+    /// Anything else (the objects' boxes): parry's own cast.
+    Parry,
+}
+
+impl RayPart {
+    fn of(shape: &SharedShape) -> RayPart {
+        match shape.as_convex_polygon() {
+            Some(poly) => RayPart::HalfPlanes(
+                poly.points()
+                    .iter()
+                    .zip(poly.normals())
+                    .map(|(p, n)| ([n.x, n.y], n.x * p.x + n.y * p.y))
+                    .collect(),
+            ),
+            None => RayPart::Parry,
+        }
+    }
+}
+
+/// Entry distance of the ray `o + t·d` (`0 ≤ t ≤ max_m`) into the convex region `n·x ≤ c` of
+/// every half-plane: 0 when `o` is inside (a solid cast), `None` when the ray misses it.
+fn clip_ray(planes: &[([f64; 2], f64)], o: [f64; 2], d: [f64; 2], max_m: f64) -> Option<f64> {
+    let (mut enter, mut exit) = (0.0_f64, max_m);
+    for &(n, c) in planes {
+        let num = c - (n[0] * o[0] + n[1] * o[1]);
+        let den = n[0] * d[0] + n[1] * d[1];
+        if den == 0.0 {
+            if num < 0.0 {
+                return None; // Parallel to this edge and outside it.
+            }
+        } else if den < 0.0 {
+            enter = enter.max(num / den);
+        } else {
+            exit = exit.min(num / den);
+        }
+        if enter > exit {
+            return None;
+        }
+    }
+    Some(enter)
 }
 
 fn v(p: [f64; 2]) -> Vector {
@@ -78,6 +129,7 @@ impl Scene {
             }
             objects.push((o.id, pose, shape, o.blocking));
         }
+        let ray_parts = shapes.iter().map(|(_, s)| RayPart::of(s)).collect();
         let compound = (!shapes.is_empty()).then(|| Compound::new(shapes));
         let ray_grid = compound.as_ref().map(|c| RayGrid::new(c.aabbs()));
         Scene {
@@ -85,6 +137,7 @@ impl Scene {
             parts,
             objects,
             ray_grid,
+            ray_parts,
         }
     }
 
@@ -165,8 +218,16 @@ impl Scene {
                 if !(entry < best) {
                     return None;
                 }
-                let (pose, shape) = &c.shapes()[part as usize];
-                shape.cast_ray(pose, &ray, best, true)
+                match &self.ray_parts[part as usize] {
+                    // Obstacle polygons sit at the identity pose.
+                    RayPart::HalfPlanes(planes) => {
+                        clip_ray(planes, [origin.x, origin.y], [unit_dir.x, unit_dir.y], best)
+                    }
+                    RayPart::Parry => {
+                        let (pose, shape) = &c.shapes()[part as usize];
+                        shape.cast_ray(pose, &ray, best, true)
+                    }
+                }
             },
         )
     }

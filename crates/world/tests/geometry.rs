@@ -257,12 +257,12 @@ fn empty_world_and_bad_config_are_errors() {
     assert!(e.contains("resolution_m"), "{e}");
 }
 
-/// `Scene::ray_distance_m` (the ray grid) must give `cast_ray`'s distance (the compound's BVH):
-/// origins on a grid over and beyond every committed world's bounds (inside obstacles too), 64
-/// directions (axis-aligned ones included), ranges 0, 0.3, 4 and 10 m. Bit for bit except where
-/// two parts are hit at the same point (a ray into a corner where walls meet): which of their
-/// GJK values, a few ulps apart, wins depends on the order the parts are tried in, so those may
-/// differ by at most 1e-9 m, and must be rare.
+/// `Scene::ray_distance_m` (the ray grid, walls cut analytically) must give `cast_ray`'s distance
+/// (the compound's BVH, parry's GJK cast on walls): origins on a grid over and beyond every
+/// committed world's bounds (inside obstacles too), 64 directions (axis-aligned ones included),
+/// ranges 0, 0.3, 4 and 10 m. The same rays hit, and the distances agree to GJK's precision
+/// (parry's GJK stops within ~1e-10 of the exact boundary; the half-plane clip is exact to
+/// rounding); the objects' boxes take parry's own cast on both sides, so those are bit for bit.
 #[test]
 fn ray_grid_distance_equals_bvh_cast() {
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
@@ -277,7 +277,7 @@ fn ray_grid_distance_equals_bvh_cast() {
         .map(|f| World::load(f).expect("world"))
         .collect();
     worlds.push(two_rooms());
-    let (mut rays, mut hits, mut inexact) = (0usize, 0usize, 0usize);
+    let (mut rays, mut hits, mut inexact, mut worst) = (0usize, 0usize, 0usize, 0.0_f64);
     for world in &worlds {
         let s = Scene::new(world);
         let (lo, hi) = world.bounds().expect("bounds");
@@ -302,6 +302,7 @@ fn ray_grid_distance_equals_bvh_cast() {
                         if let (Some(g), Some(b)) = (grid, bvh) {
                             assert!((g - b).abs() <= 1e-9, "{}: {g} vs {b}", at());
                             inexact += usize::from(g.to_bits() != b.to_bits());
+                            worst = worst.max((g - b).abs());
                         }
                         rays += 1;
                         hits += usize::from(bvh.is_some());
@@ -310,10 +311,9 @@ fn ray_grid_distance_equals_bvh_cast() {
             }
         }
     }
-    // Enough of both outcomes to mean something; ties rare.
+    // Enough of both outcomes to mean something; the two casts really differ in the last bits
+    // on many wall hits (else this test compares a cast with itself).
     assert!(hits > rays / 4 && hits < rays, "{hits} hits of {rays}");
-    assert!(
-        inexact * 1000 < hits,
-        "{inexact} of {hits} hits not bit for bit"
-    );
+    println!("{inexact} of {hits} hits not bit for bit, worst {worst:e} m");
+    assert!(inexact > 0 && worst <= 1e-10, "{inexact} {worst:e}");
 }

@@ -204,7 +204,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         episodes.display(),
         args.seed,
         args.threads,
-        map_setting(&config),
+        config.map_setting(),
         if args.limit > 0 {
             format!(", first {} episodes; --limit 0 for all", args.limit)
         } else {
@@ -217,14 +217,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         super::eval::check_invalid(r, args.allow_invalid, out)?;
     }
     Ok(())
-}
-
-/// The map setting of a run, as written in tables (`sensed` or `known`).
-fn map_setting(config: &RunConfig) -> &'static str {
-    match config.navigation.map {
-        nlslam_agent::MapSetting::Sensed => "sensed",
-        nlslam_agent::MapSetting::Known => "known",
-    }
 }
 
 /// One record of the test-run log: when, from which commit, with which configuration (and
@@ -275,7 +267,7 @@ fn test_log_line(
         "dirty": git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()),
         "config_fingerprint": fingerprint,
         "committed_defaults": defaults,
-        "map": map_setting(config),
+        "map": config.map_setting(),
         "episodes_file": episodes.display().to_string(),
         "episodes_hash": nlslam_eval::rundir::fnv1a_hex(&std::fs::read(episodes)?),
         "limit": args.limit,
