@@ -81,7 +81,7 @@ fn same_inputs_give_byte_identical_output() {
     assert_ne!(a, c);
 
     let v: Value = serde_json::from_str(&a).unwrap();
-    assert_eq!(v["format"], "nlslam-sim-output/1");
+    assert_eq!(v["format"], "nlslam-sim-output/2");
     assert_eq!(v["start_source"], "default");
     let n = ACTIONS.split_whitespace().count();
     assert_eq!(v["trajectory"].as_array().unwrap().len(), n + 1);
@@ -130,11 +130,17 @@ fn overrides_change_detections_not_the_trajectory() {
     assert_eq!(oracle["config"]["detector"]["mode"], "oracle");
     assert_ne!(noisy["config_fingerprint"], oracle["config_fingerprint"]);
     // From (1, 2) facing +x the television (id 1) is straight ahead, 4.5 m away.
+    // The truth stays beside the observation: `truth_ids[k]` is detection k's object.
     let d0 = oracle["steps"][0]["detections"].as_array().unwrap();
+    let ids = oracle["steps"][0]["truth_ids"].as_array().unwrap();
+    assert_eq!(ids.len(), d0.len());
     let tv = d0
         .iter()
-        .find(|d| d["truth"] == 1)
+        .zip(ids)
+        .find(|(_, id)| **id == 1)
+        .map(|(d, _)| d)
         .expect("television seen");
+    assert!(d0.iter().all(|d| d.get("truth").is_none()));
     assert_eq!(tv["label"], "television");
     assert!((tv["range_m"].as_f64().unwrap() - 4.5).abs() < 1e-9);
 }

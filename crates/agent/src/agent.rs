@@ -91,6 +91,9 @@ struct StageClock {
 
 /// The NL-SLAM agent of one episode.
 pub struct NlSlamAgent {
+    /// The true pose behind the current observation, when the episode loop hands it over
+    /// (the oracle navigator's method declares privileges; `nlslam run --trace` records it).
+    truth: Option<[f64; 3]>,
     config: AgentConfig,
     spec: InferredGraph,
     embeddings: &'static TextEmbeddings,
@@ -140,6 +143,7 @@ impl NlSlamAgent {
             _ => Navigator::planner(grid, config.navigation.clone()),
         };
         Ok(NlSlamAgent {
+            truth: None,
             spec,
             embeddings: TextEmbeddings::builtin(),
             estimator,
@@ -354,7 +358,7 @@ impl NlSlamAgent {
         // The keyframe's absolute anchor: the true pose for the oracle navigator, else the pose
         // sensor's reading when the robot carries one (odometry alone otherwise).
         let anchor = if oracle {
-            Some((obs.true_pose, &self.config.start_sigma))
+            Some((self.true_pose(), &self.config.start_sigma))
         } else {
             obs.pose_sensor.map(|p| (p, &self.config.pose_sensor_sigma))
         };
@@ -472,7 +476,7 @@ impl NlSlamAgent {
         }
         let t = Instant::now();
         match self.config.navigator {
-            NavigatorKind::Oracle => self.navigator.observe_at(obs.true_pose, &obs.scan),
+            NavigatorKind::Oracle => self.navigator.observe_at(self.true_pose(), &obs.scan),
             NavigatorKind::Planner => {
                 let kf = self.estimator.keyframes() as u64 - 1;
                 let at = self.estimator.keyframe_pose(kf).unwrap_or_default();
@@ -493,10 +497,16 @@ impl NlSlamAgent {
         self.navigator.sensed_map().map(|m| m.stats())
     }
 
+    /// The true pose handed over by the episode loop (the oracle navigator only; checked at
+    /// the top of [`Agent::act`]).
+    fn true_pose(&self) -> [f64; 3] {
+        self.truth.unwrap_or([f64::NAN; 3])
+    }
+
     /// The pose the policy and navigator use: the estimate, or the truth for the oracle.
-    fn nav_pose(&self, obs: &Observation) -> [f64; 3] {
+    fn nav_pose(&self, _obs: &Observation) -> [f64; 3] {
         match self.config.navigator {
-            NavigatorKind::Oracle => obs.true_pose,
+            NavigatorKind::Oracle => self.true_pose(),
             NavigatorKind::Planner => {
                 let p = self.estimator.current_pose();
                 [p.x, p.y, p.theta]
@@ -667,7 +677,7 @@ impl NlSlamAgent {
         }
         let step = StepTrace {
             step: obs.step,
-            true_pose: obs.true_pose,
+            true_pose: self.truth,
             estimated_pose: [est.x, est.y, est.theta],
             pose_cov: [
                 [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)]],
@@ -690,9 +700,21 @@ impl NlSlamAgent {
 }
 
 impl Agent for NlSlamAgent {
+    fn observe_truth(&mut self, truth: &nlslam_sim::Truth) {
+        self.truth = Some(truth.pose);
+    }
+
     fn act(&mut self, obs: &Observation) -> Action {
         let t0 = Instant::now();
         if self.stopped {
+            return Action::Stop;
+        }
+        if self.config.navigator == NavigatorKind::Oracle && self.truth.is_none() {
+            // A method that runs the oracle navigator declares privileges; without the truth
+            // the agent does not guess.
+            self.last_error =
+                Some("the oracle navigator needs the true pose, which was not handed over".into());
+            self.stopped = true;
             return Action::Stop;
         }
         if obs.step > 0 {

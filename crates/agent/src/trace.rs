@@ -20,8 +20,10 @@ pub struct Trace {
 pub struct StepTrace {
     /// Step index (the observation's).
     pub step: usize,
-    /// True pose `[x_m, y_m, θ_rad]`, world frame (diagnostics).
-    pub true_pose: [f64; 3],
+    /// True pose `[x_m, y_m, θ_rad]`, world frame, when the agent was handed the ground truth
+    /// (the oracle navigator, or `nlslam run --trace`, which records it beside the estimate;
+    /// the planner navigator never reads it).
+    pub true_pose: Option<[f64; 3]>,
     /// Estimated pose `[x_m, y_m, θ_rad]`, world frame.
     pub estimated_pose: [f64; 3],
     /// Covariance of the estimated pose in its body tangent (x, y, θ; m², rad²).

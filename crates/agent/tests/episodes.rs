@@ -61,7 +61,7 @@ fn run(
         "ep",
     )
     .unwrap();
-    let out = roll_out(&mut sim, &mut agent, 500);
+    let out = roll_out(&mut sim, &mut agent, 500, false);
     (
         *out.path.last().unwrap(),
         out.called_stop,
@@ -209,7 +209,7 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
             c[0][0] + c[1][1]
         })
         .collect();
-    roll_out(&mut sim, &mut agent, 500);
+    roll_out(&mut sim, &mut agent, 500, false);
     let trace = agent.take_trace().unwrap();
     let tr = |s: &nlslam_agent::StepTrace, j: usize| {
         let c = s.waypoints[j].cov_xy;

@@ -109,12 +109,19 @@ pub enum Localization {
 
 impl Localization {
     /// The pose to act on this step: updates `dead_reckoning` with the observation's odometry
-    /// either way, and returns the estimate, the true pose or the pose sensor's reading.
-    pub fn pose(self, dead_reckoning: &mut DeadReckoning, observation: &Observation) -> [f64; 3] {
+    /// either way, and returns the estimate, the true pose (`truth`, handed over by the episode
+    /// loop to methods that declare privileges; dead reckoning when absent) or the pose
+    /// sensor's reading.
+    pub fn pose(
+        self,
+        dead_reckoning: &mut DeadReckoning,
+        observation: &Observation,
+        truth: Option<[f64; 3]>,
+    ) -> [f64; 3] {
         let estimate = dead_reckoning.update(&observation.odometry);
         match self {
             Localization::DeadReckoning => estimate,
-            Localization::TruePose => observation.true_pose,
+            Localization::TruePose => truth.unwrap_or(estimate),
             Localization::GpsCompass => observation.pose_sensor.unwrap_or(estimate),
         }
     }
@@ -411,7 +418,6 @@ mod tests {
             attributes: vec![],
             range_m: r,
             bearing_rad: b,
-            truth: None,
         }
     }
 

@@ -20,7 +20,6 @@ use crate::common::{
     TextSimilarity, ViewConfig, match_text, nearest_navigable_point,
 };
 use crate::explore::{ExplorationMap, FrontierDistances};
-use nlslam_episodes::Episode;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
 use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
@@ -200,6 +199,9 @@ fn ns_since(t: Instant) -> u64 {
 
 /// The VLFM-like baseline agent for one episode.
 pub struct ObjectNavAgent {
+    /// The true pose behind the current observation, when the method declared privileges
+    /// (`localization = true_pose`); `None` otherwise.
+    truth: Option<[f64; 3]>,
     config: ObjectNavConfig,
     targets: Vec<LandmarkSpec>,
     phrases: Vec<String>,
@@ -235,7 +237,8 @@ impl ObjectNavAgent {
     /// dead-reckoned pose) and matching text with `similarity`.
     pub fn new(
         config: ObjectNavConfig,
-        episode: &Episode,
+        episode_id: &str,
+        start: [f64; 3],
         graph: &InferredGraph,
         grid: Arc<NavGrid>,
         navigator: Navigator,
@@ -246,13 +249,13 @@ impl ObjectNavAgent {
         let targets = ordered_targets(graph);
         if targets.is_empty() {
             return Err(BaselineError::NoLandmarks {
-                episode: episode.id.clone(),
+                episode: episode_id.to_string(),
             });
         }
-        let s = episode.start;
+        let s = start;
         if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
             return Err(BaselineError::BadStart {
-                episode: episode.id.clone(),
+                episode: episode_id.to_string(),
                 pose: s,
             });
         }
@@ -273,6 +276,7 @@ impl ObjectNavAgent {
         };
         let map = ExplorationMap::new(exploration_space(known_space.as_deref(), &navigator));
         Ok(ObjectNavAgent {
+            truth: None,
             phrases,
             memory: ObjectMemory::new(config.merge_radius_m),
             scanning: config.initial_scan_deg > 0.0,
@@ -516,6 +520,10 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 impl Agent for ObjectNavAgent {
+    fn observe_truth(&mut self, truth: &nlslam_sim::Truth) {
+        self.truth = Some(truth.pose);
+    }
+
     fn act(&mut self, observation: &Observation) -> Action {
         let t0 = Instant::now();
         let action = self.act_untimed(observation);
@@ -546,7 +554,7 @@ impl ObjectNavAgent {
         let pose = self
             .config
             .localization
-            .pose(&mut self.dead_reckoning, observation);
+            .pose(&mut self.dead_reckoning, observation, self.truth);
         if self.scanning && observation.odometry.dtheta_rad.is_finite() {
             self.scanned_rad += observation.odometry.dtheta_rad.abs();
         }

@@ -82,6 +82,8 @@ impl OracleConfig {
 /// Follows a reference path with the true pose; see the module docs.
 #[derive(Debug, Clone)]
 pub struct OracleAgent {
+    /// The true pose, handed over by the episode loop before every step.
+    truth: Option<[f64; 3]>,
     config: OracleConfig,
     navigator: Option<Navigator>,
     path: Vec<[f64; 2]>,
@@ -108,6 +110,7 @@ impl OracleAgent {
             path.push(goal);
         }
         OracleAgent {
+            truth: None,
             config,
             navigator: None,
             path,
@@ -193,8 +196,17 @@ impl OracleAgent {
 }
 
 impl Agent for OracleAgent {
+    fn observe_truth(&mut self, truth: &nlslam_sim::Truth) {
+        self.truth = Some(truth.pose);
+    }
+
     fn act(&mut self, observation: &Observation) -> Action {
-        self.decide(observation.true_pose, observation.collided)
+        // The oracle method declares privileges, so the loop hands the truth over every step;
+        // without it there is nothing to follow the reference path from.
+        match self.truth {
+            Some(pose) => self.decide(pose, observation.collided),
+            None => Action::Stop,
+        }
     }
 }
 

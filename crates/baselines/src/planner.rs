@@ -17,7 +17,6 @@ use crate::common::{
     AttributeMatch, BaselineError, DeadReckoning, Localization, ObjectMemory, SimilarityMemo,
     TextSimilarity, match_text, nearest_navigable_point,
 };
-use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
@@ -225,6 +224,9 @@ pub struct PlannerStats {
 
 /// The InstructNav-like baseline agent for one episode.
 pub struct PlannerAgent {
+    /// The true pose behind the current observation, when the method declared privileges
+    /// (`localization = true_pose`); `None` otherwise.
+    truth: Option<[f64; 3]>,
     config: PlannerConfig,
     plan: Vec<PlanStep>,
     current: usize,
@@ -246,22 +248,24 @@ impl PlannerAgent {
     /// with `similarity`.
     pub fn new(
         config: PlannerConfig,
-        episode: &Episode,
+        episode_id: &str,
+        start: [f64; 3],
         graph: &InferredGraph,
         grid: Arc<NavGrid>,
         navigator: Navigator,
         similarity: Arc<dyn TextSimilarity>,
     ) -> Result<Self, BaselineError> {
         config.validate()?;
-        let s = episode.start;
+        let s = start;
         if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
             return Err(BaselineError::BadStart {
-                episode: episode.id.clone(),
+                episode: episode_id.to_string(),
                 pose: s,
             });
         }
         let plan = compile_plan(graph, &config);
         Ok(PlannerAgent {
+            truth: None,
             memory: ObjectMemory::new(config.merge_radius_m),
             config,
             plan,
@@ -505,6 +509,10 @@ impl PlannerAgent {
 }
 
 impl Agent for PlannerAgent {
+    fn observe_truth(&mut self, truth: &nlslam_sim::Truth) {
+        self.truth = Some(truth.pose);
+    }
+
     fn act(&mut self, observation: &Observation) -> Action {
         if self.stopped {
             return Action::Stop;
@@ -512,7 +520,7 @@ impl Agent for PlannerAgent {
         let pose = self
             .config
             .localization
-            .pose(&mut self.dead_reckoning, observation);
+            .pose(&mut self.dead_reckoning, observation, self.truth);
         for d in &observation.detections {
             self.memory.add(pose, d);
         }

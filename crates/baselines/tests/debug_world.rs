@@ -38,7 +38,8 @@ fn debug_objectnav_on_a_world_episode() {
     let navigator = Navigator::planner(&grid, NavigatorConfig::default());
     let mut agent = ObjectNavAgent::new(
         cfg,
-        &ep,
+        &ep.id,
+        ep.start,
         &ep.gold,
         grid,
         navigator,
@@ -52,9 +53,11 @@ fn debug_objectnav_on_a_world_episode() {
     let mut obs = sim.observe();
     eprintln!("targets {:?} goal {:?}", agent.targets(), ep.goal);
     for step in 0..500 {
+        // This diagnostic runs with `localization = true_pose`: the truth is handed over.
+        agent.observe_truth(sim.truth());
         let a = agent.act(&obs);
         if step % 10 == 0 || a == Action::Stop {
-            let p = obs.true_pose;
+            let p = sim.truth().pose;
             eprintln!(
                 "{step:3} target {} pose ({:.2},{:.2}) {:?} dets {:?} mem {}",
                 agent.current_target(),

@@ -31,7 +31,8 @@ fn objectnav_on(
 ) -> ObjectNavAgent {
     ObjectNavAgent::new(
         config,
-        &f.episode,
+        &f.episode.id,
+        f.episode.start,
         &f.episode.gold,
         grid,
         nav,
@@ -60,7 +61,8 @@ fn planner_on(
 ) -> PlannerAgent {
     PlannerAgent::new(
         PlannerConfig::default(),
-        &f.episode,
+        &f.episode.id,
+        f.episode.start,
         &f.episode.gold,
         grid,
         nav,
@@ -219,7 +221,8 @@ fn construction_errors_are_typed() {
     let (grid, nav) = grid_and_navigator(&f, [8.0, 6.0]);
     let e = ObjectNavAgent::new(
         ObjectNavConfig::default(),
-        &f.episode,
+        &f.episode.id,
+        f.episode.start,
         &f.episode.gold,
         grid.clone(),
         nav.clone(),
@@ -233,7 +236,8 @@ fn construction_errors_are_typed() {
     f.episode.start = [f64::NAN, 0.0, 0.0];
     let e = PlannerAgent::new(
         PlannerConfig::default(),
-        &f.episode,
+        &f.episode.id,
+        f.episode.start,
         &f.episode.gold,
         grid,
         nav,

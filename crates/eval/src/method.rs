@@ -6,8 +6,8 @@ use crate::config::RunConfig;
 use crate::error::EvalError;
 use nlslam_agent::{AgentConfig, Navigator, NavigatorConfig, NlSlamAgent};
 use nlslam_baselines::{
-    EmbeddingSimilarity, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig, PlannerAgent,
-    PlannerConfig, ViewConfig,
+    EmbeddingSimilarity, Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
+    PlannerAgent, PlannerConfig, ViewConfig,
 };
 use nlslam_rollout::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
 use nlslam_sim::Agent;
@@ -34,17 +34,21 @@ impl Method for Oracle {
     fn name(&self) -> &str {
         "oracle"
     }
+    fn privileges(&self) -> bool {
+        true
+    }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
+        let truth = ctx.require_privileged("the oracle")?;
         // The oracle keeps the true map whatever `navigation.map` says.
         let config = nlslam_agent::NavigatorConfig {
             map: nlslam_agent::MapSetting::Known,
             ..self.navigation.clone()
         };
-        let nav = Navigator::planner(ctx.world.nav_grid(), config);
+        let nav = Navigator::planner(truth.world.nav_grid(), config);
         Ok(Box::new(
             OracleAgent::new(
-                &ctx.episode.reference_path,
-                ctx.episode.goal,
+                &truth.episode.reference_path,
+                truth.episode.goal,
                 self.config.clone(),
             )
             .with_navigator(nav),
@@ -74,13 +78,14 @@ impl NlSlam {
     /// The agent of one episode, as the concrete type (`nlslam run` reads its trace).
     pub fn build(&self, ctx: &EpisodeContext<'_>) -> Result<NlSlamAgent, SetupError> {
         let graph = inferred_graph(ctx, self.graph)?;
+        let grid = ctx.planning_grid(self.agent.navigation.map)?;
         NlSlamAgent::new(
             self.agent.clone(),
             graph,
-            ctx.episode.start,
-            ctx.world.nav_grid(),
+            ctx.start,
+            &grid,
             ctx.run_seed,
-            &ctx.episode.id,
+            ctx.id,
         )
         .map_err(|e| SetupError::new(ctx, e))
     }
@@ -89,6 +94,12 @@ impl NlSlam {
 impl Method for NlSlam {
     fn name(&self) -> &str {
         "nlslam"
+    }
+    /// The oracle navigator (true pose), the known map and the gold graph are oracle ablations.
+    fn privileges(&self) -> bool {
+        self.agent.navigator == nlslam_agent::NavigatorKind::Oracle
+            || self.agent.navigation.map == nlslam_agent::MapSetting::Known
+            || self.graph == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         Ok(Box::new(self.build(ctx)?))
@@ -119,13 +130,20 @@ impl Method for ObjectNav {
     fn name(&self) -> &str {
         "objectnav"
     }
+    /// The true pose, the known map and the gold graph are oracle ablations.
+    fn privileges(&self) -> bool {
+        self.config.localization == Localization::TruePose
+            || self.navigation.map == nlslam_agent::MapSetting::Known
+            || self.graph == GraphSource::Gold
+    }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         let graph = inferred_graph(ctx, self.graph)?;
-        let grid = ctx.world.nav_grid().clone();
+        let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = ObjectNavAgent::new(
             self.config.clone(),
-            ctx.episode,
+            ctx.id,
+            ctx.start,
             &graph,
             grid,
             nav,
@@ -159,13 +177,20 @@ impl Method for Planner {
     fn name(&self) -> &str {
         "planner"
     }
+    /// The true pose, the known map and the gold graph are oracle ablations.
+    fn privileges(&self) -> bool {
+        self.config.localization == Localization::TruePose
+            || self.navigation.map == nlslam_agent::MapSetting::Known
+            || self.graph == GraphSource::Gold
+    }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         let graph = inferred_graph(ctx, self.graph)?;
-        let grid = ctx.world.nav_grid().clone();
+        let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = PlannerAgent::new(
             self.config.clone(),
-            ctx.episode,
+            ctx.id,
+            ctx.start,
             &graph,
             grid,
             nav,

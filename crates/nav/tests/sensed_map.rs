@@ -226,7 +226,7 @@ fn closed_loop_reaches_a_goal_behind_a_wall_it_discovers() {
     let mut obs = sim.observe();
     let mut steps = 0;
     loop {
-        let p = obs.true_pose;
+        let p = sim.truth().pose;
         nav.observe_at(p, &obs.scan);
         match nav.step(p, goal, obs.collided) {
             NavDecision::Arrived => break,
@@ -234,7 +234,7 @@ fn closed_loop_reaches_a_goal_behind_a_wall_it_discovers() {
             NavDecision::Act(a) => obs = sim.step(a),
         }
         steps += 1;
-        assert!(steps < 300, "did not arrive: {:?}", obs.true_pose);
+        assert!(steps < 300, "did not arrive: {:?}", sim.truth().pose);
     }
     let end = sim.true_pose2();
     assert!((end.x_m - goal[0]).hypot(end.y_m - goal[1]) <= 0.3);

@@ -55,6 +55,7 @@ pub fn roll_out<G: Geometry + ?Sized>(
     sim: &mut Simulator<'_, G>,
     agent: &mut dyn Agent,
     max_steps: usize,
+    privileged: bool,
 ) -> Rollout {
     let mut obs: Observation = sim.observe();
     let mut actions = Vec::with_capacity(max_steps.min(1024));
@@ -63,6 +64,9 @@ pub fn roll_out<G: Geometry + ?Sized>(
     let mut called_stop = false;
     while actions.len() < max_steps {
         let t = Instant::now();
+        if privileged {
+            agent.observe_truth(sim.truth());
+        }
         let action = agent.act(&obs);
         step_ns.push(elapsed_ns(t));
         actions.push(action);
@@ -130,21 +134,28 @@ pub fn run_episode(
     settings: EpisodeSettings<'_>,
     run_seed: u64,
 ) -> Result<EpisodeOutcome, InvalidEpisode> {
-    run_built(episode, world, settings, run_seed, |ctx| {
-        method.agent(ctx).map(AgentSlot::Owned)
-    })
+    run_built(
+        episode,
+        world,
+        settings,
+        run_seed,
+        method.privileges(),
+        |ctx| method.agent(ctx).map(AgentSlot::Owned),
+    )
 }
 
 /// Run `episode` of `world` with an agent the caller built (and keeps, to read its trace or
-/// statistics afterwards), seeded by `run_seed`.
+/// statistics afterwards), seeded by `run_seed`; `privileged` as the agent's method declares
+/// ([`Method::privileges`]): whether the agent receives the ground truth each step.
 pub fn run_with_agent(
     episode: &Episode,
     world: &dyn EnvWorld,
     agent: &mut dyn Agent,
     settings: EpisodeSettings<'_>,
     run_seed: u64,
+    privileged: bool,
 ) -> Result<EpisodeOutcome, InvalidEpisode> {
-    run_built(episode, world, settings, run_seed, |_| {
+    run_built(episode, world, settings, run_seed, privileged, |_| {
         Ok(AgentSlot::Borrowed(agent))
     })
 }
@@ -159,6 +170,7 @@ fn run_built<'a, 'b>(
     world: &'a dyn EnvWorld,
     settings: EpisodeSettings<'_>,
     run_seed: u64,
+    privileged: bool,
     build: impl FnOnce(&EpisodeContext<'a>) -> Result<AgentSlot<'a, 'b>, SetupError>,
 ) -> Result<EpisodeOutcome, InvalidEpisode> {
     let t0 = Instant::now();
@@ -185,11 +197,7 @@ fn run_built<'a, 'b>(
         .geodesic_to(episode.goal)
         .map_err(|e| invalid(format!("goal {:?}: {e}", episode.goal)))?;
     let geodesic_ns = elapsed_ns(t_geodesic);
-    let ctx = EpisodeContext {
-        episode,
-        world,
-        run_seed,
-    };
+    let ctx = EpisodeContext::new(episode, world, run_seed, privileged);
     let (mut slot, setup_failure) = match build(&ctx) {
         Ok(slot) => (slot, None),
         Err(e) => (AgentSlot::Owned(Box::new(StopAgent)), Some(e)),
@@ -199,7 +207,7 @@ fn run_built<'a, 'b>(
         AgentSlot::Borrowed(a) => *a,
     };
     let setup_ns = elapsed_ns(t0).saturating_sub(geodesic_ns);
-    let rollout = roll_out(&mut sim, agent, settings.max_steps);
+    let rollout = roll_out(&mut sim, agent, settings.max_steps, privileged);
     let agent_stages_ns = if setup_failure.is_some() {
         Vec::new()
     } else {

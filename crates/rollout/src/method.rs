@@ -9,18 +9,87 @@
 use crate::world::EnvWorld;
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
+use nlslam_nav::{MapSetting, NavGrid};
 use nlslam_sim::Agent;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
-/// What a method sees when it builds the agent of one episode.
+/// What a method is given to build the agent of one episode: what a robot has (the
+/// instruction, its start pose, the frame of its map) and nothing else. The ground truth
+/// (goal, gold graph, reference path, the world's objects and true map) is in
+/// [`Privileged`], present only for methods that declare [`Method::privileges`]: oracles and
+/// the oracle ablations.
 pub struct EpisodeContext<'a> {
-    /// The episode (instruction, start, and the ground truth that only oracles may read: goal,
-    /// gold graph, reference path).
-    pub episode: &'a Episode,
-    /// Its world, shared by every episode in it.
-    pub world: &'a dyn EnvWorld,
-    /// The run seed: agents draw from `Stream::new(run_seed, &episode.id, Purpose::Policy)`.
+    /// The episode id (names the agent's seeded streams).
+    pub id: &'a str,
+    /// The instruction text.
+    pub instruction: &'a str,
+    /// The start pose `T_world_robot` `[x_m, y_m, theta_rad]`, as VLN-CE gives it.
+    pub start: [f64; 3],
+    /// The frame the robot lays its occupancy map on: origin, resolution and size of the
+    /// world's grid, every cell blocked (no occupancy is given). It bounds the map buffer to the
+    /// world's bounding box: the one piece of the world a non-privileged method receives.
+    pub map_frame: &'a Arc<NavGrid>,
+    /// The run seed: agents draw from `Stream::new(run_seed, id, Purpose::Policy)`.
     pub run_seed: u64,
+    privileged: Option<Privileged<'a>>,
+}
+
+/// The ground truth of an episode, for privileged methods only.
+#[derive(Clone, Copy)]
+pub struct Privileged<'a> {
+    /// The whole episode record (goal, gold graph, reference path).
+    pub episode: &'a Episode,
+    /// The world (true map, objects, geometry).
+    pub world: &'a dyn EnvWorld,
+}
+
+impl<'a> EpisodeContext<'a> {
+    /// The context of `episode` in `world`: the ground truth is kept only when `privileged`.
+    pub fn new(
+        episode: &'a Episode,
+        world: &'a dyn EnvWorld,
+        run_seed: u64,
+        privileged: bool,
+    ) -> Self {
+        EpisodeContext {
+            id: &episode.id,
+            instruction: &episode.instruction,
+            start: episode.start,
+            map_frame: world.map_frame(),
+            run_seed,
+            privileged: privileged.then_some(Privileged { episode, world }),
+        }
+    }
+
+    /// The ground truth, when the method declared [`Method::privileges`].
+    pub fn privileged(&self) -> Option<&Privileged<'a>> {
+        self.privileged.as_ref()
+    }
+
+    /// The ground truth, or the episode's [`SetupError`] naming `what` needed it (a method
+    /// that reads it must declare [`Method::privileges`]).
+    pub fn require_privileged(&self, what: &str) -> Result<&Privileged<'a>, SetupError> {
+        self.privileged.as_ref().ok_or_else(|| {
+            SetupError::new(
+                self,
+                format!("{what} needs the ground truth, which this method did not declare"),
+            )
+        })
+    }
+
+    /// The grid a navigator plans on under `map`: the world's true grid for the known-map
+    /// ablation (privileged), else the empty map frame the sensed map is laid on.
+    pub fn planning_grid(&self, map: MapSetting) -> Result<Arc<NavGrid>, SetupError> {
+        match map {
+            MapSetting::Known => Ok(self
+                .require_privileged("navigation.map = known")?
+                .world
+                .nav_grid()
+                .clone()),
+            MapSetting::Sensed => Ok(self.map_frame.clone()),
+        }
+    }
 }
 
 /// An episode whose agent cannot be built (for example an instruction that parses to
@@ -38,7 +107,7 @@ impl SetupError {
     /// The set-up error of `ctx`'s episode.
     pub fn new(ctx: &EpisodeContext<'_>, message: impl std::fmt::Display) -> Self {
         SetupError {
-            episode: ctx.episode.id.clone(),
+            episode: ctx.id.to_string(),
             message: message.to_string(),
         }
     }
@@ -48,6 +117,12 @@ impl SetupError {
 pub trait Method: Send + Sync {
     /// Its `--method` name.
     fn name(&self) -> &str;
+    /// Whether it reads the ground truth (under its configuration): then its context carries
+    /// [`Privileged`] and its agent receives [`nlslam_sim::Truth`] before every step
+    /// ([`Agent::observe_truth`]). Default: no, a robot's view only.
+    fn privileges(&self) -> bool {
+        false
+    }
     /// The agent for one episode.
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError>;
 }
@@ -69,8 +144,12 @@ pub fn inferred_graph(
     source: GraphSource,
 ) -> Result<InferredGraph, SetupError> {
     match source {
-        GraphSource::Gold => Ok(ctx.episode.gold.clone()),
-        GraphSource::Parsed => nlslam_language::parse(&ctx.episode.instruction)
+        GraphSource::Gold => Ok(ctx
+            .require_privileged("eval.inferred_graph = gold")?
+            .episode
+            .gold
+            .clone()),
+        GraphSource::Parsed => nlslam_language::parse(ctx.instruction)
             .map(|p| p.graph)
             .map_err(|e| SetupError::new(ctx, format!("instruction does not parse: {e}"))),
     }

@@ -43,8 +43,27 @@ pub trait EnvWorld: Send + Sync {
     /// The geodesic distance to `goal` (metres, world frame), finite at every point the robot
     /// can reach. Errors when the goal is not reachable.
     fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, WorldError>;
-    /// The navigable grid (occupancy inflated by the robot radius) that agents plan on.
+    /// The navigable grid (occupancy inflated by the robot radius): the true map, for the
+    /// known-map ablation and the oracles.
     fn nav_grid(&self) -> &Arc<NavGrid>;
+    /// [`EnvWorld::nav_grid`]'s frame (origin, resolution, size) with every cell blocked: what
+    /// a robot's map buffer is laid on, with no occupancy in it.
+    fn map_frame(&self) -> &Arc<NavGrid>;
+}
+
+/// `grid`'s frame with every cell blocked.
+fn frame_of(grid: &NavGrid) -> Arc<NavGrid> {
+    let (w, h) = grid.dims();
+    Arc::new(
+        NavGrid::new(
+            grid.origin_m(),
+            grid.resolution_m(),
+            w,
+            h,
+            vec![false; w * h],
+        )
+        .expect("the shape of a valid grid"),
+    )
 }
 
 /// Where worlds come from, by name.
@@ -61,6 +80,7 @@ pub struct RoomWorld {
     landmarks: Vec<Landmark>,
     grid_config: GridConfig,
     nav: Arc<NavGrid>,
+    frame: Arc<NavGrid>,
 }
 
 impl RoomWorld {
@@ -79,6 +99,7 @@ impl RoomWorld {
             landmarks: Vec::new(),
             grid_config: grid.clone(),
             nav: Arc::new(NavGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
+            frame: Arc::new(NavGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
         };
         w.rebuild_grid();
         w
@@ -93,6 +114,7 @@ impl RoomWorld {
             self.grid_config.resolution_m,
             self.grid_config.robot_radius_m,
         ) {
+            self.frame = frame_of(&g);
             self.nav = Arc::new(g);
         }
     }
@@ -141,6 +163,9 @@ impl EnvWorld for RoomWorld {
     fn nav_grid(&self) -> &Arc<NavGrid> {
         &self.nav
     }
+    fn map_frame(&self) -> &Arc<NavGrid> {
+        &self.frame
+    }
 }
 
 /// A [`WorldSource`] over a fixed list of in-memory worlds.
@@ -166,6 +191,7 @@ pub struct FileWorld {
     scene: Scene,
     grid: NavigableGrid,
     nav: Arc<NavGrid>,
+    frame: Arc<NavGrid>,
     landmarks: Vec<Landmark>,
     /// The last few goals' geodesic fields (source point bits → field), newest last: the
     /// runs of one episode by several methods share the field to its goal.
@@ -192,6 +218,7 @@ impl FileWorld {
             world,
             scene,
             grid: nav,
+            frame: frame_of(&nav_grid),
             nav: Arc::new(nav_grid),
             landmarks,
             fields: Mutex::new(VecDeque::new()),
@@ -281,6 +308,9 @@ impl EnvWorld for FileWorld {
     }
     fn nav_grid(&self) -> &Arc<NavGrid> {
         &self.nav
+    }
+    fn map_frame(&self) -> &Arc<NavGrid> {
+        &self.frame
     }
 }
 

@@ -5,7 +5,7 @@
 
 use crate::config::{DetectorConfig, DetectorMode};
 use crate::geometry::Geometry;
-use crate::interface::Detection;
+use crate::interface::{Detection, Sighting};
 use crate::kinematics::{Pose2, wrap_angle};
 use nlslam_seed::Rng;
 use nlslam_world::Vocabulary;
@@ -117,16 +117,18 @@ impl Detector {
         geometry: &G,
         pose: &Pose2,
         rng: &mut Rng,
-    ) -> Vec<Detection> {
-        let mut out: Vec<Detection> = Vec::new();
+    ) -> Vec<Sighting> {
+        let mut out: Vec<Sighting> = Vec::new();
         for (i, range, bearing) in self.in_view(geometry, pose) {
             let l = &self.landmarks[i];
             match self.config.mode {
-                DetectorMode::Oracle => out.push(Detection {
-                    label: l.category.clone(),
-                    attributes: l.attributes.clone(),
-                    range_m: range,
-                    bearing_rad: bearing,
+                DetectorMode::Oracle => out.push(Sighting {
+                    detection: Detection {
+                        label: l.category.clone(),
+                        attributes: l.attributes.clone(),
+                        range_m: range,
+                        bearing_rad: bearing,
+                    },
                     truth: Some(l.id),
                 }),
                 DetectorMode::Noisy => {
@@ -147,7 +149,7 @@ impl Detector {
         out
     }
 
-    fn noisy(&self, i: usize, range: f64, bearing: f64, rng: &mut Rng) -> Option<Detection> {
+    fn noisy(&self, i: usize, range: f64, bearing: f64, rng: &mut Rng) -> Option<Sighting> {
         let c = &self.config;
         let l = &self.landmarks[i];
         if rng.random::<f64>() >= c.detection_probability(range) {
@@ -167,17 +169,19 @@ impl Detector {
             .collect();
         let nr: f64 = StandardNormal.sample(rng);
         let nb: f64 = StandardNormal.sample(rng);
-        Some(Detection {
-            label,
-            attributes,
-            // A range measurement is never negative.
-            range_m: (range + c.range_sigma_at(range) * nr).max(0.0),
-            bearing_rad: wrap_angle(bearing + c.bearing_sigma_at(range) * nb),
+        Some(Sighting {
+            detection: Detection {
+                label,
+                attributes,
+                // A range measurement is never negative.
+                range_m: (range + c.range_sigma_at(range) * nr).max(0.0),
+                bearing_rad: wrap_angle(bearing + c.bearing_sigma_at(range) * nb),
+            },
             truth: Some(l.id),
         })
     }
 
-    fn add_false_positives(&self, out: &mut Vec<Detection>, rng: &mut Rng) {
+    fn add_false_positives(&self, out: &mut Vec<Sighting>, rng: &mut Rng) {
         let Some(poisson) = &self.false_positives else {
             return;
         };
@@ -198,11 +202,13 @@ impl Detector {
             // Uniform over the area of the field-of-view sector.
             let range = self.config.max_range_m * rng.random::<f64>().sqrt();
             let bearing = wrap_angle((2.0 * rng.random::<f64>() - 1.0) * self.half_fov_rad);
-            out.push(Detection {
-                label: cat.name.clone(),
-                attributes,
-                range_m: range,
-                bearing_rad: bearing,
+            out.push(Sighting {
+                detection: Detection {
+                    label: cat.name.clone(),
+                    attributes,
+                    range_m: range,
+                    bearing_rad: bearing,
+                },
                 truth: None,
             });
         }

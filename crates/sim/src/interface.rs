@@ -44,9 +44,36 @@ pub struct Detection {
     pub range_m: f64,
     /// Measured bearing, radians, counter-clockwise from the robot's forward axis.
     pub bearing_rad: f64,
-    /// The true object id; `None` for false positives. **For oracle modes and diagnostics
-    /// only**: a non-oracle agent never reads it.
+}
+
+/// A detection as the simulator knows it: what the robot receives, and the object it came
+/// from. Agents get only the [`Detection`]; the object id stays in [`Truth`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sighting {
+    /// What the robot receives.
+    pub detection: Detection,
+    /// The true object id; `None` for a false positive.
     pub truth: Option<u32>,
+}
+
+impl std::ops::Deref for Sighting {
+    type Target = Detection;
+    fn deref(&self) -> &Detection {
+        &self.detection
+    }
+}
+
+/// The ground truth behind the latest [`Observation`]: never part of it, handed by the
+/// episode loop only to agents of methods that declare privileges (oracles and oracle
+/// ablations, [`Agent::observe_truth`]), and read by diagnostics and tests through
+/// `Simulator::truth`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Truth {
+    /// The true pose `T_world_robot` `[x_m, y_m, theta_rad]` after the last action.
+    pub pose: [f64; 3],
+    /// The true object id of each of the observation's detections, in the same order
+    /// (`None`: a false positive).
+    pub detections: Vec<Option<u32>>,
 }
 
 /// Everything the agent receives at one step.
@@ -67,15 +94,18 @@ pub struct Observation {
     /// carries one (`sim.pose_sensor.mode = gps_compass`); `None` otherwise.
     #[serde(default)]
     pub pose_sensor: Option<[f64; 3]>,
-    /// The true pose `[x_m, y_m, theta_rad]` in the world frame after the last action. **For oracle
-    /// modes only** (oracle navigator, oracle baseline): a non-oracle agent never reads it.
-    pub true_pose: [f64; 3],
 }
 
 /// An agent that follows an instruction: one decision per observation.
 pub trait Agent {
     /// Decide the next action from the latest observation.
     fn act(&mut self, observation: &Observation) -> Action;
+
+    /// The ground truth behind the observation about to be passed to [`Agent::act`]. The
+    /// episode loop calls it (before every `act`) only for methods that declare privileges
+    /// (`Method::privileges` in `nlslam-rollout`): an oracle keeps what it needs; every other
+    /// agent never receives it. Default: ignored.
+    fn observe_truth(&mut self, _truth: &Truth) {}
 
     /// Wall-clock time spent so far in each stage of `act` (name, nanoseconds), summed over
     /// the episode, for per-stage profiles. Names are the agent's own (the NL-SLAM agent:

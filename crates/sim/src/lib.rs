@@ -56,7 +56,7 @@ pub use config::{
 pub use detector::{Detector, Landmark};
 pub use error::SimError;
 pub use geometry::{Aabb, BoxScene, Geometry};
-pub use interface::{Action, Agent, Detection, Observation, Odometry};
+pub use interface::{Action, Agent, Detection, Observation, Odometry, Sighting, Truth};
 pub use kinematics::{Pose2, unicycle_delta, wrap_angle};
 pub use odometry::OdometryModel;
 pub use range::{RangeScan, RangeSensor};

@@ -11,7 +11,7 @@ use crate::config::{PoseSensorConfig, PoseSensorMode, SimConfig};
 use crate::detector::{Detector, Landmark};
 use crate::error::SimError;
 use crate::geometry::Geometry;
-use crate::interface::{Action, Detection, Observation, Odometry};
+use crate::interface::{Action, Observation, Odometry, Sighting, Truth};
 use crate::kinematics::Pose2;
 use crate::odometry::OdometryModel;
 use crate::range::{RangeScan, RangeSensor};
@@ -39,6 +39,8 @@ pub struct Simulator<'g, G: Geometry + ?Sized> {
     range_rng: Rng,
     pose_sensor: PoseSensorConfig,
     pose_rng: Rng,
+    /// The ground truth behind the latest observation.
+    truth: Truth,
 }
 
 impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
@@ -97,6 +99,7 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
             range_rng: Stream::new(run_seed, episode_id, Purpose::RangeSensor),
             pose_sensor: config.pose_sensor.clone(),
             pose_rng: Stream::new(run_seed, episode_id, Purpose::PoseSensor),
+            truth: Truth::default(),
         })
     }
 
@@ -104,18 +107,27 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
     /// and false before the first), a fresh draw of the detector and a range scan. Call it once
     /// at step 0; [`Simulator::step`] returns the later ones.
     pub fn observe(&mut self) -> Observation {
-        let detections = self.detect();
+        let sightings = self.detect();
         let scan = self.scan();
         let pose_sensor = self.read_pose();
+        self.truth = Truth {
+            pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
+            detections: sightings.iter().map(|s| s.truth).collect(),
+        };
         Observation {
             step: self.steps,
             odometry: self.last_odometry,
-            detections,
+            detections: sightings.into_iter().map(|s| s.detection).collect(),
             collided: self.last_collided,
             scan,
             pose_sensor,
-            true_pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
         }
+    }
+
+    /// The ground truth behind the latest observation: the true pose and the object id of
+    /// each detection (for oracles, diagnostics and tests; never part of the observation).
+    pub fn truth(&self) -> &Truth {
+        &self.truth
     }
 
     /// One pose-sensor reading at the current pose (`None` when the robot carries none).
@@ -149,8 +161,9 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
         self.observe()
     }
 
-    /// One detector draw at the current pose (what [`Simulator::observe`] reports).
-    pub fn detect(&mut self) -> Vec<Detection> {
+    /// One detector draw at the current pose (what [`Simulator::observe`] reports, with the
+    /// object each detection came from).
+    pub fn detect(&mut self) -> Vec<Sighting> {
         self.detector
             .detect(self.geometry, &self.pose, &mut self.detector_rng)
     }

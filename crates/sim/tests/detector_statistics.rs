@@ -2,7 +2,7 @@
 
 use nlslam_seed::{Purpose, Stream};
 use nlslam_sim::{
-    Aabb, BoxScene, Detection, Detector, DetectorConfig, DetectorMode, Landmark, Pose2,
+    Aabb, BoxScene, Detector, DetectorConfig, DetectorMode, Landmark, Pose2, Sighting,
 };
 use nlslam_world::Vocabulary;
 
@@ -35,7 +35,7 @@ fn quiet() -> DetectorConfig {
     }
 }
 
-fn draws(det: &Detector, scene: &BoxScene, seed: u64) -> Vec<Vec<Detection>> {
+fn draws(det: &Detector, scene: &BoxScene, seed: u64) -> Vec<Vec<Sighting>> {
     let mut rng = Stream::new(seed, "stats", Purpose::Detector);
     (0..DRAWS)
         .map(|_| det.detect(scene, &robot(), &mut rng))
@@ -196,7 +196,7 @@ fn false_positives_have_the_configured_rate_and_stay_in_view() {
     let vocab = Vocabulary::builtin();
     let det = Detector::new(&cfg, vocab, Vec::new());
     let all = draws(&det, &open_field(), 5);
-    let fps: Vec<&Detection> = all.iter().flatten().collect();
+    let fps: Vec<&Sighting> = all.iter().flatten().collect();
     let rate = fps.len() as f64 / DRAWS as f64;
     // Poisson: variance = mean.
     assert!(

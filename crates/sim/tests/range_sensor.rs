@@ -246,19 +246,20 @@ fn scans_come_from_their_own_stream() {
         for a in nlslam_sim::parse_actions("forward turn_left forward forward").unwrap() {
             out.push(sim.step(a));
         }
-        out
+        (out, sim.trajectory().to_vec())
     };
     let base = SimConfig::default();
-    let a = run(&base);
-    assert_eq!(a, run(&base), "same seed, same scans");
+    let (a, path_a) = run(&base);
+    assert_eq!(a, run(&base).0, "same seed, same scans");
     assert!(a.iter().all(|o| o.scan.ranges_m.len() == 91));
     // More range noise changes the scans but not the trajectory or the odometry.
     let mut noisy = base.clone();
     noisy.range.range_sigma_m = 0.2;
-    let b = run(&noisy);
+    let (b, path_b) = run(&noisy);
+    assert_eq!(path_a, path_b);
     assert_ne!(a[1].scan, b[1].scan);
     for (x, y) in a.iter().zip(&b) {
-        assert_eq!((x.true_pose, x.odometry), (y.true_pose, y.odometry));
+        assert_eq!(x.odometry, y.odometry);
         assert_eq!(x.detections, y.detections);
     }
 }

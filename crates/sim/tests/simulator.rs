@@ -66,12 +66,23 @@ fn run(cfg: &SimConfig, seed: u64, ep: &str) -> (Vec<Observation>, Vec<[f64; 3]>
     )
     .unwrap();
     let mut obs = vec![sim.observe()];
+    let mut truth = vec![sim.truth().pose];
     for a in plan() {
         obs.push(sim.step(a));
+        truth.push(sim.truth().pose);
         assert!(!scene.disc_collides(sim.true_pose2().position(), cfg.robot.radius_m));
+        // The truth names one object (or a false positive) per detection.
+        assert_eq!(
+            sim.truth().detections.len(),
+            obs.last().unwrap().detections.len()
+        );
     }
     assert_eq!(sim.steps(), plan().len());
     assert_eq!(sim.trajectory().len(), sim.steps() + 1);
+    // The truth behind each observation is the trajectory's pose at that step.
+    for (t, p) in truth.iter().zip(sim.trajectory()) {
+        assert_eq!(*t, [p.x_m, p.y_m, p.theta_rad]);
+    }
     let traj = sim
         .trajectory()
         .iter()
@@ -125,13 +136,19 @@ fn detector_config_never_changes_the_trajectory_or_odometry() {
 }
 
 #[test]
-fn observations_carry_step_index_and_true_pose() {
+fn observations_carry_step_index_and_the_truth_stays_apart() {
     let cfg = SimConfig::default();
     let (obs, traj) = run(&cfg, 1, "ep");
+    assert_eq!(obs.len(), traj.len());
     for (k, o) in obs.iter().enumerate() {
         assert_eq!(o.step, k);
-        assert_eq!(o.true_pose, traj[k]);
     }
+    // What the robot receives carries no ground truth (issue 13: by construction).
+    let json = serde_json::to_string(&obs[3]).unwrap();
+    assert!(
+        !json.contains("true_pose") && !json.contains("truth"),
+        "{json}"
+    );
     assert_eq!(obs[0].odometry, Default::default());
     assert!(!obs[0].collided);
     // The final stop leaves the robot in place.
@@ -288,8 +305,8 @@ fn pose_sensor_reads_the_true_pose_with_the_configured_noise() {
     exact.pose_sensor.mode = nlslam_sim::PoseSensorMode::GpsCompass;
     let (obs_exact, traj_exact) = run(&exact, 5, "ep");
     assert_eq!(traj_off, traj_exact, "the pose sensor moved the robot");
-    for o in &obs_exact {
-        assert_eq!(o.pose_sensor, Some(o.true_pose));
+    for (o, t) in obs_exact.iter().zip(&traj_exact) {
+        assert_eq!(o.pose_sensor, Some(*t));
     }
     let mut noisy = exact.clone();
     noisy.pose_sensor.sigma_xy_m = 0.2;
@@ -303,8 +320,9 @@ fn pose_sensor_reads_the_true_pose_with_the_configured_noise() {
     );
     let errs: Vec<[f64; 3]> = obs_noisy
         .iter()
-        .map(|o| {
-            let (r, t) = (o.pose_sensor.unwrap(), o.true_pose);
+        .zip(&traj_noisy)
+        .map(|(o, t)| {
+            let r = o.pose_sensor.unwrap();
             [
                 r[0] - t[0],
                 r[1] - t[1],

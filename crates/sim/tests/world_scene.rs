@@ -137,35 +137,29 @@ fn walls_and_furniture_occlude_in_the_scene() {
     // From (1, 3) facing +x: the television at (4.5, 3.5) is behind the stub wall.
     let start = Isometry2::new(Vector2::new(1.0, 3.0), 0.0);
     let mut sim = Simulator::new(&w, &scene, start, &cfg, 1, "occ").unwrap();
-    let seen: Vec<u32> = sim
-        .observe()
-        .detections
-        .iter()
-        .filter_map(|d| d.truth)
-        .collect();
+    let seen: Vec<u32> = {
+        sim.observe();
+        sim.truth().detections.iter().flatten().copied().collect()
+    };
     assert!(!seen.contains(&1), "{seen:?}");
     // From (1, 1) facing +x: the chair at (5.5, 1) is behind the sofa; the rug is not a
     // blocker and the sofa is seen.
     let start = Isometry2::new(Vector2::new(0.5, 1.0), 0.0);
     let mut sim = Simulator::new(&w, &scene, start, &cfg, 1, "occ").unwrap();
-    let mut seen: Vec<u32> = sim
-        .observe()
-        .detections
-        .iter()
-        .filter_map(|d| d.truth)
-        .collect();
+    let mut seen: Vec<u32> = {
+        sim.observe();
+        sim.truth().detections.iter().flatten().copied().collect()
+    };
     seen.sort();
     assert_eq!(seen, [2, 3]);
     // Occlusion off: the chair and the television (behind the stub wall) appear.
     let mut off = cfg.clone();
     off.detector.occlusion = false;
     let mut sim = Simulator::new(&w, &scene, start, &off, 1, "occ").unwrap();
-    let mut seen: Vec<u32> = sim
-        .observe()
-        .detections
-        .iter()
-        .filter_map(|d| d.truth)
-        .collect();
+    let mut seen: Vec<u32> = {
+        sim.observe();
+        sim.truth().detections.iter().flatten().copied().collect()
+    };
     seen.sort();
     assert_eq!(seen, [1, 2, 3, 4]);
 }

@@ -195,5 +195,6 @@ pub fn run(f: &Fixture, agent: &mut dyn Agent, seed: u64, max_steps: usize) -> O
         &f.episode.id,
     )
     .unwrap();
-    nlslam_rollout::roll_out(&mut sim, agent, max_steps)
+    // Every agent here gets the truth: only the oracle and `localization = true_pose` read it.
+    nlslam_rollout::roll_out(&mut sim, agent, max_steps, true)
 }

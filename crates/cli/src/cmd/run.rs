@@ -9,7 +9,7 @@ use nlslam_config::Override;
 use nlslam_eval::RunConfig;
 use nlslam_eval::method::NlSlam;
 use nlslam_rollout::GraphSource;
-use nlslam_rollout::{EpisodeContext, FileWorld, run_with_agent};
+use nlslam_rollout::{EpisodeContext, FileWorld, Method, run_with_agent};
 use nlslam_sim::Agent;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -87,11 +87,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let world = FileWorld::load(&episode.world, &world_path, &config.eval.grid)?;
 
     let method = NlSlam::new(&config);
-    let ctx = EpisodeContext {
-        episode,
-        world: &world,
-        run_seed: args.seed,
-    };
+    // A trace records the true pose beside the estimate, so a traced run hands the agent the
+    // truth; only the oracle navigator acts on it (the planner navigator never reads it).
+    let privileged = method.privileges() || args.trace.is_some();
+    let ctx = EpisodeContext::new(episode, &world, args.seed, privileged);
     let mut agent = method
         .build(&ctx)
         .with_context(|| format!("episode {id}"))?;
@@ -105,6 +104,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &mut agent,
         config.episode_settings(),
         args.seed,
+        privileged,
     )?;
     let m = &outcome.metrics;
     let path = outcome.rollout.path.clone();

@@ -1,5 +1,5 @@
 //! `nlslam sim`: run the simulator on a fixed action sequence and print the trajectory,
-//! odometry and detections as JSON (format `nlslam-sim-output/1`).
+//! odometry and detections as JSON (format `nlslam-sim-output/2`).
 //!
 //! Same world, seed, episode id, actions, start and overrides ⇒ byte-identical output.
 
@@ -73,6 +73,10 @@ struct StepRecord {
     action: Option<Action>,
     #[serde(flatten)]
     observation: Observation,
+    /// The ground truth behind the observation (the true pose; the object id of each
+    /// detection, `null` for a false positive): the simulator's, never the agent's.
+    true_pose: [f64; 3],
+    truth_ids: Vec<Option<u32>>,
 }
 
 fn parse_start(text: &str) -> anyhow::Result<Isometry2<f64>> {
@@ -159,18 +163,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut sim = Simulator::new(&world, &scene, start, &config, args.seed, &args.episode)?;
 
     let mut steps = Vec::with_capacity(actions.len() + 1);
-    steps.push(StepRecord {
-        action: None,
-        observation: sim.observe(),
-    });
+    let record = |action, observation, sim: &Simulator<'_, Scene>| StepRecord {
+        action,
+        observation,
+        true_pose: sim.truth().pose,
+        truth_ids: sim.truth().detections.clone(),
+    };
+    let first = sim.observe();
+    steps.push(record(None, first, &sim));
     for &a in &actions {
-        steps.push(StepRecord {
-            action: Some(a),
-            observation: sim.step(a),
-        });
+        let o = sim.step(a);
+        steps.push(record(Some(a), o, &sim));
     }
     let output = SimOutput {
-        format: "nlslam-sim-output/1",
+        format: "nlslam-sim-output/2",
         world: &world.name,
         seed: args.seed,
         episode: &args.episode,
