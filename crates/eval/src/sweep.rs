@@ -2,7 +2,8 @@
 //!
 //! A sweep over axes `alpha=0,0.5,1` and `uncertainty=information,covariance` with `K` seeds
 //! has `3 · 2 · K` cells, enumerated row-major in the order the axes are given, seeds innermost
-//! (seed `s0, s0+1, …, s0+K−1`). Each cell is an ordinary run of [`evaluate`] (the method's
+//! (seed `s0, s0+1, …, s0+K−1`). Each cell is an ordinary run (all cells share one pool,
+//! [`crate::runner::evaluate_together`]; each writes what [`crate::runner::evaluate`] would: the method's
 //! agent on the episode file, with the cell's values applied as `--set` overrides after the
 //! base config), into its own run directory `DIR/cells/<key=value>__…__seed=<s>/`, so a sweep
 //! is resumable cell by cell and episode by episode (a finished cell is skipped on re-run; a
@@ -26,7 +27,7 @@ use crate::error::EvalError;
 use crate::method::method_by_name;
 use crate::record::EpisodeRecord;
 use crate::rundir;
-use crate::runner::{RunRequest, evaluate};
+use crate::runner::{Run, RunRequest, evaluate_together};
 use crate::summary::{MetricsSummary, summarise};
 use nlslam_config::Override;
 use std::path::{Path, PathBuf};
@@ -243,12 +244,13 @@ fn pick(summary: &MetricsSummary) -> Vec<(String, f64, [f64; 2])> {
         .collect()
 }
 
-/// Run (or resume) a sweep into `req.out`. `progress(cell_index, cells, done, total)` is called
-/// after each finished episode.
+/// Run (or resume) a sweep into `req.out`: every cell on one thread pool
+/// ([`crate::runner::evaluate_together`]: episodes interleaved across cells, one tail).
+/// `progress(done, total)` counts the episode runs of all cells, after each finished one.
 pub fn run_sweep(
     req: &SweepRequest,
     worlds: &dyn WorldSource,
-    progress: &(dyn Fn(usize, usize, usize, usize) + Sync),
+    progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SweepReport, SweepError> {
     if req.seeds == 0 {
         return Err(SweepError::NoSeeds);
@@ -279,26 +281,36 @@ pub fn run_sweep(
     let n = all.len();
     let mut results = Vec::with_capacity(n);
     let (mut ran, mut skipped) = (0, 0);
-    for (k, (cell, config)) in all.iter().zip(&configs).enumerate() {
-        let name = cell.name();
-        let dir = cells_dir.join(&name);
-        let run = RunRequest {
+    let requests: Vec<RunRequest> = all
+        .iter()
+        .map(|cell| RunRequest {
             episodes_file: req.episodes_file.clone(),
             method: req.method.clone(),
             seed: cell.seed,
             threads: req.threads.max(1),
-            out: dir.clone(),
+            out: cells_dir.join(cell.name()),
             shard: None,
             limit: req.limit,
             repair: false,
-        };
-        let report = evaluate(&run, config, methods[k].as_ref(), worlds, &|d, t| {
-            progress(k, n, d, t)
         })
-        .map_err(|source| SweepError::Eval {
-            cell: name.clone(),
+        .collect();
+    let runs: Vec<Run<'_>> = requests
+        .iter()
+        .zip(&configs)
+        .zip(&methods)
+        .map(|((request, config), method)| Run {
+            request,
+            config,
+            method: method.as_ref(),
+        })
+        .collect();
+    let reports =
+        evaluate_together(&runs, worlds, progress).map_err(|source| SweepError::Eval {
+            cell: format!("{n} cells"),
             source,
         })?;
+    for (cell, report) in all.iter().zip(&reports) {
+        let name = cell.name();
         if report.ran == 0 {
             skipped += 1;
         } else {

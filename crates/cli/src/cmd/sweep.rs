@@ -83,11 +83,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         dir: args.worlds.clone(),
         grid: base.eval.grid.clone(),
     };
-    let report = run_sweep(&req, &worlds, &|cell, cells, done, total| {
+    let report = run_sweep(&req, &worlds, &|done, total| {
         if done == total {
-            eprint!("\rcell {}/{cells} done{:20}\n", cell + 1, "");
+            eprint!("\rall cells: {done}/{total} episode runs done{:20}\n", "");
         } else {
-            eprint!("\rcell {}/{cells}: {done}/{total} episodes", cell + 1);
+            eprint!("\rall cells: {done}/{total} episode runs");
         }
         let _ = std::io::stderr().flush();
     })
