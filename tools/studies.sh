@@ -10,6 +10,9 @@
 #   RESULTS    where the markdown and plots go          [<repo>/results]
 #   RUNS       run directories (not committed)          [<repo>/target/studies]
 #   SEED [0], THREADS [2]
+#   SPLIT [train]: train (instructions/oc2d.jsonl), val_unseen or test (instructions/<split>.jsonl);
+#              with a split other than train, RESULTS defaults to <repo>/results/<split> and RUNS
+#              to <repo>/target/studies-<split>. Test is for final tables with frozen defaults only.
 #   N_TABLE2 [1400], N_TABLE3 [1400], N_ALPHA [250], N_NOISE [200], N_FAIL [150]
 #              episodes per run (first N of oc2d.jsonl, or of each failure-mode slice)
 #   BIN_COMMIT the commit the binary was built from     [git HEAD of DATA_ROOT]
@@ -26,8 +29,20 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 NLSLAM=${NLSLAM:-$ROOT/target/release/nlslam}
 DATA_ROOT=${DATA_ROOT:-$ROOT}
-RESULTS=${RESULTS:-$ROOT/results}
-RUNS=${RUNS:-$ROOT/target/studies}
+SPLIT=${SPLIT:-train}
+case $SPLIT in
+train) EPISODES_NAME=oc2d.jsonl SPLIT_NOTE="**train** (\`oc2d\`, the 14 worlds on which every default was chosen: not an unseen-world result)" ;;
+val_unseen) EPISODES_NAME=val_unseen.jsonl SPLIT_NOTE="**val_unseen** (12 unseen worlds, 4 of them real floor plans; used to choose defaults, never for final figures)" ;;
+test) EPISODES_NAME=test.jsonl SPLIT_NOTE="**test** (unseen worlds, real floor plans among them; run with the frozen defaults, never used to choose one)" ;;
+*) echo "SPLIT=$SPLIT: expected train, val_unseen or test" >&2; exit 2 ;;
+esac
+if [ "$SPLIT" = train ]; then
+    RESULTS=${RESULTS:-$ROOT/results}
+    RUNS=${RUNS:-$ROOT/target/studies}
+else
+    RESULTS=${RESULTS:-$ROOT/results/$SPLIT}
+    RUNS=${RUNS:-$ROOT/target/studies-$SPLIT}
+fi
 SEED=${SEED:-0}
 THREADS=${THREADS:-2}
 N_TABLE2=${N_TABLE2:-1400}
@@ -39,7 +54,7 @@ SCREEN=${SCREEN:-1}
 SEEDS2=${SEEDS2:-0}
 ALPHA_EXT=${ALPHA_EXT:-8 16 32 64}
 BIN_COMMIT=${BIN_COMMIT:-$(git -C "$DATA_ROOT" rev-parse HEAD 2>/dev/null || echo unknown)}
-EPISODES=$DATA_ROOT/instructions/oc2d.jsonl
+EPISODES=$DATA_ROOT/instructions/$EPISODES_NAME
 WORLDS=$DATA_ROOT/worlds
 LOG=$RUNS/log
 mkdir -p "$RUNS" "$LOG" "$RESULTS"
@@ -54,9 +69,9 @@ provenance() {
     cat <<EOF
 Made by \`$sizes$([ "$SCREEN" = 1 ] || echo " SCREEN=$SCREEN")$([ "$SEEDS2" = 1 ] && echo " SEEDS2=1") tools/studies.sh $study\` (seed $SEED, $THREADS threads) with the \`nlslam\` binary built
 (\`cargo build --release --bin nlslam\`) from commit \`$BIN_COMMIT\`, on $(date -u '+%Y-%m-%d %H:%M UTC'),
-on the shared 2-core machine, in $(($(date +%s) - STUDY_T0)) s of runs. Episodes: \`instructions/oc2d.jsonl\` of that commit.
+on the shared 2-core machine, in $(($(date +%s) - STUDY_T0)) s of runs. Episodes: \`instructions/$EPISODES_NAME\` of that commit.
 
-Split: **train** (\`oc2d\`, the 14 worlds on which every default was chosen: not an unseen-world result).
+Split: $SPLIT_NOTE.
 Map: **sensed** (\`navigation.map=sensed\`, the default: each method plans on the map it builds from its
 own range scans) unless a row says otherwise; the \`oracle\` method and the true-pose navigator with
 \`map=known\` use the true map. Localisation: nlslam on its SLAM estimate, \`objectnav\` and \`planner\` on
@@ -223,17 +238,17 @@ study_table2() {
     local k
     k=$(wc -l <"$d/episodes.jsonl.excluded")
     {
-        echo "# Table II analog: methods on oc2d"
+        echo "# Table II analog: methods on $SPLIT"
         echo
         provenance table2 "N_TABLE2=$N_TABLE2" "$d/nlslam" "$d/objectnav" "$d/planner" "$d/oracle"
         echo
         if [ "$k" -gt 0 ]; then
-            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds), minus $k in"
+            echo "First $N_TABLE2 episodes of \`$EPISODES_NAME\` (the file interleaves its worlds), minus $k in"
             echo "which \`objectnav\` calls \`stop\` before moving (listed below): \`nlslam eval\` at this commit"
             echo "panics on a one-point path (\`crates/eval/src/metrics.rs\`, \`path[1..len-1]\`), so every"
             echo "method runs on the same $(wc -l <"$d/episodes.jsonl") episodes. Default config of each method; 95 % intervals."
         else
-            echo "First $N_TABLE2 episodes of \`oc2d.jsonl\` (the file interleaves its 14 worlds; none dropped)."
+            echo "First $N_TABLE2 episodes of \`$EPISODES_NAME\` (the file interleaves its worlds; none dropped)."
             echo "Default config of each method; 95 % intervals."
         fi
         echo
@@ -325,7 +340,7 @@ study_table3() {
         provenance table3 "N_TABLE3=$N_TABLE3" "$(cell noisy planner sensed)" "$(cell noisy planner known)" \
             "$(cell noisy oracle sensed)" "$(cell noisy oracle known)"
         echo
-        echo "First $N_TABLE3 episodes of \`oc2d.jsonl\` ($(wc -l <"$d/episodes.jsonl.excluded") excluded: nlslam stops at step 0)."
+        echo "First $N_TABLE3 episodes of \`$EPISODES_NAME\` ($(wc -l <"$d/episodes.jsonl.excluded") excluded: nlslam stops at step 0)."
         echo "\`detector\`: \`noisy\` (the default sensor model) or \`oracle\` (every visible object, exact range,"
         echo "bearing and label). Pose: *estimated* (\`navigator=planner\`, the default: the planner drives from the"
         echo "SLAM estimate) or *true* (\`navigator=oracle\`: true pose, keyframes anchored at the true pose). Map:"

@@ -58,9 +58,9 @@ w("**Protocol.** Every method gets the same budget: a 3 × 3 grid (9 configurati
   "target as reached (m), each configuration on all val_unseen episodes with one run seed. One "
   "selection rule for all: the highest SR, ties broken by SPL, a remaining tie keeps the default. "
   "Nothing here reads `test`. The intervals are per-episode 95 % bootstrap intervals "
-  "(`nlslam sweep`); on 300 episodes adjacent cells are rarely separated, so a selected change is "
-  "as likely noise as signal: it is reported, and becomes a default only if it also holds on train "
-  "(see the reading below).\n")
+  "(`nlslam sweep`); on 300 episodes adjacent cells are often not separated, so the selection "
+  "is the rule's, not a claim that the selected cell is best. The selected configuration of each "
+  "method becomes its default, and the test split is then run with those frozen defaults.\n")
 for method, tkey, rkey, rvals in grids:
     path = os.path.join(runs, method, "sweep.csv")
     rows = list(csv.DictReader(open(path)))

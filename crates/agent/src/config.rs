@@ -190,7 +190,9 @@ pub struct AgentConfig {
     /// The measure `u`. Default `covariance` (see the crate README for the study).
     pub uncertainty: Uncertainty,
     /// Cosine similarity of text embeddings above which a detection matches an inferred
-    /// landmark (pairwise mode). Default 0.8.
+    /// landmark (pairwise mode). Default 0.85, chosen with `waypoint_reached_m` by the tuning
+    /// protocol every method gets (`tools/tune.sh`, `results/tuning.md`: 3 × 3 grid on
+    /// val_unseen, SR then SPL; 0.8 before).
     pub similarity_threshold: f64,
     /// Association mode. Default `pairwise` (the paper).
     pub association: AssociationMode,
@@ -215,7 +217,9 @@ pub struct AgentConfig {
     /// Navigator. Default `planner`.
     pub navigator: NavigatorKind,
     /// A waypoint is reached when the *estimated* pose is within this distance (m) of its
-    /// estimated position. Default 0.5 m (the paper).
+    /// estimated position. Default 0.75 m, chosen by the tuning protocol (`results/tuning.md`:
+    /// val_unseen SR 0.49 → 0.62 with the threshold above); the paper's 0.5 m before, which on
+    /// the sensed map let the robot pass the stop waypoint and walk on.
     pub waypoint_reached_m: f64,
     /// A waypoint whose estimated position lies off the navigable space (typically the stop
     /// waypoint "at the table", whose relation puts it at the object's centre) is also reached
@@ -290,14 +294,14 @@ impl Default for AgentConfig {
         AgentConfig {
             alpha: 10.0,
             uncertainty: Uncertainty::Covariance,
-            similarity_threshold: 0.8,
+            similarity_threshold: 0.85,
             association: AssociationMode::Pairwise,
             attribute_containment: true,
             estimation: Estimation::Factored,
             inferred_observation_pose_cov: true,
             language_solver_iterations: 5,
             navigator: NavigatorKind::Planner,
-            waypoint_reached_m: 0.5,
+            waypoint_reached_m: 0.75,
             reach_nearest_navigable: true,
             arrival_reaches_waypoint: false,
             stop_arrival_max_trace_m2: 0.25,

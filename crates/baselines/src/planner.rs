@@ -29,7 +29,8 @@ use std::sync::Arc;
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
     /// Minimum text similarity between a landmark phrase and a detection for a match
-    /// (similarity units, cosine-like). Default 0.8.
+    /// (similarity units, cosine-like). Default 0.75, chosen by the tuning protocol every method
+    /// gets (`tools/tune.sh`, `results/tuning.md`: val_unseen SR 0.45 → 0.47); 0.8 before.
     pub similarity_threshold: f64,
     /// Distance of a `forward` with no landmark, metres. Default 2.0 (the paper's 2 m prior mean).
     pub forward_m: f64,
@@ -63,7 +64,7 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         PlannerConfig {
-            similarity_threshold: 0.8,
+            similarity_threshold: 0.75,
             forward_m: 2.0,
             past_m: 1.0,
             reach_m: 1.0,
