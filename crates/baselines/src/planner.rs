@@ -238,6 +238,8 @@ pub struct PlannerAgent {
     similarity: SimilarityMemo,
     stats: PlannerStats,
     stopped: bool,
+    /// The last goal given to the navigator (diagnostics).
+    last_nav_goal: Option<[f64; 2]>,
 }
 
 impl PlannerAgent {
@@ -275,6 +277,7 @@ impl PlannerAgent {
             similarity: SimilarityMemo::new(similarity),
             stats: PlannerStats::default(),
             stopped: false,
+            last_nav_goal: None,
         })
     }
 
@@ -289,6 +292,22 @@ impl PlannerAgent {
     /// The dead-reckoned pose `[x_m, y_m, theta_rad]`.
     pub fn estimated_pose(&self) -> [f64; 3] {
         self.dead_reckoning.pose()
+    }
+    /// The navigator (diagnostics: its map and planning grid).
+    pub fn navigator(&self) -> &Navigator {
+        &self.navigator
+    }
+    /// The index of the current plan step and its phase, as text (diagnostics).
+    pub fn progress(&self) -> (usize, String) {
+        (self.current, format!("{:?}", self.phase))
+    }
+    /// The remembered objects (diagnostics).
+    pub fn memory(&self) -> &ObjectMemory {
+        &self.memory
+    }
+    /// The last goal given to the navigator (diagnostics).
+    pub fn last_nav_goal(&self) -> Option<[f64; 2]> {
+        self.last_nav_goal
     }
 
     /// The grid the robot reasons on at run time: the navigator's sensed map when it plans on
@@ -353,6 +372,7 @@ impl PlannerAgent {
         if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.space().resolution_m() {
             return None;
         }
+        self.last_nav_goal = Some(goal);
         match self.navigator.step(pose, goal, self.collided) {
             NavDecision::Act(a) if a != Action::Stop => Some(a),
             _ => None,
@@ -437,6 +457,7 @@ impl PlannerAgent {
                             )
                         }
                         .unwrap_or(obj);
+                        self.last_nav_goal = Some(goal);
                         match self.navigator.step(pose, goal, self.collided) {
                             NavDecision::Act(a) if a != Action::Stop => return a,
                             NavDecision::Unreachable => {

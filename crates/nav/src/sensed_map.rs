@@ -7,6 +7,12 @@
 //! `log_odds_miss` (a max-range reading frees the whole ray; a dropout touches nothing). Within
 //! one scan a cell is updated once, hits first (so the many rays through the cells next to the
 //! robot do not count many times, and a ray grazing a wall does not clear it in the same scan).
+//! A max-range reading counts as free space only inside a run of at least `max_range_min_run`
+//! consecutive max-range readings (neighbouring rays; a 360° scan wraps around): a lone one
+//! among returns is the sensor's spurious max-range reading (a specular or absorbing surface),
+//! and taken as free it would clear a 10 m line through walls and furniture, whose unseen
+//! insides then read as seen free space (see `results/sensed_map.md`). Such a reading is treated
+//! as a dropout.
 //! `l` is clamped to `[log_odds_min, log_odds_max]`. A cell is *occupied* when `l >
 //! occupied_above`, *free* when `l < free_below`, *unknown* otherwise.
 //!
@@ -74,6 +80,11 @@ pub struct SensedMapConfig {
     pub rebuild_min_turn_deg: f64,
     /// … and the most recent scans are always replayed, this many. Default 20.
     pub rebuild_recent_scans: usize,
+    /// A max-range reading frees its ray only when it lies in a run of at least this many
+    /// consecutive max-range readings (neighbouring rays); shorter runs are taken as spurious
+    /// and ignored, as dropouts. Default 2 (a lone max-range reading between returns is not
+    /// free space); 1 frees the ray of every max-range reading (the behaviour before this key).
+    pub max_range_min_run: usize,
 }
 
 impl Default for SensedMapConfig {
@@ -93,6 +104,7 @@ impl Default for SensedMapConfig {
             rebuild_min_travel_m: 0.75,
             rebuild_min_turn_deg: 45.0,
             rebuild_recent_scans: 20,
+            max_range_min_run: 2,
         }
     }
 }
@@ -134,6 +146,11 @@ impl SensedMapConfig {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(format!("{prefix}.{key}: {v} is outside [{lo}, {hi}]"));
             }
+        }
+        if self.max_range_min_run == 0 {
+            return Err(format!(
+                "{prefix}.max_range_min_run: must be at least 1 (1 frees every max-range ray)"
+            ));
         }
         if self.occupied_above >= self.log_odds_max || self.free_below <= self.log_odds_min {
             return Err(format!(
@@ -230,6 +247,9 @@ pub struct SensedMap {
     /// Scratch: each ray's world-frame unit direction in the scan being applied (kept to avoid
     /// an allocation per scan).
     dirs: Vec<[f64; 2]>,
+    /// Scratch: whether each ray of the scan being applied is a max-range reading taken as
+    /// free space (see [`SensedMapConfig::max_range_min_run`]).
+    free_max: Vec<bool>,
 }
 
 impl SensedMap {
@@ -275,6 +295,7 @@ impl SensedMap {
             last_replayed: None,
             deferred: false,
             dirs: Vec::new(),
+            free_max: Vec::new(),
             config,
         };
         (map, grid)
@@ -545,10 +566,13 @@ impl SensedMap {
                 }
             }
         }
-        // Pass 2: the cells each ray crosses before its end.
-        for (&r, &d) in s.ranges_m.iter().zip(&dirs) {
+        // Pass 2: the cells each ray crosses before its end (max-range readings only in runs
+        // long enough to be free space).
+        let mut free_max = std::mem::take(&mut self.free_max);
+        max_range_runs(s, self.config.max_range_min_run, &mut free_max);
+        for ((&r, &d), &free) in s.ranges_m.iter().zip(&dirs).zip(&free_max) {
             let r = f64::from(r);
-            if r.is_nan() {
+            if r.is_nan() || (r >= s.max_range_m && !free) {
                 continue;
             }
             let is_return = r < s.max_range_m && r <= max_m;
@@ -565,6 +589,7 @@ impl SensedMap {
             );
         }
         self.dirs = dirs;
+        self.free_max = free_max;
     }
 
     /// Amanatides–Woo traversal from `p` along unit `d` for `len` metres: every cell crossed
@@ -787,6 +812,46 @@ impl SensedMap {
     /// Number of stored scans.
     pub fn stored_scans(&self) -> usize {
         self.scans.len()
+    }
+}
+
+/// Fills `out` with, for each ray of `s`, whether it is a max-range reading inside a run of at
+/// least `min_run` consecutive max-range readings (a scan covering the full circle wraps
+/// around; dropouts end a run).
+fn max_range_runs(s: &StoredScan, min_run: usize, out: &mut Vec<bool>) {
+    let n = s.ranges_m.len();
+    out.clear();
+    out.extend(
+        s.ranges_m
+            .iter()
+            .map(|&r| !r.is_nan() && f64::from(r) >= s.max_range_m),
+    );
+    if min_run <= 1 || n == 0 {
+        return;
+    }
+    let inc = s.angle_increment_rad.abs();
+    let full_circle = (n as f64 * inc - std::f64::consts::TAU).abs() < 0.5 * inc;
+    let lead = out.iter().take_while(|&&m| m).count();
+    let tail = out.iter().rev().take_while(|&&m| m).count();
+    let mut k = 0;
+    while k < n {
+        if !out[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < n && out[k] {
+            k += 1;
+        }
+        // A full-circle scan's first and last runs are one run (unless the run is the scan).
+        let len = if full_circle && lead < n && (start == 0 || k == n) {
+            lead + tail
+        } else {
+            k - start
+        };
+        if len < min_run {
+            out[start..k].iter_mut().for_each(|m| *m = false);
+        }
     }
 }
 

@@ -246,3 +246,98 @@ fn closed_loop_reaches_a_goal_behind_a_wall_it_discovers() {
         CellState::Occupied
     );
 }
+
+/// The spurious max-range bug: the range sensor sometimes reads max range where a surface is
+/// (`sim.range.max_range_prob`); taken as free space, that one ray cleared a 10 m line through
+/// furniture, whose never-seen inside (farther than the inflation radius from the seen face)
+/// then counted as seen free space, a place to stand: approach points and waypoints landed
+/// inside furniture, and the robot walked the house looking for a way in. A lone max-range
+/// reading between returns is now ignored; a run of them (open space) still frees its rays.
+#[test]
+fn spurious_max_range_reading_does_not_free_the_inside_of_furniture() {
+    // A 1 m × 1 m table at x ∈ [3, 4], y ∈ [1, 2]; the robot at (1.5, 1.55) faces it.
+    let mut table = BoxScene::room(6.0, 4.0, 0.1);
+    table.walls.push(Aabb {
+        min: [3.0, 1.0],
+        max: [4.0, 2.0],
+    });
+    let pose = [1.5, 1.55, 0.0];
+    let mut s = exact_sensor().scan(
+        &table,
+        &Pose2::new(pose[0], pose[1], pose[2]),
+        &mut Stream::new(0, "t", Purpose::RangeSensor),
+    );
+    let ahead = s.ranges_m.len() / 2;
+    assert!((s.ranges_m[ahead].unwrap() - 1.5).abs() < 1e-9);
+    s.ranges_m[ahead] = Some(s.max_range_m);
+    let inside = [3.55, 1.55];
+    let run = |min_run: usize, scan: &RangeScan| {
+        let config = NavigatorConfig {
+            sensed: SensedMapConfig {
+                max_range_min_run: min_run,
+                ..SensedMapConfig::default()
+            },
+            ..NavigatorConfig::default()
+        };
+        let mut nav = Navigator::sensed(&extent(), config);
+        nav.observe_at(pose, scan);
+        nav
+    };
+    // Before (every max-range reading frees its ray): the table's inside is seen free and
+    // navigable, and the place to stand when approaching the table is inside it.
+    let old = run(1, &s);
+    let c = old.grid().cell_of(inside).unwrap();
+    assert_eq!(old.sensed_map().unwrap().state(c), CellState::Free);
+    assert!(old.grid().is_navigable(c));
+    let stand = old.approach_point([3.5, 1.5], 1.5).unwrap();
+    assert!(
+        (3.0..=4.0).contains(&stand[0]) && (1.0..=2.0).contains(&stand[1]),
+        "{stand:?}"
+    );
+    // Now: the lone max-range reading is ignored; the inside stays unknown and the place to
+    // stand is outside the table (beside it, on space the fan saw past its corner).
+    let nav = run(2, &s);
+    let map = nav.sensed_map().unwrap();
+    assert_eq!(map.state(c), CellState::Unknown);
+    assert_eq!(
+        map.state(nav.grid().cell_of([5.0, 1.55]).unwrap()),
+        CellState::Unknown
+    );
+    assert_eq!(
+        map.state(nav.grid().cell_of([3.05, 1.4]).unwrap()),
+        CellState::Occupied
+    );
+    let stand = nav.approach_point([3.5, 1.5], 1.5).unwrap();
+    let in_table = |p: [f64; 2]| (3.0..=4.0).contains(&p[0]) && (1.0..=2.0).contains(&p[1]);
+    assert!(!in_table(stand), "{stand:?}");
+    // Two neighbouring max-range readings are a run: open space, freed as before.
+    s.ranges_m[ahead + 1] = Some(s.max_range_m);
+    let nav = run(2, &s);
+    assert_eq!(nav.sensed_map().unwrap().state(c), CellState::Free);
+}
+
+/// A 360° scan wraps around: its first and last rays are neighbours.
+#[test]
+fn max_range_runs_wrap_around_a_full_circle_scan() {
+    let n = 360;
+    let scan = |max_rays: &[usize]| RangeScan {
+        angle_min_rad: -std::f64::consts::PI,
+        angle_increment_rad: std::f64::consts::TAU / n as f64,
+        max_range_m: 10.0,
+        ranges_m: (0..n)
+            .map(|k| Some(if max_rays.contains(&k) { 10.0 } else { 0.3 }))
+            .collect(),
+    };
+    // Ray 0 points along −x from (1.5, 1.55): the cell 0.8 m behind is crossed by rays 0, 1
+    // and n − 1 only (the others return at 0.3 m).
+    let probe = [0.7, 1.55];
+    let state = |max_rays: &[usize]| {
+        let (mut map, mut grid) = SensedMap::new(&extent(), SensedMapConfig::default());
+        map.integrate_at(&mut grid, [1.5, 1.55, 0.0], &scan(max_rays));
+        map.state(grid.cell_of(probe).unwrap())
+    };
+    assert_eq!(state(&[0]), CellState::Unknown);
+    assert_eq!(state(&[n - 1]), CellState::Unknown);
+    assert_eq!(state(&[0, n - 1]), CellState::Free);
+    assert_eq!(state(&[0, 1]), CellState::Free);
+}
