@@ -114,7 +114,7 @@ def gnc_worker(path, loss, out):
     ms = (time.perf_counter() - t) * 1e3
     np.save(out, positions(result, initial.size()))
     w = np.array(opt.getWeights())
-    print(json.dumps({"ms": ms, "rejected": int(np.sum(w < 0.5))}))
+    print(json.dumps({"ms": ms, "rejected": [int(i) for i in np.flatnonzero(w < 0.5)]}))
 
 
 def gtsam_gnc(path, loss, limit, tmp):
@@ -155,6 +155,8 @@ def main():
     ap.add_argument("--gtsam-gnc-kinds", nargs="*", default=KINDS,
                     help="kinds on which GTSAM's GNC runs (it is slow)")
     ap.add_argument("--gnc-limit", type=float, default=120.0, help="seconds per GTSAM GNC run")
+    ap.add_argument("--skip-least-squares", action="store_true",
+                    help="drop the plain least-squares rows (GTSAM LM takes minutes on M3500 with outliers)")
     ap.add_argument("--json", help="also write every row to this file")
     ap.add_argument("--gnc-worker", nargs=3, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -168,13 +170,15 @@ def main():
     sys.stderr.write(gen.stdout)
     rows = []
     print("| dataset | kind | rate | method | ours ATE m | GTSAM ATE m | ours % diam | GTSAM % diam "
-          "| ours it | GTSAM it | ours ms | GTSAM ms | ratio |")
-    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| ours it | GTSAM it | ours wrong kept / true lost | GTSAM wrong kept / true lost "
+          "| ours ms | GTSAM ms | ratio |")
+    print("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, stem in DATASETS:
         if name not in a.datasets:
             continue
         clean = os.path.join(tmp, f"{stem}_clean.g2o")
         graph, initial, known = load(clean)
+        n_true = graph.size() - 1  # the file's edges (the prior is appended last)
         ref_vals, _, _ = gtsam_lm(graph, initial)
         n = initial.size()
         ref = positions(ref_vals, n)
@@ -184,9 +188,21 @@ def main():
             for rate in a.rates:
                 path = os.path.join(tmp, f"{stem}_{kind}_{rate}.g2o")
                 g, init, kn = load(path)
-                methods = ["none", *a.kernels, *[("gnc" if l == "tls" else "gnc-gm") for l in a.gnc_losses]]
+                methods = ([] if a.skip_least_squares else ["none"]) + [
+                    *a.kernels, *[("gnc" if l == "tls" else "gnc-gm") for l in a.gnc_losses]]
+                n_wrong = g.size() - 1 - n_true
+
+                def split(rejected):
+                    """(wrong closures kept, true closures lost) from the rejected factor indices."""
+                    if rejected is None:
+                        return ""
+                    rej = set(rejected)
+                    kept = sum(1 for i in range(n_true, n_true + n_wrong) if i not in rej)
+                    lost = sum(1 for i in rej if i < n_true)
+                    return f"{kept} / {lost}"
                 for m in methods:
                     o = ours(a.nlslam, path, m, tmp)
+                    g_rej = None
                     o_ate = ate(o["positions"], ref)
                     if m == "none":
                         vals, g_ms, g_it = gtsam_lm(g, init)
@@ -201,6 +217,7 @@ def main():
                             g_ate, g_ms, g_it = float("nan"), float("inf"), None
                         else:
                             g_ate, g_ms, g_it = ate(r["positions"], ref), r["ms"], None
+                            g_rej = r["rejected"]
                     else:
                         g_ate, g_ms, g_it = float("nan"), float("nan"), None
                     row = {
@@ -211,6 +228,9 @@ def main():
                         "ours_ms": o["solve_ms"], "gtsam_ms": g_ms,
                         "ours_termination": o["termination"],
                         "ours_rejected": len(o["rejected"]) if "rejected" in o else None,
+                        "ours_wrong_kept_true_lost": split(o.get("rejected")),
+                        "gtsam_wrong_kept_true_lost": split(g_rej),
+                        "ours_recheck_rounds": o.get("recheck_rounds"),
                     }
                     rows.append(row)
                     gtxt = "timeout" if g_ms == float("inf") else (
@@ -219,7 +239,8 @@ def main():
                         f"{o['iterations']} ({o['inner_iterations']})"
                     print(f"| {name} | {kind} | {rate} | {m} | {o_ate:.3g} | {g_ate:.3g} | "
                           f"{100 * o_ate / diam:.3g} | {100 * g_ate / diam:.3g} | {it} | "
-                          f"{'' if g_it is None else g_it} | {o['solve_ms']:.1f} | {gtxt} | "
+                          f"{'' if g_it is None else g_it} | {split(o.get('rejected'))} | {split(g_rej)} | "
+                          f"{o['solve_ms']:.1f} | {gtxt} | "
                           f"{(o['solve_ms'] / g_ms) if g_ms == g_ms and g_ms not in (0, float('inf')) else float('nan'):.3f} |",
                           flush=True)
     if a.json:

@@ -25,19 +25,40 @@
 //! GTSAM's `knownInliers`. Robust kernels on the input factors are ignored (GNC replaces them,
 //! as GTSAM strips `noiseModel::Robust`).
 //!
-//! Two differences from GTSAM's implementation, both about speed and both leaving the fixed
-//! point of the iteration unchanged: every variable update starts from the previous estimate
-//! (GTSAM restarts each from the initial values), and μ₀ is computed from the residuals of the
-//! first least-squares solution, as the paper's Remark 5 says (GTSAM uses the initial values,
-//! which on datasets with a poor initial guess gives a μ₀ orders of magnitude larger and many
-//! more outer iterations). The ordering and symbolic analysis are done once for the whole run.
+//! Differences from GTSAM's implementation. Three about speed, leaving the fixed point of the
+//! iteration unchanged: every variable update starts from the previous estimate (GTSAM
+//! restarts each from the initial values); μ₀ is computed from the residuals of the first
+//! least-squares solution, as the paper's Remark 5 says (GTSAM uses the initial values, which
+//! on datasets with a poor initial guess gives a μ₀ orders of magnitude larger and many more
+//! outer iterations); and the variable updates run on a system of the factors of non-zero
+//! weight only ([`GncParams::drop_zero_weights`]), rebuilt when that set changes: a TLS weight
+//! of 0 adds nothing to `H`, but a wrong long-range closure left in the sparsity pattern adds
+//! its fill to `L`.
+//!
+//! One about the result, [`GncParams::recheck_rounds`]: a **consistency re-check** after the
+//! GNC loop. GNC's fixed point is a local minimum of `Σ min(u_i, c̄²_i)`: on INTEL with as many
+//! wrong closures as true ones it kept 2 of 785 wrong closures, lost 3 true ones, and the map
+//! bent around them (8 % of its diameter off). The re-check takes the factors of weight ≥ 0.5,
+//! solves them by plain LM, linearises at the result and tests every unknown factor against
+//! all the others with the χ² statistic of its whitened residual `r` and hat block
+//! `P = J H⁻¹ Jᵀ` (`H` of the kept factors): a kept factor by its leave-one-out statistic
+//! `rᵀ (I − P)⁻¹ r` (the residual it would have if it were removed, against that residual's
+//! covariance), a rejected one by its addition statistic `rᵀ (I + P)⁻¹ r`, both against
+//! `χ²⁻¹(p, dim) = 2 c̄²`. Every consistent rejected factor is admitted and the most
+//! inconsistent kept one rejected, then LM again, until nothing changes. A kept wrong closure
+//! that bends the map has a small residual but a large leave-one-out statistic (it is the only
+//! thing holding the bend); a true closure the bend pushed out is consistent again once the
+//! bend is gone. `P` comes from forward solves restricted to the elimination-tree paths of the
+//! factor's variables (`LinearSystem::leverage_of` in `system.rs`); no covariance is formed.
 
 use crate::error::SolverError;
 use crate::factor::{Factor, Measurement};
 use crate::graph::FactorGraph;
 use crate::noise::RobustKernel;
-use crate::optimizer::{LevenbergMarquardtParams, levenberg_marquardt_core, prepare};
-use crate::values::Values;
+use crate::optimizer::{LevenbergMarquardtParams, LmStats, levenberg_marquardt_core, prepare};
+use crate::system::{LinearSystem, NONE};
+use crate::values::{Values, Variable};
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The robust loss GNC anneals towards.
@@ -104,6 +125,13 @@ pub struct GncParams {
     pub inlier_probability: f64,
     /// Factors whose weight stays 1 (default priors and odometry).
     pub known_inliers: KnownInliers,
+    /// Run each variable update on a system of the factors of non-zero weight only, rebuilt
+    /// when that set changes (default true; same iterates up to rounding, much less fill in
+    /// `L` once wrong closures are rejected). False: one system of every factor (GTSAM's way).
+    pub drop_zero_weights: bool,
+    /// Consistency re-check after GNC, at most this many LM runs (default 20; 0 = off, GTSAM's
+    /// GNC). See the module docs.
+    pub recheck_rounds: usize,
     /// The variable update (LM; default GTSAM's `LevenbergMarquardtParams`).
     pub inner: LevenbergMarquardtParams,
 }
@@ -118,6 +146,8 @@ impl Default for GncParams {
             weights_tol: 1e-4,
             inlier_probability: 0.99,
             known_inliers: KnownInliers::PriorsAndOdometry,
+            drop_zero_weights: true,
+            recheck_rounds: 20,
             inner: LevenbergMarquardtParams::default(),
         }
     }
@@ -182,8 +212,11 @@ pub struct GncResult {
     pub mu: f64,
     /// Outer (μ) iterations.
     pub iterations: usize,
-    /// LM iterations summed over every variable update (the first least-squares solve included).
+    /// LM iterations summed over every variable update (the first least-squares solve and the
+    /// re-check included).
     pub inner_iterations: usize,
+    /// LM runs of the consistency re-check (0 when off or not reached).
+    pub recheck_rounds: usize,
     /// Weighted cost `Σ w_i · 0.5 ‖R_i r_i‖²` at `values`.
     pub weighted_cost: f64,
     /// Why it stopped.
@@ -266,13 +299,11 @@ impl Gnc {
         let mut prev_cost = stats.final_error;
         let unknown = known.iter().filter(|k| !**k).count();
         // factor errors u_i at the current estimate
-        let errors = |sys: &crate::system::LinearSystem, state: &[crate::values::Variable]| {
-            sys.factor_errors(&base, state)
-        };
+        let errors = |sys: &LinearSystem, state: &[Variable]| sys.factor_errors(&base, state);
         let u = errors(&sys, &state);
         let mut mu = initial_mu(p.loss, &u, &bar_c2, known);
-        let finish = |sys: &crate::system::LinearSystem,
-                      state: &[crate::values::Variable],
+        let finish = |sys: &LinearSystem,
+                      state: &[Variable],
                       weights: Vec<f64>,
                       mu: f64,
                       iterations: usize,
@@ -285,6 +316,7 @@ impl Gnc {
             mu,
             iterations,
             inner_iterations,
+            recheck_rounds: 0,
             weighted_cost,
             termination,
             failure,
@@ -302,7 +334,7 @@ impl Gnc {
                 None,
             ));
         }
-        let mut weighted: Vec<Factor> = base.clone();
+        let mut active = ActiveSet::all(&base);
         let mut u = u;
         let mut termination = GncTermination::MaxIterations;
         let mut iterations = 0;
@@ -315,26 +347,27 @@ impl Gnc {
                 if !known[i] {
                     new_w[i] = weight(p.loss, u[i], mu, bar_c2[i]);
                 }
-                weighted[i].noise = base[i].noise.weighted(new_w[i]);
             }
-            // variable update, warm-started from the current estimate
-            let (next, stats) =
-                match levenberg_marquardt_core(&mut sys, &weighted, state.clone(), &p.inner) {
-                    Ok(x) => x,
-                    Err(e) => {
-                        return Ok(finish(
-                            &sys,
-                            &state,
-                            weights,
-                            mu,
-                            iterations,
-                            inner_iterations,
-                            cost,
-                            GncTermination::InnerFailure,
-                            Some(e),
-                        ));
-                    }
-                };
+            // variable update on the factors of non-zero weight, warm-started
+            let step = active
+                .update(&sys, &base, &new_w, initial, p.drop_zero_weights)
+                .and_then(|()| active.solve(&mut sys, &base, &new_w, &state, &p.inner));
+            let (next, stats) = match step {
+                Ok(x) => x,
+                Err(e) => {
+                    return Ok(finish(
+                        &sys,
+                        &state,
+                        weights,
+                        mu,
+                        iterations,
+                        inner_iterations,
+                        cost,
+                        GncTermination::InnerFailure,
+                        Some(e),
+                    ));
+                }
+            };
             state = next;
             weights = new_w;
             inner_iterations += stats.iterations;
@@ -363,18 +396,294 @@ impl Gnc {
             };
             prev_cost = cost;
         }
-        Ok(finish(
+        if p.recheck_rounds == 0 {
+            return Ok(finish(
+                &sys,
+                &state,
+                weights,
+                mu,
+                iterations,
+                inner_iterations,
+                cost,
+                termination,
+                None,
+            ));
+        }
+        let inliers: Vec<bool> = weights.iter().map(|&w| w >= 0.5).collect();
+        match recheck(
             &sys,
-            &state,
-            weights,
-            mu,
-            iterations,
-            inner_iterations,
-            cost,
-            termination,
-            None,
-        ))
+            &base,
+            known,
+            &bar_c2,
+            initial,
+            state.clone(),
+            inliers,
+            p.recheck_rounds,
+            &p.inner,
+        ) {
+            Ok(rc) => {
+                let w = rc
+                    .inliers
+                    .iter()
+                    .map(|&k| if k { 1.0 } else { 0.0 })
+                    .collect();
+                let mut r = finish(
+                    &sys,
+                    &rc.state,
+                    w,
+                    mu,
+                    iterations,
+                    inner_iterations + rc.inner_iterations,
+                    rc.cost,
+                    termination,
+                    None,
+                );
+                r.recheck_rounds = rc.rounds;
+                Ok(r)
+            }
+            Err(e) => Ok(finish(
+                &sys,
+                &state,
+                weights,
+                mu,
+                iterations,
+                inner_iterations,
+                cost,
+                GncTermination::InnerFailure,
+                Some(e),
+            )),
+        }
     }
+}
+
+/// The system GNC's variable updates run on: the factors of non-zero weight.
+///
+/// A factor of weight 0 adds nothing to `H`, `g` or the error, but in the full system its
+/// variable pair keeps its place in the sparsity pattern, and with it its fill in `L`: random
+/// long-range wrong closures make `L` many times denser than the clean graph's (M3500 with as
+/// many wrong closures as true ones: ≈ 40× the time per factorisation). So whenever the set of
+/// non-zero weights changes, the variable update gets a system built for that set alone (AMD
+/// ordering and symbolic analysis again); its iterates are the full system's up to rounding.
+/// Variables that only zero-weight factors touch keep their value, as in the full system (zero
+/// gradient, so a zero step).
+struct ActiveSet {
+    /// The factors with their current weights, for the full system.
+    weighted: Vec<Factor>,
+    /// `None` while every factor has a non-zero weight.
+    sub: Option<SubSystem>,
+}
+
+struct SubSystem {
+    /// Indices (graph order) of the factors of non-zero weight.
+    members: Vec<usize>,
+    sys: LinearSystem,
+    /// Per variable of `sys`: its index in the full system.
+    var_map: Vec<usize>,
+    /// The members with their current weights.
+    factors: Vec<Factor>,
+}
+
+impl ActiveSet {
+    fn all(base: &[Factor]) -> ActiveSet {
+        ActiveSet {
+            weighted: base.to_vec(),
+            sub: None,
+        }
+    }
+
+    /// Rebuilds the system when the set of non-zero weights `w` changed.
+    fn update(
+        &mut self,
+        full: &LinearSystem,
+        base: &[Factor],
+        w: &[f64],
+        initial: &Values,
+        enabled: bool,
+    ) -> Result<(), SolverError> {
+        let members: Vec<usize> = (0..w.len()).filter(|&i| w[i] > 0.0).collect();
+        if !enabled || members.len() == w.len() {
+            self.sub = None;
+            return Ok(());
+        }
+        if self.sub.as_ref().is_some_and(|s| s.members == members) {
+            return Ok(());
+        }
+        let factors: Vec<Factor> = members.iter().map(|&i| base[i]).collect();
+        let sys = LinearSystem::new(&factors, initial)?;
+        let var_map = sys.keys.iter().map(|k| full.index[k]).collect();
+        self.sub = Some(SubSystem {
+            members,
+            sys,
+            var_map,
+            factors,
+        });
+        Ok(())
+    }
+
+    /// LM on the weighted factors from `state` (full system order); returns the new state in
+    /// the same order.
+    fn solve(
+        &mut self,
+        full: &mut LinearSystem,
+        base: &[Factor],
+        w: &[f64],
+        state: &[Variable],
+        inner: &LevenbergMarquardtParams,
+    ) -> Result<(Vec<Variable>, LmStats), SolverError> {
+        match &mut self.sub {
+            None => {
+                for (i, f) in self.weighted.iter_mut().enumerate() {
+                    f.noise = base[i].noise.weighted(w[i]);
+                }
+                levenberg_marquardt_core(full, &self.weighted, state.to_vec(), inner)
+            }
+            Some(s) => {
+                for (f, &i) in s.factors.iter_mut().zip(&s.members) {
+                    f.noise = base[i].noise.weighted(w[i]);
+                }
+                let sub_state: Vec<Variable> = s.var_map.iter().map(|&v| state[v]).collect();
+                let (x, stats) =
+                    levenberg_marquardt_core(&mut s.sys, &s.factors, sub_state, inner)?;
+                let mut out = state.to_vec();
+                for (&v, xj) in s.var_map.iter().zip(x) {
+                    out[v] = xj;
+                }
+                Ok((out, stats))
+            }
+        }
+    }
+}
+
+/// What the consistency re-check ends with.
+struct Recheck {
+    state: Vec<Variable>,
+    inliers: Vec<bool>,
+    rounds: usize,
+    inner_iterations: usize,
+    cost: f64,
+}
+
+/// The consistency re-check after GNC (see the module docs): plain LM on the factors GNC kept,
+/// then each unknown factor's χ² statistic against the others; admit every rejected factor
+/// that is consistent, reject the kept one that is the most inconsistent; again until nothing
+/// changes or `max_rounds` LM runs.
+#[allow(clippy::too_many_arguments)]
+fn recheck(
+    full: &LinearSystem,
+    base: &[Factor],
+    known: &[bool],
+    bar_c2: &[f64],
+    initial: &Values,
+    mut state: Vec<Variable>,
+    mut inliers: Vec<bool>,
+    max_rounds: usize,
+    inner: &LevenbergMarquardtParams,
+) -> Result<Recheck, SolverError> {
+    let n = base.len();
+    let mut rounds = 0;
+    let mut inner_iterations = 0;
+    let mut cost;
+    let mut full_to_sub = vec![NONE; full.keys.len()];
+    loop {
+        rounds += 1;
+        let members: Vec<usize> = (0..n).filter(|&i| inliers[i]).collect();
+        let factors: Vec<Factor> = members.iter().map(|&i| base[i]).collect();
+        let mut sys = LinearSystem::new(&factors, initial)?;
+        full_to_sub.fill(NONE);
+        let var_map: Vec<usize> = sys.keys.iter().map(|k| full.index[k]).collect();
+        for (j, &v) in var_map.iter().enumerate() {
+            full_to_sub[v] = j as u32;
+        }
+        let sub_state: Vec<Variable> = var_map.iter().map(|&v| state[v]).collect();
+        let (x, stats) = levenberg_marquardt_core(&mut sys, &factors, sub_state, inner)?;
+        inner_iterations += stats.iterations;
+        cost = stats.final_error;
+        for (&v, xj) in var_map.iter().zip(&x) {
+            state[v] = *xj;
+        }
+        if rounds >= max_rounds {
+            break;
+        }
+        sys.linearize(&factors, &x);
+        if sys.factorize(0.0, false, 0.0, 0.0).is_err() {
+            break;
+        }
+        let mut worst: Option<(f64, usize)> = None;
+        let mut admit = Vec::new();
+        for i in 0..n {
+            if known[i] {
+                continue;
+            }
+            let fv = full.fvars[i];
+            let sv = [
+                full_to_sub[fv[0] as usize],
+                if fv[1] == NONE {
+                    NONE
+                } else {
+                    full_to_sub[fv[1] as usize]
+                },
+            ];
+            if sv[0] == NONE || (fv[1] != NONE && sv[1] == NONE) {
+                continue; // a variable no kept factor touches: untestable
+            }
+            let va = &state[fv[0] as usize];
+            let vb = if fv[1] == NONE {
+                va
+            } else {
+                &state[fv[1] as usize]
+            };
+            let (lin, _) = base[i].linearize_whitened(va, vb);
+            let d = base[i].measurement.dim();
+            let p = sys.leverage_of(sv, &lin.j, d);
+            let Some(stat) = consistency(&lin.r, &p, d, inliers[i]) else {
+                continue;
+            };
+            let ratio = stat / (2.0 * bar_c2[i]);
+            if inliers[i] && ratio > 1.0 && worst.is_none_or(|(r, _)| ratio > r) {
+                worst = Some((ratio, i));
+            }
+            if !inliers[i] && ratio <= 1.0 {
+                admit.push(i);
+            }
+        }
+        if worst.is_none() && admit.is_empty() {
+            break;
+        }
+        for i in admit {
+            inliers[i] = true;
+        }
+        if let Some((_, i)) = worst {
+            inliers[i] = false;
+        }
+    }
+    Ok(Recheck {
+        state,
+        inliers,
+        rounds,
+        inner_iterations,
+        cost,
+    })
+}
+
+/// χ² statistic of a factor with whitened residual `r` (dimension `d`) and hat block
+/// `p = J H⁻¹ Jᵀ` against the other factors: kept (`included`), the leave-one-out statistic
+/// `rᵀ (I − P)⁻¹ r`; rejected, the addition statistic `rᵀ (I + P)⁻¹ r`. `None` when `I − P`
+/// is not positive definite (the factor alone determines part of the estimate: untestable).
+fn consistency(r: &Vector3<f64>, p: &Matrix3<f64>, d: usize, included: bool) -> Option<f64> {
+    let mut c = Matrix3::identity();
+    for a in 0..d {
+        for b in 0..d {
+            c[(a, b)] += if included { -p[(a, b)] } else { p[(a, b)] };
+        }
+    }
+    // relative floor on the pivots: I − P with P ≈ I is untestable, not infinitely wrong
+    let ch = c.cholesky()?;
+    let l = ch.l();
+    if (0..d).any(|k| !(l[(k, k)] * l[(k, k)] > 1e-9)) {
+        return None;
+    }
+    let y = ch.solve(r);
+    Some(r.dot(&y))
 }
 
 /// μ₀ of the paper's Remark 5 (GTSAM's `initializeMu`) from the factor errors `u`; ≤ 0 means
@@ -495,6 +804,137 @@ fn ln_gamma(z: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three laps of a circle (40 poses a lap) with noisy odometry, true closures one lap apart
+    /// every 4 poses, and one wrong closure claiming poses 10 and 70 (opposite sides of the
+    /// circle) coincide. Returns the graph, the odometry initial values and the wrong closure's
+    /// index (the last factor).
+    fn laps() -> (FactorGraph, Values, usize) {
+        use crate::geometry::Pose2;
+        use crate::key::Key;
+        use crate::noise::Gaussian;
+        use nlslam_seed::{Purpose, Stream};
+        use rand::RngExt;
+        let mut rng = Stream::new(7, "solver-gnc-recheck", Purpose::Other("test"));
+        let s = Gaussian::from_sigmas(&[0.1, 0.1, 0.05]).unwrap();
+        let n = 120usize;
+        let turn = std::f64::consts::TAU / 40.0;
+        let truth: Vec<Pose2> = (0..n)
+            .scan(Pose2::identity(), |p, i| {
+                if i > 0 {
+                    *p = p.compose(&Pose2::new(1.0, 0.0, turn));
+                }
+                Some(*p)
+            })
+            .collect();
+        let mut g = FactorGraph::new();
+        let mut init = Values::new();
+        g.add(Factor::prior_pose2(
+            Key::pose(0),
+            truth[0],
+            Gaussian::from_sigmas(&[1e-3, 1e-3, 1e-4]).unwrap(),
+        ))
+        .unwrap();
+        init.insert_pose(Key::pose(0), truth[0]).unwrap();
+        let mut odo = truth[0];
+        for i in 1..n {
+            let z = truth[i - 1].between(&truth[i]);
+            let z = Pose2::new(
+                z.x + rng.random_range(-0.03..0.03),
+                z.y + rng.random_range(-0.03..0.03),
+                z.theta + rng.random_range(-0.01..0.01),
+            );
+            let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
+            g.add(Factor::between_pose2(a, b, z, s)).unwrap();
+            odo = odo.compose(&z);
+            init.insert_pose(b, odo).unwrap();
+        }
+        for i in (40..n).step_by(4) {
+            let m = truth[i - 40].between(&truth[i]);
+            g.add(Factor::between_pose2(
+                Key::pose(i as u64 - 40),
+                Key::pose(i as u64),
+                m,
+                s,
+            ))
+            .unwrap();
+        }
+        let w = g
+            .add(Factor::between_pose2(
+                Key::pose(10),
+                Key::pose(70),
+                Pose2::new(0.5, 0.0, 0.1),
+                s,
+            ))
+            .unwrap();
+        (g, init, w)
+    }
+
+    /// The re-check rejects a kept wrong closure that bends the map and re-admits the true
+    /// closures the bend pushed out, ending at the least-squares minimum of the true closures.
+    #[test]
+    fn recheck_swaps_a_kept_wrong_closure_for_the_true_ones_it_displaced() {
+        let (g, init, wrong) = laps();
+        let base: Vec<Factor> = g.factors().to_vec();
+        let known: Vec<bool> = base
+            .iter()
+            .map(|f| KnownInliers::PriorsAndOdometry.contains(f))
+            .collect();
+        let bar_c2: Vec<f64> = base
+            .iter()
+            .map(|f| 0.5 * chi2_inv(0.99, f.measurement.dim()))
+            .collect();
+        let (sys, state) = prepare(&g, &init).unwrap();
+        // GNC's bad end: the wrong closure kept, the two true closures nearest to it lost
+        let mut inliers = vec![true; base.len()];
+        let lost: Vec<usize> = (0..base.len())
+            .filter(|&i| {
+                let k = base[i].keys();
+                !known[i] && i != wrong && [8u64, 68].contains(&k[0].index())
+            })
+            .collect();
+        assert_eq!(lost.len(), 2);
+        for &i in &lost {
+            inliers[i] = false;
+        }
+        let rc = recheck(
+            &sys,
+            &base,
+            &known,
+            &bar_c2,
+            &init,
+            state,
+            inliers,
+            20,
+            &LevenbergMarquardtParams::default(),
+        )
+        .unwrap();
+        assert!(!rc.inliers[wrong], "wrong closure kept");
+        for i in 0..base.len() {
+            if i != wrong {
+                assert!(rc.inliers[i], "true closure {i} rejected");
+            }
+        }
+        assert!(rc.rounds <= 5, "{} rounds", rc.rounds);
+        let mut clean = FactorGraph::new();
+        for (i, f) in base.iter().enumerate() {
+            if i != wrong {
+                clean.add(*f).unwrap();
+            }
+        }
+        let want = crate::LevenbergMarquardt::default()
+            .optimize(&clean, &init)
+            .unwrap();
+        let got = sys.values_from(&init, &rc.state);
+        for (k, v) in want.values.iter() {
+            let (crate::values::Variable::Pose2(a), Some(crate::values::Variable::Pose2(b))) =
+                (v, got.get(k))
+            else {
+                panic!("{k:?}");
+            };
+            assert!((a.x - b.x).hypot(a.y - b.y) < 1e-4, "{k:?}");
+        }
+    }
 
     /// χ² quantiles against tabulated values (and GTSAM's `Chi2inv`).
     #[test]

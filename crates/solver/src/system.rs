@@ -27,7 +27,7 @@ use faer::{Accum, Conj, MatMut, MatRef, Par, Side};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use std::collections::BTreeMap;
 
-const NONE: u32 = u32::MAX;
+pub(crate) const NONE: u32 = u32::MAX;
 
 /// Where one Hessian block lives: for each of its (up to 3) columns, the index in the CSC value
 /// array of its first row.
@@ -744,6 +744,42 @@ impl LinearSystem {
     }
 }
 
+impl LinearSystem {
+    /// `J H⁻¹ Jᵀ` for a factor on variables `vars` (elimination indices; the second `NONE`
+    /// for a unary factor; the factor need not be one of the system's) with whitened Jacobian
+    /// blocks `j` and residual dimension `d`, from the last factorisation, which must be of the
+    /// undamped `H`: the block of the hat matrix that leave-one-out and addition tests of that
+    /// factor need. One forward solve per residual row, restricted to the elimination-tree
+    /// paths from the factor's variables to the root (see `Supernodes::path_gram`): far cheaper
+    /// than a full solve on large graphs.
+    pub fn leverage_of(&mut self, vars: [u32; 2], j: &[Matrix3<f64>; 2], d: usize) -> Matrix3<f64> {
+        let n = self.n;
+        if n == 0 {
+            return Matrix3::zeros();
+        }
+        if self.sn.work.len() < 3 * n {
+            self.sn.work = vec![0.0; 3 * n];
+        }
+        let inv = self.symbolic.perm().map(|p| p.arrays().1);
+        let mut seeds = [usize::MAX; 6];
+        for (slot, &v) in vars.iter().enumerate() {
+            if v == NONE {
+                continue;
+            }
+            let v = v as usize;
+            let (o, dv) = (self.offsets[v], self.dims[v]);
+            for c in 0..dv {
+                let row = inv.map_or(o + c, |p| p[o + c]);
+                for q in 0..d {
+                    self.sn.work[q * n + row] = j[slot][(q, c)];
+                }
+                seeds[3 * slot + c] = row;
+            }
+        }
+        self.sn.path_gram(&self.l_vals, seeds, d)
+    }
+}
+
 /// faer's supernodal layout of `L` (identity ordering), with what our numeric factorisation
 /// precomputes on it. Supernode `s` owns columns `begin[s]..begin[s + 1]` (width `w`); its rows
 /// below the diagonal block are `rows[rptr[s]..rptr[s + 1]]` (sorted); its values are a dense
@@ -771,6 +807,16 @@ struct Supernodes {
     g2l: Vec<u32>,
     /// Scratch of faer's dense Cholesky (wide supernodes).
     mem: MemBuffer,
+    /// Supernode of each column, and each supernode's parent in the supernodal elimination tree
+    /// (the supernode of its first row below the diagonal block; `NONE` for a root).
+    sup_of: Vec<u32>,
+    parent: Vec<u32>,
+    /// Scratch of [`Supernodes::path_gram`]: up to three dense columns (zero between calls), the
+    /// supernodes of the current path, and a visit stamp per supernode.
+    work: Vec<f64>,
+    path: Vec<u32>,
+    mark: Vec<u32>,
+    stamp: u32,
 }
 
 /// Levenberg-Marquardt damping `λ D` added to `H`'s diagonal while it is factorised (see
@@ -897,7 +943,22 @@ impl Supernodes {
         )
         .map_err(la)?;
         let a_ptr: Vec<usize> = begin.iter().map(|&c| col_ptr[c]).collect();
+        let parent: Vec<u32> = (0..ns)
+            .map(|s| {
+                if rptr[s] < rptr[s + 1] {
+                    sup_of[rows[rptr[s]]]
+                } else {
+                    NONE
+                }
+            })
+            .collect();
         Ok(Supernodes {
+            sup_of,
+            parent,
+            work: Vec::new(),
+            path: Vec::new(),
+            mark: vec![0; ns],
+            stamp: 0,
             a_ptr,
             mem,
             begin,
@@ -1094,6 +1155,75 @@ impl Supernodes {
             }
         }
         Ok(())
+    }
+
+    /// `Yᵀ Y` (`d × d`, `d ≤ 3`) for `Y = L⁻¹ B`, where the `d` columns of `B` are in
+    /// `self.work` (column `q` at `q n..(q + 1) n`) and non-zero only in columns of the
+    /// supernodes of `seeds` (scalar columns; `usize::MAX` = unused). `Y` is non-zero only on
+    /// the supernodes on the elimination-tree paths from those to the root, so the forward
+    /// solve visits those alone. Leaves `self.work` zero.
+    fn path_gram(&mut self, l: &[f64], seeds: [usize; 6], d: usize) -> Matrix3<f64> {
+        let n = self.sup_of.len();
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.mark.fill(0);
+            self.stamp = 1;
+        }
+        self.path.clear();
+        for c in seeds {
+            if c == usize::MAX {
+                continue;
+            }
+            let mut s = self.sup_of[c];
+            while s != NONE && self.mark[s as usize] != self.stamp {
+                self.mark[s as usize] = self.stamp;
+                self.path.push(s);
+                s = self.parent[s as usize];
+            }
+        }
+        self.path.sort_unstable();
+        let mut out = Matrix3::zeros();
+        for &s in &self.path {
+            let s = s as usize;
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            let w = e - b;
+            let pat = &self.rows[self.rptr[s]..self.rptr[s + 1]];
+            let nr = w + pat.len();
+            let ls = &l[self.vptr[s]..self.vptr[s] + nr * w];
+            for q in 0..d {
+                let x = &mut self.work[q * n..(q + 1) * n];
+                for k in 0..w {
+                    let col = &ls[k * nr..(k + 1) * nr];
+                    let xk = x[b + k] / col[k];
+                    x[b + k] = xk;
+                    for i in k + 1..w {
+                        x[b + i] -= col[i] * xk;
+                    }
+                    if xk != 0.0 {
+                        for (&r, &c) in pat.iter().zip(&col[w..]) {
+                            x[r] -= c * xk;
+                        }
+                    }
+                }
+            }
+            for k in b..e {
+                for q1 in 0..d {
+                    let y1 = self.work[q1 * n + k];
+                    for q2 in 0..=q1 {
+                        out[(q1, q2)] += y1 * self.work[q2 * n + k];
+                    }
+                }
+            }
+            for q in 0..d {
+                self.work[q * n + b..q * n + e].fill(0.0);
+            }
+        }
+        for q1 in 0..d {
+            for q2 in 0..q1 {
+                out[(q2, q1)] = out[(q1, q2)];
+            }
+        }
+        out
     }
 
     /// Solves `L Lᵀ x = b` in place with the factor values `l` (multiversioned as
@@ -1520,6 +1650,93 @@ mod tests {
     /// Our supernodal factorisation + solve agree with a dense Cholesky solve of the same `H`,
     /// on graphs from a chain (narrow supernodes) to nearly dense (wide supernodes, faer's dense
     /// kernels); a singular `H` is reported, not mis-solved.
+    /// `leverage_of` (forward solves restricted to elimination-tree paths) equals `J Σ Jᵀ` with
+    /// `Σ` the joint covariance of the factor's variables from full forward solves, for every
+    /// factor of pose graphs with few and many closures, a landmark and unary factors.
+    #[test]
+    fn leverage_matches_the_joint_covariance() {
+        let mut rng = Stream::new(5, "solver-system-leverage", Purpose::Other("test"));
+        let s3 = Gaussian::from_sigmas(&[0.1, 0.2, 0.05]).unwrap();
+        let s2 = Gaussian::from_sigmas(&[0.1, 0.3]).unwrap();
+        for (poses, closures) in [(30usize, 3usize), (80, 120)] {
+            let mut values = Values::new();
+            let mut g = FactorGraph::new();
+            for i in 0..poses {
+                values
+                    .insert_pose(Key::pose(i as u64), pose(&mut rng, false))
+                    .unwrap();
+            }
+            values
+                .insert_point(Key::landmark(0), Point2::new(1.0, 2.0))
+                .unwrap();
+            g.add(Factor::prior_pose2(Key::pose(0), pose(&mut rng, false), s3))
+                .unwrap();
+            for i in 1..poses {
+                let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
+                g.add(Factor::between_pose2(a, b, pose(&mut rng, false), s3))
+                    .unwrap();
+            }
+            for _ in 0..closures {
+                let a = rng.random_range(0..poses as u64);
+                let b = rng.random_range(0..poses as u64);
+                if a != b {
+                    let m = pose(&mut rng, false);
+                    g.add(Factor::between_pose2(Key::pose(a), Key::pose(b), m, s3))
+                        .unwrap();
+                }
+            }
+            for i in [3u64, 7, 20] {
+                g.add(Factor::pose_point(
+                    Key::pose(i),
+                    Key::landmark(0),
+                    Point2::new(0.5, -1.0),
+                    s2,
+                ))
+                .unwrap();
+            }
+            let (mut sys, state) = LinearSystem::new_checked(g.factors(), &values).unwrap();
+            sys.linearize(g.factors(), &state);
+            sys.factorize(0.0, false, 0.0, 0.0).unwrap();
+            for (fi, f) in g.factors().iter().enumerate() {
+                let v = sys.fvars[fi];
+                let (a, b) = (v[0] as usize, v[1]);
+                let vb = if b == NONE { a } else { b as usize };
+                let (lin, _) = f.linearize_whitened(&state[a], &state[vb]);
+                let d = f.measurement.dim();
+                let got = sys.leverage_of(sys.fvars[fi], &lin.j, d);
+                let vars: Vec<usize> = if b == NONE {
+                    vec![a]
+                } else {
+                    vec![a, b as usize]
+                };
+                let cov = sys.covariance(&vars).unwrap();
+                let cols: usize = vars.iter().map(|&x| sys.dims[x]).sum();
+                let mut j = DMatrix::<f64>::zeros(d, cols);
+                let mut o = 0;
+                for (slot, &x) in vars.iter().enumerate() {
+                    for r in 0..d {
+                        for c in 0..sys.dims[x] {
+                            j[(r, o + c)] = lin.j[slot][(r, c)];
+                        }
+                    }
+                    o += sys.dims[x];
+                }
+                let want = &j * cov * j.transpose();
+                for r in 0..3 {
+                    for c in 0..3 {
+                        let w = if r < d && c < d { want[(r, c)] } else { 0.0 };
+                        assert!(
+                            (got[(r, c)] - w).abs() <= 1e-9 * (1.0 + w.abs()),
+                            "{poses}/{closures} factor {fi} ({r}, {c}): {} vs {w}",
+                            got[(r, c)]
+                        );
+                    }
+                }
+            }
+            assert!(sys.sn.work.iter().all(|&x| x == 0.0));
+        }
+    }
+
     #[test]
     fn supernodal_solve_matches_dense() {
         let mut rng = Stream::new(3, "solver-system-supernodal", Purpose::Other("test"));

@@ -232,6 +232,58 @@ fn gnc_gm_with_few_wrong_closures() {
     check_gnc(GncLoss::GemanMcClure, 0.1);
 }
 
+/// Variable updates on a system of the non-zero weights only (rebuilt as the weights change)
+/// give the same GNC run as one system of every factor, up to rounding.
+#[test]
+fn gnc_dropping_zero_weights_changes_nothing_but_rounding() {
+    let n = 200;
+    let o = pose_graph(11, n, 0.5, RobustKernel::None);
+    let run = |drop_zero_weights| {
+        Gnc::new(GncParams {
+            drop_zero_weights,
+            recheck_rounds: 0,
+            ..Default::default()
+        })
+        .optimize(&o.graph, &o.initial)
+        .unwrap()
+    };
+    let (a, b) = (run(true), run(false));
+    assert!(
+        a.weights.iter().any(|w| *w == 0.0),
+        "no zero weight: nothing dropped"
+    );
+    assert_eq!(a.iterations, b.iterations);
+    assert_eq!(a.termination, b.termination);
+    for (wa, wb) in a.weights.iter().zip(&b.weights) {
+        assert!((wa - wb).abs() < 1e-6, "{wa} vs {wb}");
+    }
+    assert!(max_position_diff(&a.values, &b.values, n) < 1e-6);
+    assert!((a.weighted_cost - b.weighted_cost).abs() <= 1e-6 * b.weighted_cost.max(1.0));
+}
+
+/// With the re-check on (the default) the weights end binary, every wrong closure rejected
+/// and every true one kept, at the least-squares minimum of the true closures.
+#[test]
+fn gnc_recheck_ends_at_the_clean_minimum() {
+    let n = 200;
+    let o = pose_graph(11, n, 0.5, RobustKernel::None);
+    let r = Gnc::default().optimize(&o.graph, &o.initial).unwrap();
+    assert!(r.recheck_rounds >= 1);
+    assert!(r.weights.iter().all(|w| *w == 0.0 || *w == 1.0));
+    assert_eq!(r.inliers().len(), o.first_outlier);
+    let reference = LevenbergMarquardt::default()
+        .optimize(&o.clean, &o.initial)
+        .unwrap();
+    assert!(max_position_diff(&r.values, &reference.values, n) < 1e-4);
+    let off = Gnc::new(GncParams {
+        recheck_rounds: 0,
+        ..Default::default()
+    })
+    .optimize(&o.graph, &o.initial)
+    .unwrap();
+    assert_eq!(off.recheck_rounds, 0);
+}
+
 /// On a graph without wrong closures GNC stops early (nothing above the inlier thresholds)
 /// or keeps every factor, and returns the least-squares minimum.
 #[test]

@@ -333,6 +333,7 @@ fn run_gnc(args: &Args, ds: &io::Dataset) -> anyhow::Result<()> {
             "least_squares_error": final_error,
             "iterations": r.iterations,
             "inner_iterations": r.inner_iterations,
+            "recheck_rounds": r.recheck_rounds,
             "mu": r.mu,
             "termination": r.termination,
             "failure": r.failure.as_ref().map(|e| e.to_string()),
