@@ -22,7 +22,7 @@ use crate::episode::Episode;
 use crate::manoeuvre::{EventKind, SegmentConfig, segment};
 use crate::nav::{DistanceField, NavWorld, ObjectInfo};
 use crate::reference::{Reference, ReferenceConfig, refer};
-use crate::render::{Clause, Forward, Step, render};
+use crate::render::{Clause, Companion, Forward, Step, render_with};
 use crate::route::{
     ActionSpace, Point, dist, heading_at, point_at, polyline_length, resample, string_pull,
     wrap_angle,
@@ -112,6 +112,37 @@ pub struct GeneratorConfig {
     /// admits landmarks behind walls or furniture (still within range), as a person who knows
     /// the house would name them.
     pub landmarks_in_sight: bool,
+    /// Probability that the run before a turn is first tried as "go forward until you see the
+    /// X" (a landmark ahead, relation `in_front_of`) rather than "walk to the X" (default 0.3).
+    pub until_prob: f64,
+    /// Probability that an intermediate landmark beside a run is named by "walk past the X"
+    /// (relation `past`) rather than "with the X on your left" (`left_of` / `right_of`)
+    /// (default 0.5).
+    pub past_prob: f64,
+    /// Most landmarks one "past" clause names: "walk past the sofa, the lamp and the plant",
+    /// each `past` of the clause's waypoint, which then lies 0.5 m after the last of them
+    /// (default 1: one landmark per clause, the train split).
+    pub past_group_max: usize,
+    /// The landmarks of one "past" clause are passed (closest approach) within this arc length
+    /// of the first, metres (default 1.5).
+    pub past_group_span_m: f64,
+    /// Probability that a clause naming a landmark at its waypoint ("walk to the X", "turn left
+    /// at the X", "go through the X", "stop at the X") also names a companion landmark in line
+    /// of sight within `companion_range_m` of the waypoint: "stop at the table by the lamp"
+    /// (relation `near`) (default 0).
+    pub companion_prob: f64,
+    /// Probability that such a clause names two landmarks flanking its waypoint instead, one
+    /// on its left and one on its right (bearing 30°–150°), within `companion_range_m`: "go
+    /// through the door between the lamp and the shelf" (relation `between`; tried before
+    /// `companion_prob`) (default 0).
+    pub between_prob: f64,
+    /// Range of companion and "between" landmarks from the waypoint (footprint edge), metres
+    /// (default 1.5).
+    pub companion_range_m: f64,
+    /// Probability that a clause is rendered with its shortest templates ("pass the X", "go to
+    /// the X", "turn left", "stop at the X"); when positive, clauses are also joined mostly
+    /// without a word (", " or ". "; 5 % ", then ", no " and ") (default 0).
+    pub terse_prob: f64,
     /// Naming of landmarks: ambiguity and look-alike shares.
     pub reference: ReferenceConfig,
     /// Segmentation of routes into manoeuvres.
@@ -151,6 +182,14 @@ impl Default for GeneratorConfig {
             goal_confuser_share: None,
             goal_confuser_range_m: 4.0,
             landmarks_in_sight: true,
+            until_prob: 0.3,
+            past_prob: 0.5,
+            past_group_max: 1,
+            past_group_span_m: 1.5,
+            companion_prob: 0.0,
+            between_prob: 0.0,
+            companion_range_m: 1.5,
+            terse_prob: 0.0,
             reference: ReferenceConfig::default(),
             segment: SegmentConfig::default(),
             actions: ActionSpace::default(),
@@ -207,6 +246,8 @@ impl GeneratorConfig {
             ("until_range_m", self.until_range_m),
             ("pass_range_m", self.pass_range_m),
             ("goal_confuser_range_m", self.goal_confuser_range_m),
+            ("past_group_span_m", self.past_group_span_m),
+            ("companion_range_m", self.companion_range_m),
             ("actions.forward_m", self.actions.forward_m),
             ("actions.turn_deg", self.actions.turn_deg),
         ] {
@@ -227,6 +268,11 @@ impl GeneratorConfig {
             ("turn_at_prob", self.turn_at_prob),
             ("turn_second_prob", self.turn_second_prob),
             ("stop_near_prob", self.stop_near_prob),
+            ("until_prob", self.until_prob),
+            ("past_prob", self.past_prob),
+            ("companion_prob", self.companion_prob),
+            ("between_prob", self.between_prob),
+            ("terse_prob", self.terse_prob),
             (
                 "goal_confuser_share",
                 self.goal_confuser_share.unwrap_or(0.0),
@@ -238,6 +284,9 @@ impl GeneratorConfig {
             if !(0.0..=1.0).contains(&p) {
                 return bad(f, format!("must be a probability in [0, 1], got {p}"));
             }
+        }
+        if self.past_group_max == 0 {
+            return bad("past_group_max", "must be at least 1".into());
         }
         if self.max_landmarks == 0 {
             return bad("max_landmarks", "must be at least 1 (the goal)".into());
@@ -410,6 +459,44 @@ impl<'a> Planner<'a> {
         !self.cfg.landmarks_in_sight || self.world.visible(p, id)
     }
 
+    /// Further landmarks for a clause whose waypoint is `pose`: a pair flanking it ("between
+    /// the X and the Y") with probability `between_prob`, else one near it ("by the X") with
+    /// probability `companion_prob`. Draws nothing when both are 0 (the train split).
+    fn companion(&mut self, pose: [f64; 3], rng: &mut Rng) -> Companion {
+        let cfg = self.cfg;
+        let (p, h) = ([pose[0], pose[1]], pose[2]);
+        if cfg.between_prob > 0.0 && rng.random::<f64>() < cfg.between_prob && self.budget >= 2 {
+            let near = self.near(p, cfg.companion_range_m);
+            let side = |left: bool| -> Vec<&'a ObjectInfo> {
+                near.iter()
+                    .copied()
+                    .filter(|o| {
+                        let b = bearing(p, h, o.position);
+                        let b = if left { b } else { -b };
+                        (PI / 6.0..=5.0 * PI / 6.0).contains(&b)
+                    })
+                    .collect()
+            };
+            let (lefts, rights) = (side(true), side(false));
+            if !lefts.is_empty()
+                && !rights.is_empty()
+                && let Some(l) = self.name_first(&lefts, rng)
+            {
+                return match self.name_first(&rights, rng) {
+                    Some(r) => Companion::Between(l, r),
+                    None => Companion::By(l),
+                };
+            }
+        }
+        if cfg.companion_prob > 0.0 && rng.random::<f64>() < cfg.companion_prob {
+            let near = self.near(p, cfg.companion_range_m);
+            if let Some(c) = self.name_first(&near, rng) {
+                return Companion::By(c);
+            }
+        }
+        Companion::None
+    }
+
     fn pose(&self, s: f64, heading_s: f64) -> [f64; 3] {
         let p = point_at(self.route, s);
         [p[0], p[1], heading_at(self.route, heading_s)]
@@ -442,7 +529,7 @@ fn intermediates(
         cands.truncate(3);
         cands.sort_by(|a, b| a.1.total_cmp(&b.1));
         let objs: Vec<&ObjectInfo> = cands.iter().map(|c| c.0).collect();
-        let past = rng.random::<f64>() < 0.5;
+        let past = rng.random::<f64>() < cfg.past_prob;
         let Some(r) = pl.name_first(&objs, rng) else {
             continue;
         };
@@ -455,14 +542,40 @@ fn intermediates(
             .iter()
             .find(|o| o.id == r.object_id)
             .is_some_and(|o| bearing(point_at(route, s), heading_at(route, s), o.position) > 0.0);
-        let (f, s_wp) = if past {
-            (Forward::Past(r), (s + 0.5).min(s1 - 0.25))
+        let (f, s_wp, with) = if past {
+            // "walk past the sofa, the lamp and the plant": more landmarks passed nearby.
+            let mut group = vec![(r, s)];
+            if cfg.past_group_max > 1 {
+                let mut more = pl.beside(s_prev, s1);
+                more.retain(|c| (c.1 - s).abs() <= cfg.past_group_span_m);
+                more.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.id.cmp(&b.0.id)));
+                for (o, so) in more {
+                    if group.len() >= cfg.past_group_max {
+                        break;
+                    }
+                    if let Some(r2) = pl.name_first(&[o], rng) {
+                        group.push((r2, so));
+                    }
+                }
+                group.sort_by(|a, b| a.1.total_cmp(&b.1));
+            }
+            let s_last = group.iter().map(|g| g.1).fold(s, f64::max);
+            let mut refs = group.into_iter().map(|g| g.0);
+            let first = refs.next().expect("the group holds r");
+            let rest: Vec<Reference> = refs.collect();
+            let with = if rest.is_empty() {
+                Companion::None
+            } else {
+                Companion::Also(rest)
+            };
+            (Forward::Past(first), (s_last + 0.5).min(s1 - 0.25), with)
         } else {
-            (Forward::Side(r, left), s)
+            (Forward::Side(r, left), s, Companion::None)
         };
         steps.push(Step {
             clause: Clause::Forward(f),
             pose: pl.pose(s_wp, s_wp),
+            with,
         });
         s_prev = s_wp.max(s_prev);
         if s1 - s_prev < 1.0 {
@@ -513,10 +626,10 @@ fn plan(
     let min_turn = cfg.segment.min_turn_deg.to_radians();
     if init.abs() >= min_turn {
         let around = init.abs() >= cfg.segment.turn_around_deg.to_radians();
-        steps.push(Step {
-            clause: Clause::Orient(turn_action(init, around)),
-            pose: [route[0][0], route[0][1], h0],
-        });
+        steps.push(Step::new(
+            Clause::Orient(turn_action(init, around)),
+            [route[0][0], route[0][1], h0],
+        ));
     }
     let mut s_prev = 0.0;
     for e in &events {
@@ -528,9 +641,12 @@ fn plan(
                         .expect("forced references always exist");
                     pl.used.insert(object_id);
                     pl.budget = pl.budget.saturating_sub(1);
+                    let pose = pl.pose(e.s_m, e.s_m);
+                    let with = pl.companion(pose, rng);
                     steps.push(Step {
                         clause: Clause::Door(r),
-                        pose: pl.pose(e.s_m, e.s_m),
+                        pose,
+                        with,
                     });
                 }
             }
@@ -544,7 +660,7 @@ fn plan(
                 let mut turn_ref = None;
                 if !at_turn {
                     let near = pl.near(e.position, cfg.at_range_m);
-                    let fwd = if rng.random::<f64>() < 0.3 {
+                    let fwd = if rng.random::<f64>() < cfg.until_prob {
                         let ahead = pl.ahead(e.position, h_before);
                         pl.name_first(&ahead, rng).map(Forward::Until)
                     } else {
@@ -569,23 +685,37 @@ fn plan(
                         let near = pl.near(e.position, cfg.at_range_m);
                         turn_ref = pl.name_first(&near, rng);
                     }
+                    let pose = pl.pose(e.s_m, s_before);
+                    let with = if matches!(fwd, Some(Forward::To(..))) {
+                        pl.companion(pose, rng)
+                    } else {
+                        Companion::None
+                    };
                     steps.push(Step {
                         clause: Clause::Forward(fwd.unwrap_or(Forward::Plain)),
-                        pose: pl.pose(e.s_m, s_before),
+                        pose,
+                        with,
                     });
                 } else {
                     let near = pl.near(e.position, cfg.at_range_m);
                     turn_ref = pl.name_first(&near, rng);
                     if run >= cfg.min_run_m {
-                        steps.push(Step {
-                            clause: Clause::Forward(Forward::Plain),
-                            pose: pl.pose(e.s_m, s_before),
-                        });
+                        steps.push(Step::new(
+                            Clause::Forward(Forward::Plain),
+                            pl.pose(e.s_m, s_before),
+                        ));
                     }
                 }
+                let pose = pl.pose(e.s_m, s_after);
+                let with = if turn_ref.is_some() {
+                    pl.companion(pose, rng)
+                } else {
+                    Companion::None
+                };
                 steps.push(Step {
                     clause: Clause::Turn(action, turn_ref),
-                    pose: pl.pose(e.s_m, s_after),
+                    pose,
+                    with,
                 });
             }
         }
@@ -599,13 +729,16 @@ fn plan(
         RelationKind::At
     };
     let end = *route.last().unwrap_or(&[0.0, 0.0]);
+    let pose = [end[0], end[1], heading_at(route, total)];
+    let with = pl.companion(pose, rng);
     steps.push(Step {
         clause: Clause::Stop {
             goal,
             moving,
             relation,
         },
-        pose: [end[0], end[1], heading_at(route, total)],
+        pose,
+        with,
     });
     steps
 }
@@ -723,7 +856,7 @@ pub fn generate_episode(
             &mut rng,
         );
         let start_pose = [choice.start[0], choice.start[1], theta];
-        let out = render(&steps, start_pose, &mut rng);
+        let out = render_with(&steps, start_pose, cfg.terse_prob, &mut rng);
         let tags = episode_tags(world.objects(), vocab, &steps);
         let reference_path = resample(route, cfg.spacing_m);
         let episode = round_for_file(Episode {
@@ -769,7 +902,7 @@ pub fn generate_episode(
 pub fn episode_tags(objects: &[ObjectInfo], vocab: &Vocabulary, steps: &[Step]) -> Vec<String> {
     let mut tags = BTreeSet::new();
     for st in steps {
-        let r = match &st.clause {
+        let main = match &st.clause {
             Clause::Forward(
                 Forward::To(r, _) | Forward::Until(r) | Forward::Side(r, _) | Forward::Past(r),
             ) => Some(r),
@@ -777,37 +910,41 @@ pub fn episode_tags(objects: &[ObjectInfo], vocab: &Vocabulary, steps: &[Step]) 
             Clause::Door(r) | Clause::Stop { goal: r, .. } => Some(r),
             _ => None,
         };
-        let Some(r) = r else { continue };
-        if r.category == "door" {
-            if r.ambiguous {
-                tags.insert("ambiguous_door");
+        let is_stop = matches!(st.clause, Clause::Stop { .. });
+        // Companions follow the main landmark; only a stop clause's main landmark is the goal.
+        for (i, r) in main.into_iter().chain(st.with.references()).enumerate() {
+            let is_goal = i == 0 && is_stop;
+            if r.category == "door" {
+                if r.ambiguous {
+                    tags.insert("ambiguous_door");
+                }
+                continue;
             }
-            continue;
-        }
-        if objects.iter().filter(|x| x.category == r.category).count() > 1 {
-            tags.insert("multi_instance");
-        }
-        if objects
-            .iter()
-            .any(|x| vocab.are_look_alikes(&r.category, &x.category))
-        {
-            tags.insert("lookalike");
-        }
-        if r.ambiguous {
-            tags.insert("ambiguous");
-        }
-        if matches!(st.clause, Clause::Stop { .. }) {
             if objects.iter().filter(|x| x.category == r.category).count() > 1 {
-                tags.insert("goal_multi_instance");
+                tags.insert("multi_instance");
             }
             if objects
                 .iter()
                 .any(|x| vocab.are_look_alikes(&r.category, &x.category))
             {
-                tags.insert("goal_lookalike");
+                tags.insert("lookalike");
             }
             if r.ambiguous {
-                tags.insert("goal_ambiguous");
+                tags.insert("ambiguous");
+            }
+            if is_goal {
+                if objects.iter().filter(|x| x.category == r.category).count() > 1 {
+                    tags.insert("goal_multi_instance");
+                }
+                if objects
+                    .iter()
+                    .any(|x| vocab.are_look_alikes(&r.category, &x.category))
+                {
+                    tags.insert("goal_lookalike");
+                }
+                if r.ambiguous {
+                    tags.insert("goal_ambiguous");
+                }
             }
         }
     }

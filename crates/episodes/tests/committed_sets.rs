@@ -58,8 +58,8 @@ fn committed_episodes_are_valid_in_their_worlds() {
 }
 
 /// The val_unseen and test splits: every 5th episode valid in its world (exact geometry), the
-/// sizes issue 13 asks for, statistics within 10 % of OC-VLN's path length, actions and words,
-/// and worlds never shared with another split.
+/// sizes issue 13 asks for, statistics within 10 % of OC-VLN's path length, actions, words and
+/// objects (distinct gold landmarks), and worlds never shared with another split.
 #[test]
 fn split_episode_files_are_valid_and_paper_like() {
     let mut seen_worlds = std::collections::BTreeSet::new();
@@ -84,6 +84,7 @@ fn split_episode_files_are_valid_and_paper_like() {
         assert!((6.57..=8.03).contains(&s.path_length_m), "{}", s.summary());
         assert!((39.6..=48.4).contains(&s.actions), "{}", s.summary());
         assert!((26.1..=31.9).contains(&s.words), "{}", s.summary());
+        assert!((7.2..=8.8).contains(&s.objects), "{}", s.summary());
         for m in &maps {
             assert!(seen_worlds.insert(m.name().to_string()), "{}", m.name());
         }

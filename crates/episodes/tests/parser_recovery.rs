@@ -5,7 +5,7 @@
 
 use nlslam_episodes::synthetic::SyntheticWorld;
 use nlslam_episodes::{Episode, GeneratorConfig, NavWorld, generate_set, read_jsonl};
-use nlslam_language::{ActionKind, InferredGraph};
+use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -110,10 +110,77 @@ fn parser_recovers_gold_on_synthetic_world() {
     assert_floors(&recovery(&eps, 10));
 }
 
+/// The dense phrasings of the val_unseen / test config (several landmarks per clause: "past
+/// the sofa, the lamp and the plant", "the door between the lamp and the shelf", "the table by
+/// the rug"), on the synthetic world.
+#[test]
+fn parser_recovers_gold_of_dense_clauses_on_synthetic_world() {
+    let w = SyntheticWorld::two_rooms();
+    let cfg = GeneratorConfig {
+        min_path_m: 3.0,
+        max_path_m: 9.0,
+        max_landmarks: 12,
+        landmark_prob: 1.0,
+        past_prob: 0.9,
+        past_group_max: 3,
+        companion_prob: 0.8,
+        between_prob: 0.5,
+        terse_prob: 0.5,
+        ..Default::default()
+    };
+    let eps = generate_set(&[&w as &dyn NavWorld], 200, 5, "dense", &cfg).unwrap();
+    let plain = generate_set(
+        &[&w as &dyn NavWorld],
+        200,
+        5,
+        "dense",
+        &GeneratorConfig {
+            min_path_m: 3.0,
+            max_path_m: 9.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let objects = |v: &[Episode]| {
+        v.iter().map(|e| e.gold.landmarks.len()).sum::<usize>() as f64 / v.len() as f64
+    };
+    let count = |f: &dyn Fn(&Episode) -> bool| eps.iter().filter(|e| f(e)).count();
+    let between = count(&|e| {
+        e.gold
+            .relations
+            .iter()
+            .any(|r| r.relation == RelationKind::Between)
+    });
+    let past_group = count(&|e| {
+        e.gold.waypoints.iter().any(|w| {
+            e.gold
+                .relations
+                .iter()
+                .filter(|r| r.waypoint == *w && r.relation == RelationKind::Past)
+                .count()
+                >= 2
+        })
+    });
+    eprintln!(
+        "objects {:.2} (default config {:.2}); episodes with between {between}, with a past group {past_group}",
+        objects(&eps),
+        objects(&plain)
+    );
+    // The knobs do name more landmarks per clause.
+    assert!(objects(&eps) >= objects(&plain) + 0.5);
+    assert!(between >= 5 && past_group >= 5, "{between} {past_group}");
+    assert_floors(&recovery(&eps, 10));
+}
+
 #[test]
 fn parser_recovers_gold_on_committed_sets() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../instructions");
-    for name in ["smoke.jsonl", "oc2d.jsonl"] {
+    for name in [
+        "smoke.jsonl",
+        "oc2d.jsonl",
+        "val_unseen.jsonl",
+        "test.jsonl",
+    ] {
         let path = root.join(name);
         if !path.exists() {
             eprintln!("{} not generated yet", path.display());

@@ -1522,21 +1522,28 @@ impl<'a> Builder<'a> {
     }
 
     fn turn_clause(&mut self, c: &Clause, lms: &[&Mention]) {
-        // before the turn: "turn right at the sofa"
+        // before the turn: "turn right at the sofa", "turn left at the bed between the lamp and
+        // the desk" (a `between` after an anchor describes the same place)
+        let anchored = lms
+            .iter()
+            .any(|m| matches!(m.prep, Prep::At | Prep::Near | Prep::On));
         let pre: Vec<&Mention> = lms
             .iter()
             .copied()
-            .filter(|m| matches!(m.prep, Prep::At | Prep::Near | Prep::On))
+            .filter(|m| {
+                matches!(m.prep, Prep::At | Prep::Near | Prep::On)
+                    || anchored && m.prep == Prep::Between
+            })
             .collect();
         if !pre.is_empty() {
             let wp = self
                 .attach_target()
                 .unwrap_or_else(|| self.new_waypoint(ActionKind::Forward));
             for m in &pre {
-                let rel = if m.prep == Prep::At {
-                    RelationKind::At
-                } else {
-                    RelationKind::Near
+                let rel = match m.prep {
+                    Prep::At => RelationKind::At,
+                    Prep::Between => RelationKind::Between,
+                    _ => RelationKind::Near,
                 };
                 self.relate(&wp, m, rel);
             }
@@ -1578,8 +1585,7 @@ impl<'a> Builder<'a> {
                         | Prep::Along
                         | Prep::Across
                         | Prep::Beyond
-                        | Prep::Between
-                )
+                ) || m.prep == Prep::Between && !anchored
             })
             .collect();
         if let Some(first) = post.first() {

@@ -131,6 +131,11 @@ pub struct ImportConfig {
     /// Furniture placement (its `grid` is also the grid of the reachability check). Default:
     /// the generator's, except `max_per_room` 20.
     pub furniture: FurnitureConfig,
+    /// Keep only this part of the map: `[u_min, v_min, u_max, v_max]`, metres from the image's
+    /// lower-left corner along its columns (u) and rows (v), before `origin` is applied; the
+    /// crop's outer ring of cells becomes unknown (an obstacle), so the world stays closed.
+    /// For one floor or wing of a large plan (`[18, 20, 38, 38]`). Default: none, the whole map.
+    pub crop_m: Option<[f64; 4]>,
 }
 
 impl Default for ImportConfig {
@@ -148,6 +153,7 @@ impl Default for ImportConfig {
                 max_per_room: 20,
                 ..FurnitureConfig::default()
             },
+            crop_m: None,
         }
     }
 }
@@ -444,6 +450,64 @@ fn downsample(m: &RosMap, k: usize) -> RosMap {
 }
 
 impl RosMap {
+    /// The part `[u_min, v_min, u_max, v_max]` (metres from the lower-left corner, map frame) of
+    /// the map, whole cells, with its outer ring of cells unknown; `origin` moves so every kept
+    /// cell stays where it was in the world. An error names what is wrong with the box.
+    pub fn crop(&self, [u0, v0, u1, v1]: [f64; 4]) -> Result<RosMap, String> {
+        let r = self.resolution_m;
+        let (w, h) = (self.width as f64 * r, self.height as f64 * r);
+        if !([u0, v0, u1, v1].iter().all(|x| x.is_finite()) && u0 < u1 && v0 < v1) {
+            return Err(format!(
+                "crop_m: need u_min < u_max and v_min < v_max, got [{u0}, {v0}, {u1}, {v1}]"
+            ));
+        }
+        if u0 < 0.0 || v0 < 0.0 || u1 > w + 1e-9 || v1 > h + 1e-9 {
+            return Err(format!(
+                "crop_m: [{u0}, {v0}, {u1}, {v1}] is not inside the map (0..{w} x 0..{h} m)"
+            ));
+        }
+        // Whole cells; the 1e-9 keeps 5.0 / 0.05 from landing one cell off.
+        let cell = |x: f64, up: bool| {
+            let c = x / r;
+            (if up {
+                (c - 1e-9).ceil()
+            } else {
+                (c + 1e-9).floor()
+            })
+            .max(0.0) as usize
+        };
+        let (x0, y0) = (cell(u0, false), cell(v0, false));
+        let x1 = cell(u1, true).min(self.width);
+        let y1 = cell(v1, true).min(self.height);
+        let (cw, ch) = (x1 - x0, y1 - y0);
+        if cw < 3 || ch < 3 {
+            return Err(format!(
+                "crop_m: [{u0}, {v0}, {u1}, {v1}] keeps fewer than 3x3 cells"
+            ));
+        }
+        let mut cells = Vec::with_capacity(cw * ch);
+        for y in 0..ch {
+            for x in 0..cw {
+                let border = x == 0 || y == 0 || x + 1 == cw || y + 1 == ch;
+                cells.push(if border {
+                    CellState::Unknown
+                } else {
+                    self.cells[(y0 + y) * self.width + x0 + x]
+                });
+            }
+        }
+        let [ox, oy] = self.to_world(x0 as f64 * r, y0 as f64 * r);
+        let mut yaml = self.yaml.clone();
+        yaml.origin = [ox, oy, yaml.origin[2]];
+        Ok(RosMap {
+            yaml,
+            width: cw,
+            height: ch,
+            resolution_m: r,
+            cells,
+        })
+    }
+
     /// World position of the map-frame point `(u, v)` metres from the lower-left corner.
     pub fn to_world(&self, u: f64, v: f64) -> [f64; 2] {
         let [ox, oy, yaw] = self.yaml.origin;
@@ -692,11 +756,14 @@ fn segmented_rooms(
 /// Import the map at `yaml_path` as a world named after the YAML file, with objects placed by
 /// the generator's furniture placer from `seed`.
 pub fn import(yaml_path: &Path, seed: u64, config: &ImportConfig) -> Result<World, RosError> {
-    let map = load_map(yaml_path, config.target_resolution_m)?;
+    let mut map = load_map(yaml_path, config.target_resolution_m)?;
     let werr = |problem: String| RosError::World {
         path: yaml_path.to_path_buf(),
         problem,
     };
+    if let Some(b) = config.crop_m {
+        map = map.crop(b).map_err(werr)?;
+    }
     let stem = yaml_path
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())

@@ -165,6 +165,51 @@ fn rectangles_reproduce_the_cells() {
 }
 
 #[test]
+fn crop_keeps_the_cells_in_place_and_closes_the_border() {
+    let y = maps_dir().join("turtlebot3_world/map.yaml");
+    let m = load_map(&y, 0.05).unwrap();
+    let c = m.crop([5.0, 6.0, 12.0, 11.0]).unwrap();
+    assert_eq!((c.width, c.height), (140, 100));
+    // Interior cells are the map's cells, at the same world position.
+    for (x, yy) in [(1, 1), (70, 50), (138, 98)] {
+        assert_eq!(
+            c.cells[yy * c.width + x],
+            m.cells[(120 + yy) * m.width + 100 + x]
+        );
+        let (a, b) = (
+            c.to_world(x as f64 * 0.05, yy as f64 * 0.05),
+            m.to_world((100 + x) as f64 * 0.05, (120 + yy) as f64 * 0.05),
+        );
+        assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+    }
+    // The outer ring is unknown: the cropped world is closed.
+    for x in 0..c.width {
+        assert_eq!(c.cells[x], CellState::Unknown);
+        assert_eq!(c.cells[(c.height - 1) * c.width + x], CellState::Unknown);
+    }
+    // Through the importer; bad boxes name the key.
+    let cfg = ImportConfig {
+        crop_m: Some([5.0, 6.0, 12.0, 11.0]),
+        ..Default::default()
+    };
+    let w = import_ros(&y, 1, &cfg).unwrap();
+    let (lo, hi) = w.bounds().unwrap();
+    assert!(hi.x - lo.x <= 7.05 && hi.y - lo.y <= 5.05, "{lo:?} {hi:?}");
+    for bad in [
+        [5.0, 6.0, 4.0, 11.0],
+        [-1.0, 0.0, 5.0, 5.0],
+        [0.0, 0.0, 30.0, 5.0],
+    ] {
+        let cfg = ImportConfig {
+            crop_m: Some(bad),
+            ..Default::default()
+        };
+        let e = import_ros(&y, 1, &cfg).unwrap_err().to_string();
+        assert!(e.contains("map.yaml") && e.contains("crop_m"), "{e}");
+    }
+}
+
+#[test]
 fn import_is_deterministic() {
     let y = maps_dir().join("aws_small_house/map.yaml");
     let a = import_ros(&y, 5, &ImportConfig::default())

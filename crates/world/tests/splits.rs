@@ -1,6 +1,7 @@
 //! The `val_unseen` and `test` split worlds (`worlds/val_unseen/`, `worlds/test/`): each file is
-//! what the generator (procedural worlds) or the importer (real floor plans, default
-//! `ImportConfig`) makes from what it records, the splits are disjoint from each other and from
+//! what the generator (procedural worlds) or the importer (real floor plans: HouseExpo rasters
+//! with the default `ImportConfig`, ROS SLAM maps with a crop and a room capacity) makes from
+//! what it records, the splits are disjoint from each other and from
 //! the train worlds (`worlds/*.json`), and have the sizes issue 13 asks for. Regenerate with
 //! `NLSLAM_REGENERATE_WORLDS=1 cargo test -p nlslam-world --test splits`.
 
@@ -12,10 +13,12 @@ fn worlds_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds")
 }
 
+fn maps() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+}
+
 fn houseexpo(id: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/maps/houseexpo/raster")
-        .join(format!("{id}.yaml"))
+    maps().join("houseexpo/raster").join(format!("{id}.yaml"))
 }
 
 /// What a split world is made from.
@@ -23,6 +26,32 @@ enum Recipe {
     Procedural(LayoutKind, u64),
     /// A HouseExpo raster by id, imported with this seed.
     HouseExpo(&'static str, u64),
+    /// A ROS map_server map (YAML under `../shared/data/maps/`), imported with this seed and
+    /// the default `ImportConfig` but for `crop_m` and `furniture.max_per_room`:
+    /// `nlslam world import-ros MAP.yaml --seed S --set import.crop_m=[..]
+    /// --set import.furniture.max_per_room=N --out worlds/SPLIT/STEM.json`.
+    Ros {
+        yaml: &'static str,
+        seed: u64,
+        crop_m: Option<[f64; 4]>,
+        max_per_room: usize,
+    },
+}
+
+impl Recipe {
+    fn import_config(&self) -> ImportConfig {
+        let mut c = ImportConfig::default();
+        if let Recipe::Ros {
+            crop_m,
+            max_per_room,
+            ..
+        } = self
+        {
+            c.crop_m = *crop_m;
+            c.furniture.max_per_room = *max_per_room;
+        }
+        c
+    }
 }
 
 /// The split lists: (split, file stem, recipe). Seeds and plans never used by the train split
@@ -56,6 +85,18 @@ fn recipes() -> Vec<(&'static str, String, Recipe)> {
             HouseExpo(id, 1),
         ));
     }
+    // The offices and corridors of Willow Garage's north-west wing (a SLAM map with laser-ray
+    // artefacts), 20.5 x 16.5 m of the 58 x 47 m floor.
+    v.push((
+        "val_unseen",
+        "willow_offices".to_string(),
+        Ros {
+            yaml: "willow_garage/willow-full-0.05.yaml",
+            seed: 1,
+            crop_m: Some([7.5, 30.0, 28.0, 46.5]),
+            max_per_room: 20,
+        },
+    ));
     for i in 0..9 {
         v.push((
             "test",
@@ -82,6 +123,23 @@ fn recipes() -> Vec<(&'static str, String, Recipe)> {
     ] {
         v.push(("test", format!("houseexpo_{}", &id[..8]), HouseExpo(id, 2)));
     }
+    // Two AWS RoboMaker SLAM maps, whole: a furnished one-storey house and a bookstore. Their
+    // wide openings segment into one or two rooms, so a room holds up to 40 objects.
+    for (stem, yaml) in [
+        ("aws_small_house", "aws_small_house/map.yaml"),
+        ("aws_bookstore", "aws_bookstore/map.yaml"),
+    ] {
+        v.push((
+            "test",
+            stem.to_string(),
+            Ros {
+                yaml,
+                seed: 2,
+                crop_m: None,
+                max_per_room: 40,
+            },
+        ));
+    }
     v
 }
 
@@ -93,6 +151,12 @@ fn make(path: &Path, stem: &str, r: &Recipe) -> World {
         Recipe::HouseExpo(id, seed) => {
             let yaml = houseexpo(id);
             let mut w = import_ros(&yaml, *seed, &ImportConfig::default()).unwrap();
+            w.generator.source = Some(source_relative_to(path, &yaml));
+            w
+        }
+        Recipe::Ros { yaml, seed, .. } => {
+            let yaml = maps().join(yaml);
+            let mut w = import_ros(&yaml, *seed, &r.import_config()).unwrap();
             w.generator.source = Some(source_relative_to(path, &yaml));
             w
         }
@@ -112,6 +176,7 @@ fn split_worlds_match_their_recipes_and_never_overlap() {
         }
     }
     let (mut n_val, mut n_test, mut real_val, mut real_test) = (0, 0, 0, 0);
+    let mut ros = BTreeSet::new();
     for (split, stem, recipe) in recipes() {
         let dir = worlds_dir().join(split);
         let path = dir.join(format!("{stem}.json"));
@@ -129,9 +194,13 @@ fn split_worlds_match_their_recipes_and_never_overlap() {
         let key = match &recipe {
             Recipe::Procedural(..) => format!("{:?}:{:?}", w.generator.kind, w.generator.seed),
             Recipe::HouseExpo(id, _) => id.to_string(),
+            Recipe::Ros { yaml, .. } => yaml.to_string(),
         };
         assert!(sources.insert(key), "{split}/{stem} overlaps another world");
-        let real = matches!(recipe, Recipe::HouseExpo(..));
+        let real = !matches!(recipe, Recipe::Procedural(..));
+        if matches!(recipe, Recipe::Ros { .. }) {
+            ros.insert(split);
+        }
         let src = w.generator.source.clone().unwrap_or_default();
         assert!(!src.starts_with('/'), "{src}");
         match split {
@@ -141,6 +210,8 @@ fn split_worlds_match_their_recipes_and_never_overlap() {
     }
     assert!(n_val >= 12 && real_val >= 4, "{n_val} {real_val}");
     assert!(n_test >= 20 && real_test >= 8, "{n_test} {real_test}");
+    // Both kinds of real plan: HouseExpo rasters and ROS SLAM maps in each split.
+    assert_eq!(ros.len(), 2, "a ROS map in each split: {ros:?}");
     // Nothing else in the split folders.
     for split in ["val_unseen", "test"] {
         let n = std::fs::read_dir(worlds_dir().join(split)).unwrap().count();
