@@ -124,7 +124,8 @@ fn parser_recovers_gold_of_dense_clauses_on_synthetic_world() {
         past_prob: 0.9,
         past_group_max: 3,
         companion_prob: 0.8,
-        between_prob: 0.5,
+        between_prob: 1.0,
+        companion_range_m: 4.0,
         terse_prob: 0.5,
         ..Default::default()
     };
@@ -168,7 +169,7 @@ fn parser_recovers_gold_of_dense_clauses_on_synthetic_world() {
     );
     // The knobs do name more landmarks per clause.
     assert!(objects(&eps) >= objects(&plain) + 0.5);
-    assert!(between >= 5 && past_group >= 5, "{between} {past_group}");
+    assert!(between >= 10 && past_group >= 10, "{between} {past_group}");
     assert_floors(&recovery(&eps, 10));
 }
 
