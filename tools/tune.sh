@@ -20,17 +20,17 @@ THREADS=${THREADS:-2}
 EPISODES=${EPISODES:-instructions/val_unseen.jsonl}
 cd "$ROOT"
 
-# method | threshold key | reach key | reach values (default at the centre)
+# method | threshold key | reach key | reach values | the defaults before this tuning (threshold, reach)
 GRIDS=(
-  "nlslam|agent.similarity_threshold|agent.waypoint_reached_m|0.35,0.5,0.75"
-  "objectnav|baselines.objectnav.similarity_threshold|baselines.objectnav.reach_m|0.75,1,1.5"
-  "planner|baselines.planner.similarity_threshold|baselines.planner.reach_m|0.75,1,1.5"
+  "nlslam|agent.similarity_threshold|agent.waypoint_reached_m|0.35,0.5,0.75|0.8|0.5"
+  "objectnav|baselines.objectnav.similarity_threshold|baselines.objectnav.reach_m|0.75,1,1.5|0.8|1"
+  "planner|baselines.planner.similarity_threshold|baselines.planner.reach_m|0.75,1,1.5|0.8|1"
 )
 THRESHOLDS=0.75,0.8,0.85
 
 start=$(date -u +%Y-%m-%dT%H:%M:%SZ)
 for g in "${GRIDS[@]}"; do
-  IFS='|' read -r method tkey rkey rvals <<<"$g"
+  IFS='|' read -r method tkey rkey rvals _ _ <<<"$g"
   "$NLSLAM" sweep --episodes "$EPISODES" --method "$method" --seed "$SEED" --threads "$THREADS" \
     --grid "$tkey=$THRESHOLDS" --grid "$rkey=$rvals" --out "$RUNS/$method" >&2
 done
@@ -61,10 +61,9 @@ w("**Protocol.** Every method gets the same budget: a 3 × 3 grid (9 configurati
   "(`nlslam sweep`); on 300 episodes adjacent cells are often not separated, so the selection "
   "is the rule's, not a claim that the selected cell is best. The selected configuration of each "
   "method becomes its default, and the test split is then run with those frozen defaults.\n")
-for method, tkey, rkey, rvals in grids:
+for method, tkey, rkey, rvals, dflt_t, dflt_r in grids:
     path = os.path.join(runs, method, "sweep.csv")
     rows = list(csv.DictReader(open(path)))
-    dflt_t, dflt_r = "0.8", rvals.split(',')[1]
     def key(r):
         return (float(r["SR"]), float(r["SPL"]), (r[tkey] == dflt_t and r[rkey] == dflt_r))
     best = max(rows, key=key)
@@ -73,7 +72,7 @@ for method, tkey, rkey, rvals in grids:
     w("|---:|---:|---:|---|---|---|---|")
     for r in rows:
         mark = " **(selected)**" if r is best else ""
-        d = " (default)" if (r[tkey] == dflt_t and r[rkey] == dflt_r) else ""
+        d = " (paper-era default)" if (r[tkey] == dflt_t and r[rkey] == dflt_r) else ""
         f = lambda m: f"{float(r[m]):.3f} [{float(r[m+'_lo']):.3f}, {float(r[m+'_hi']):.3f}]"
         w(f"| {r[tkey]} | {r[rkey]}{d} | {r['episodes']} | {f('SR')}{mark} | {f('SPL')} | {f('OSR')} | {f('nDTW')} |")
     w("")

@@ -190,7 +190,7 @@ pub struct AgentConfig {
     /// The measure `u`. Default `covariance` (see the crate README for the study).
     pub uncertainty: Uncertainty,
     /// Cosine similarity of text embeddings above which a detection matches an inferred
-    /// landmark (pairwise mode). Default 0.85, chosen with `waypoint_reached_m` by the tuning
+    /// landmark (pairwise mode). Default 0.75, chosen with `waypoint_reached_m` by the tuning
     /// protocol every method gets (`tools/tune.sh`, `results/tuning.md`: 3 × 3 grid on
     /// val_unseen, SR then SPL; 0.8 before).
     pub similarity_threshold: f64,
@@ -217,8 +217,8 @@ pub struct AgentConfig {
     /// Navigator. Default `planner`.
     pub navigator: NavigatorKind,
     /// A waypoint is reached when the *estimated* pose is within this distance (m) of its
-    /// estimated position. Default 0.75 m, chosen by the tuning protocol (`results/tuning.md`:
-    /// val_unseen SR 0.49 → 0.62 with the threshold above); the paper's 0.5 m before, which on
+    /// estimated position. Default 0.75 m, chosen by the tuning protocol (`results/tuning.md`,
+    /// val_unseen); the paper's 0.5 m before, which on
     /// the sensed map let the robot pass the stop waypoint and walk on.
     pub waypoint_reached_m: f64,
     /// A waypoint whose estimated position lies off the navigable space (typically the stop
@@ -294,7 +294,7 @@ impl Default for AgentConfig {
         AgentConfig {
             alpha: 10.0,
             uncertainty: Uncertainty::Covariance,
-            similarity_threshold: 0.85,
+            similarity_threshold: 0.75,
             association: AssociationMode::Pairwise,
             attribute_containment: true,
             estimation: Estimation::Factored,

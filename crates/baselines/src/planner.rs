@@ -29,15 +29,16 @@ use std::sync::Arc;
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerConfig {
     /// Minimum text similarity between a landmark phrase and a detection for a match
-    /// (similarity units, cosine-like). Default 0.75, chosen by the tuning protocol every method
-    /// gets (`tools/tune.sh`, `results/tuning.md`: val_unseen SR 0.45 → 0.47); 0.8 before.
+    /// (similarity units, cosine-like). Default 0.8 (kept by the tuning protocol every method
+    /// gets, `tools/tune.sh`, `results/tuning.md`).
     pub similarity_threshold: f64,
     /// Distance of a `forward` with no landmark, metres. Default 2.0 (the paper's 2 m prior mean).
     pub forward_m: f64,
     /// Distance driven on after a `go through` / `pass` landmark (or a `past` relation), metres.
     /// Default 1.0.
     pub past_m: f64,
-    /// Distance to a landmark's estimate at which it counts as reached, metres. Default 1.0.
+    /// Distance to a landmark's estimate at which it counts as reached, metres. Default 0.75,
+    /// chosen by the tuning protocol (`results/tuning.md`, val_unseen); 1.0 before.
     pub reach_m: f64,
     /// Radius around a landmark's estimate searched for a free cell to navigate to, metres.
     /// Default 1.5.
@@ -64,10 +65,10 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         PlannerConfig {
-            similarity_threshold: 0.75,
+            similarity_threshold: 0.8,
             forward_m: 2.0,
             past_m: 1.0,
-            reach_m: 1.0,
+            reach_m: 0.75,
             approach_radius_m: 1.5,
             search_advance_m: 2.0,
             max_search_rounds: 3,
