@@ -121,7 +121,8 @@ fn debug_planner_on_a_world_episode() {
     let navigator = Navigator::planner(&grid, NavigatorConfig::default());
     let mut agent = PlannerAgent::new(
         cfg,
-        &ep,
+        &ep.id,
+        ep.start,
         &graph,
         grid,
         navigator,
@@ -129,11 +130,15 @@ fn debug_planner_on_a_world_episode() {
     )
     .unwrap();
     eprintln!("plan {:?}\ngoal {:?}", agent.plan(), ep.goal);
-    struct Tracing<'a>(&'a mut PlannerAgent);
+    struct Tracing<'a>(&'a mut PlannerAgent, [f64; 3]);
     impl Agent for Tracing<'_> {
+        fn observe_truth(&mut self, t: &nlslam_sim::Truth) {
+            self.1 = t.pose;
+            self.0.observe_truth(t);
+        }
         fn act(&mut self, o: &Observation) -> Action {
             let a = self.0.act(o);
-            let p = o.true_pose;
+            let p = self.1;
             let e = self.0.estimated_pose();
             let nav = self.0.navigator();
             let used = if std::env::var("LOC").is_ok_and(|v| v == "true") {
@@ -191,7 +196,15 @@ fn debug_planner_on_a_world_episode() {
         max_steps: 500,
         metrics: &metrics,
     };
-    let out = run_with_agent(&ep, &world, &mut Tracing(&mut agent), settings, 0).unwrap();
+    let out = run_with_agent(
+        &ep,
+        &world,
+        &mut Tracing(&mut agent, [0.0; 3]),
+        settings,
+        0,
+        true,
+    )
+    .unwrap();
     eprintln!(
         "steps {} stop {} final {:?} ne {:.2} success {}",
         out.rollout.steps(),
@@ -230,6 +243,9 @@ fn planner_goal_statistics() {
         goal_blocked_free: usize,
     }
     impl Agent for Counting<'_> {
+        fn observe_truth(&mut self, t: &nlslam_sim::Truth) {
+            self.agent.observe_truth(t);
+        }
         fn act(&mut self, o: &Observation) -> Action {
             let a = self.agent.act(o);
             self.steps += 1;
@@ -277,7 +293,8 @@ fn planner_goal_statistics() {
         let navigator = Navigator::planner(&grid, nav_cfg);
         let Ok(mut agent) = PlannerAgent::new(
             cfg,
-            &ep,
+            &ep.id,
+            ep.start,
             &parsed.graph,
             grid.clone(),
             navigator,
@@ -300,7 +317,7 @@ fn planner_goal_statistics() {
             max_steps: 500,
             metrics: &metrics,
         };
-        let Ok(out) = run_with_agent(&ep, &*world, &mut c, settings, 0) else {
+        let Ok(out) = run_with_agent(&ep, &*world, &mut c, settings, 0, true) else {
             continue;
         };
         steps += c.steps;
