@@ -88,7 +88,7 @@ fn objectnav_reaches_the_table_in_one_room() {
 }
 
 #[test]
-#[ignore = "regression from the tuned objectnav defaults (threshold 0.75, reach 1.5 m): ends LastTargetNotFound in this fixture; open in issue 13 notes"]
+#[ignore = "open regression: passes with navigation.sensed.max_range_min_run = 1 only, i.e. while spurious max-range rays freed lines through the wall; with the fix objectnav finds no frontier through the door (LastTargetNotFound)"]
 fn objectnav_explores_through_the_door() {
     // Oracle localization: this tests the frontier search, not dead-reckoning drift.
     let f = two_rooms();
