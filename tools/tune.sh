@@ -50,7 +50,14 @@ grids = [g.split('|') for g in sys.argv[9:]]
 lines = []
 w = lines.append
 w("# Tuning: the same budget for every method, on val_unseen (issue 13)\n")
-w(f"Made by `tools/tune.sh` ({start} – {end} UTC), binary and tree at `{commit}`, defaults fingerprint "
+import json
+def cell_metrics(method, r):
+    return json.load(open(os.path.join(runs, method, r["dir"], "metrics.json")))
+first = grids[0]
+rows0 = list(csv.DictReader(open(os.path.join(runs, first[0], "sweep.csv"))))
+# The tree the cells ran in (metrics.json `source_commit`), not the tree this file is written in.
+commit = cell_metrics(first[0], rows0[0]).get("source_commit") or commit
+w(f"Made by `tools/tune.sh` ({start} – {end} UTC), cells run in the tree at `{commit}`, defaults fingerprint "
   f"`{fp}` (`results/defaults.fingerprint`), episodes `{episodes}` (FNV-1a `{ep_hash}`), sensed map, "
   "each method on its own default pose source, run seed 0, 2 threads.\n")
 w("**Protocol.** Every method gets the same budget: a 3 × 3 grid (9 configurations, the default at "
@@ -58,7 +65,8 @@ w("**Protocol.** Every method gets the same budget: a 3 × 3 grid (9 configurati
   "target as reached (m), each configuration on all val_unseen episodes with one run seed. One "
   "selection rule for all: the highest SR, ties broken by SPL, a remaining tie keeps the default. "
   "Nothing here reads `test`. The intervals are per-episode 95 % bootstrap intervals "
-  "(`nlslam sweep`); on 300 episodes adjacent cells are often not separated, so the selection "
+  "(`nlslam sweep`), then the world-cluster interval of SR (worlds resampled, then episodes; "
+  "`metrics.json` `ci95_world`); on 300 episodes adjacent cells are often not separated, so the selection "
   "is the rule's, not a claim that the selected cell is best. The selected configuration of each "
   "method becomes its default, and the test split is then run with those frozen defaults.\n")
 for method, tkey, rkey, rvals, dflt_t, dflt_r in grids:
@@ -68,13 +76,14 @@ for method, tkey, rkey, rvals, dflt_t, dflt_r in grids:
         return (float(r["SR"]), float(r["SPL"]), (r[tkey] == dflt_t and r[rkey] == dflt_r))
     best = max(rows, key=key)
     w(f"## {method}\n")
-    w(f"| `{tkey}` | `{rkey}` | episodes | SR | SPL | OSR | nDTW |")
-    w("|---:|---:|---:|---|---|---|---|")
+    w(f"| `{tkey}` | `{rkey}` | episodes | SR | SR world-cluster | SPL | OSR | nDTW |")
+    w("|---:|---:|---:|---|---|---|---|---|")
     for r in rows:
         mark = " **(selected)**" if r is best else ""
         d = " (paper-era default)" if (r[tkey] == dflt_t and r[rkey] == dflt_r) else ""
         f = lambda m: f"{float(r[m]):.3f} [{float(r[m+'_lo']):.3f}, {float(r[m+'_hi']):.3f}]"
-        w(f"| {r[tkey]} | {r[rkey]}{d} | {r['episodes']} | {f('SR')}{mark} | {f('SPL')} | {f('OSR')} | {f('nDTW')} |")
+        lo, hi = cell_metrics(method, r)["ci95_world"]["SR"]
+        w(f"| {r[tkey]} | {r[rkey]}{d} | {r['episodes']} | {f('SR')}{mark} | [{lo:.3f}, {hi:.3f}] | {f('SPL')} | {f('OSR')} | {f('nDTW')} |")
     w("")
     w(f"Selected: `{tkey}={best[tkey]}`, `{rkey}={best[rkey]}`.\n")
 open(out, "w").write("\n".join(lines) + "\n")

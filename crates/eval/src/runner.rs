@@ -419,11 +419,16 @@ pub fn evaluate_together(
         } else {
             wall_s
         };
-        let previous_rate = read_metrics(&req.out).ok().map(|m| m.episodes_per_s);
+        let previous = read_metrics(&req.out).ok();
         let episodes_per_s = if ran > 0 && busy_s > 0.0 {
             ran as f64 / busy_s
         } else {
-            previous_rate.unwrap_or(0.0)
+            previous.as_ref().map_or(0.0, |m| m.episodes_per_s)
+        };
+        // A resume that ran nothing keeps the tree the episodes were run in.
+        let source = match previous.and_then(|m| m.source_commit) {
+            Some(c) if ran == 0 => Some(c),
+            _ => source_commit(),
         };
         let world_of: BTreeMap<String, String> = p
             .episodes
@@ -436,6 +441,7 @@ pub fn evaluate_together(
             episodes_per_s,
             req.threads.max(1),
             Some(&world_of),
+            source,
         )?;
         let invalid = rundir::read_records(&req.out)?
             .into_iter()
@@ -466,12 +472,6 @@ pub fn evaluate_together(
 /// `git rev-parse HEAD` of the working directory, `-dirty` appended when tracked files differ
 /// from it; `None` without git or outside a repository.
 pub fn source_commit() -> Option<String> {
-    let git = |args: &[&str]| {
-        let out = std::process::Command::new("git").args(args).output().ok()?;
-        out.status
-            .success()
-            .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-    };
     let head = git(&["rev-parse", "HEAD"])?;
     let dirty = git(&["status", "--porcelain", "--untracked-files=no"])?;
     Some(if dirty.is_empty() {
@@ -479,6 +479,14 @@ pub fn source_commit() -> Option<String> {
     } else {
         format!("{head}-dirty")
     })
+}
+
+/// `git ARGS` in the current directory, trimmed; `None` when git or the repository is missing.
+pub fn git(args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git").args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
 /// Read `metrics.json` of a run directory.
@@ -494,13 +502,14 @@ pub fn read_metrics(dir: &Path) -> Result<MetricsFile, EvalError> {
 
 /// Sort the records and timings of `dir` by episode index (atomic rewrite), then compute and
 /// write `metrics.json` from the records as written. `world_of` (episode id → world) gives the
-/// clusters of the world-cluster intervals.
+/// clusters of the world-cluster intervals; `source_commit` is recorded as given.
 pub fn finalize(
     dir: &Path,
     id: &RunIdentity,
     episodes_per_s: f64,
     threads: usize,
     world_of: Option<&BTreeMap<String, String>>,
+    source_commit: Option<String>,
 ) -> Result<MetricsFile, EvalError> {
     let ep_path = dir.join(rundir::EPISODES_FILE);
     let tm_path = dir.join(rundir::TIMINGS_FILE);
@@ -508,7 +517,8 @@ pub fn finalize(
     rundir::write_lines(&ep_path, &records)?;
     let timings = rundir::sort_timings(rundir::read_timings(dir)?);
     rundir::write_lines(&tm_path, &timings)?;
-    let metrics = metrics_file(id, &records, &timings, episodes_per_s, threads, world_of)?;
+    let mut metrics = metrics_file(id, &records, &timings, episodes_per_s, threads, world_of)?;
+    metrics.source_commit = source_commit;
     let mut text = serde_json::to_string_pretty(&metrics).expect("plain data serialises");
     text.push('\n');
     rundir::write_atomic(&dir.join(rundir::METRICS_FILE), text.as_bytes())?;
@@ -569,7 +579,7 @@ fn metrics_file(
         stage_profile: profile,
         episodes_per_s,
         threads,
-        source_commit: source_commit(),
+        source_commit: None,
         invalid_episodes,
         config: id.config.clone(),
     })
@@ -671,5 +681,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MetricsFile, EvalError> {
         .filter(|b| rundir::fnv1a_hex(b) == id.episodes_hash)
         .and_then(|_| nlslam_episodes::read_jsonl(Path::new(&id.episodes_file)).ok())
         .map(|eps| eps.into_iter().map(|e| (e.id, e.world)).collect());
-    finalize(out, &id, rate, threads.max(1), world_of.as_ref())
+    finalize(
+        out,
+        &id,
+        rate,
+        threads.max(1),
+        world_of.as_ref(),
+        source_commit(),
+    )
 }

@@ -35,6 +35,16 @@ fn run(req: &RunRequest) -> Result<nlslam_eval::RunReport, EvalError> {
     evaluate(req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
 }
 
+/// The committed smoke episodes and the worlds they name.
+fn smoke_set() -> (PathBuf, nlslam_eval::env::FileWorlds) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let worlds = nlslam_eval::env::FileWorlds {
+        dir: root.join("worlds"),
+        grid: nlslam_world::GridConfig::default(),
+    };
+    (root.join("instructions/smoke.jsonl"), worlds)
+}
+
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap()
 }
@@ -298,12 +308,7 @@ fn bad_inputs_are_clear_errors() {
 /// all four methods run on every episode without a hard error.
 #[test]
 fn smoke_set_on_real_worlds() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let eps = root.join("instructions/smoke.jsonl");
-    let worlds = nlslam_eval::env::FileWorlds {
-        dir: root.join("worlds"),
-        grid: nlslam_world::GridConfig::default(),
-    };
+    let (eps, worlds) = smoke_set();
     let tmp = tempfile::tempdir().unwrap();
     let cfg = RunConfig::default();
     for name in ["oracle", "planner"] {
@@ -325,12 +330,7 @@ fn smoke_set_on_real_worlds() {
 /// when one of its runs resumes a half-finished directory.
 #[test]
 fn runs_sharing_one_pool_write_what_separate_runs_write() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let eps = root.join("instructions/smoke.jsonl");
-    let worlds = nlslam_eval::env::FileWorlds {
-        dir: root.join("worlds"),
-        grid: nlslam_world::GridConfig::default(),
-    };
+    let (eps, worlds) = smoke_set();
     let tmp = tempfile::tempdir().unwrap();
     let cfg = RunConfig::default();
     let names = ["oracle", "planner", "objectnav"];

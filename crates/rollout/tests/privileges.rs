@@ -69,13 +69,17 @@ fn run(method: &dyn Method) {
     run_episode(ep, world.as_ref(), method, settings, 1).unwrap();
 }
 
-#[test]
-fn a_method_without_privileges_gets_no_ground_truth() {
-    let spy = Spy {
-        privileged: false,
+fn spy(privileged: bool) -> Spy {
+    Spy {
+        privileged,
         contexts: Mutex::new(Vec::new()),
         truths: Arc::new(AtomicUsize::new(0)),
-    };
+    }
+}
+
+#[test]
+fn a_method_without_privileges_gets_no_ground_truth() {
+    let spy = spy(false);
     run(&spy);
     assert_eq!(*spy.contexts.lock().unwrap(), [false]);
     assert_eq!(spy.truths.load(Ordering::Relaxed), 0);
@@ -83,11 +87,7 @@ fn a_method_without_privileges_gets_no_ground_truth() {
 
 #[test]
 fn a_privileged_method_gets_the_truth_before_every_step() {
-    let spy = Spy {
-        privileged: true,
-        contexts: Mutex::new(Vec::new()),
-        truths: Arc::new(AtomicUsize::new(0)),
-    };
+    let spy = spy(true);
     run(&spy);
     assert_eq!(*spy.contexts.lock().unwrap(), [true]);
     // Six `act` calls (five forwards and the stop), each after the truth.

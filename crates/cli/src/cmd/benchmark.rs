@@ -263,8 +263,8 @@ fn test_log_line(
         .collect();
     let record = serde_json::json!({
         "date_utc": utc_now(),
-        "commit": git(&["rev-parse", "HEAD"]),
-        "dirty": git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()),
+        "commit": nlslam_eval::runner::git(&["rev-parse", "HEAD"]),
+        "dirty": nlslam_eval::runner::git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()),
         "config_fingerprint": fingerprint,
         "committed_defaults": defaults,
         "map": config.map_setting(),
@@ -291,14 +291,6 @@ fn append_line(path: &Path, line: &str) -> anyhow::Result<()> {
     f.write_all(format!("{line}\n").as_bytes())?;
     f.sync_all()?;
     Ok(())
-}
-
-/// `git ARGS` in the current directory, trimmed; `None` when git or the repository is missing.
-fn git(args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("git").args(args).output().ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
 /// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian, from the system clock).
