@@ -49,7 +49,7 @@
 //! that bends the map has a small residual but a large leave-one-out statistic (it is the only
 //! thing holding the bend); a true closure the bend pushed out is consistent again once the
 //! bend is gone. `P` comes from forward solves restricted to the elimination-tree paths of the
-//! factor's variables (`LinearSystem::leverage_of` in `system.rs`); no covariance is formed.
+//! factor's variables (`LinearSystem::leverage_of` in `system/mod.rs`); no covariance is formed.
 
 use crate::error::SolverError;
 use crate::factor::{Factor, Measurement};

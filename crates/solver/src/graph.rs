@@ -139,12 +139,6 @@ impl UnionFind {
             parent: (0..n).collect(),
         }
     }
-    #[allow(dead_code)] // for callers that add variables (incremental structures)
-    pub(crate) fn grow(&mut self, n: usize) {
-        while self.parent.len() < n {
-            self.parent.push(self.parent.len());
-        }
-    }
     pub(crate) fn find(&mut self, mut i: usize) -> usize {
         while self.parent[i] != i {
             self.parent[i] = self.parent[self.parent[i]];

@@ -9,6 +9,7 @@
 //! `λ ← λ / factor`; otherwise `λ ← λ · factor`, giving up at `lambda_upper_bound`.
 
 use crate::error::SolverError;
+use crate::factor::Factor;
 use crate::graph::FactorGraph;
 use crate::key::Key;
 use crate::system::LinearSystem;
@@ -111,6 +112,13 @@ pub enum Termination {
     MaxIterations,
     /// LM could not decrease the error with λ at its upper bound.
     LambdaUpperBound,
+    /// Gauss-Newton met a singular (not positive definite) system after at least one step:
+    /// the result is the last estimate, and `key` the variable at the failed pivot. (On the
+    /// first linearisation there is no estimate yet: that is [`SolverError::Singular`].)
+    Singular {
+        /// The variable at the failed pivot.
+        key: Key,
+    },
 }
 
 /// The outcome of an optimisation: the last estimate and how it was reached.
@@ -140,7 +148,8 @@ pub(crate) fn prepare(
     LinearSystem::new_checked(graph.factors(), initial)
 }
 
-/// Gauss-Newton: undamped steps; a singular system is an error.
+/// Gauss-Newton: undamped steps. A singular system on the first linearisation is an error;
+/// later, the run ends with the last estimate and [`Termination::Singular`].
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GaussNewton {
     /// Parameters.
@@ -226,18 +235,43 @@ fn marginals_on(
     Ok(out)
 }
 
-/// (initial error, final error, iterations, termination) of a Gauss-Newton run.
-pub(crate) type GnStats = (f64, f64, usize, Termination);
+/// What one outer iteration of an optimiser did.
+pub(crate) enum Step {
+    /// Moved to a new estimate with this error.
+    Moved(Vec<Variable>, f64),
+    /// No step can be taken: stop with this reason (the iteration still counts, as GTSAM's).
+    Stop(Termination),
+}
 
-/// GN loop on a prepared system; returns (state, (initial error, final error, iterations,
-/// termination)).
-pub(crate) fn gauss_newton_core(
+/// The part of an optimiser that differs between Gauss-Newton and Levenberg-Marquardt: one outer
+/// iteration (relinearisation) from `state` at error `error`. `iteration` is its 1-based number.
+pub(crate) trait StepRule {
+    fn step(
+        &mut self,
+        sys: &mut LinearSystem,
+        factors: &[Factor],
+        state: &[Variable],
+        error: f64,
+        iteration: usize,
+    ) -> Result<Step, SolverError>;
+}
+
+/// (initial error, final error, iterations, termination) of an optimisation run.
+pub(crate) type LoopStats = (f64, f64, usize, Termination);
+
+/// The optimisation loop both optimisers share (GTSAM's `NonlinearOptimizer::defaultOptimize`):
+/// stop at once when the initial error is ≤ `error_tol`; otherwise take steps until a
+/// convergence criterion holds between two errors, `max_iterations` is reached, or the rule
+/// stops. A singular system after the first iteration ends the run with the last estimate and
+/// [`Termination::Singular`]; on the first it is [`SolverError::Singular`]. A non-finite initial
+/// error is [`SolverError::NonFiniteError`].
+pub(crate) fn optimize_loop(
     sys: &mut LinearSystem,
-    graph: &FactorGraph,
+    factors: &[Factor],
     mut state: Vec<Variable>,
     stop: &StoppingCriteria,
-) -> Result<(Vec<Variable>, GnStats), SolverError> {
-    let factors = graph.factors();
+    rule: &mut impl StepRule,
+) -> Result<(Vec<Variable>, LoopStats), SolverError> {
     let e0 = sys.error(factors, &state);
     if !e0.is_finite() {
         return Err(SolverError::NonFiniteError { iteration: 0 });
@@ -246,27 +280,69 @@ pub(crate) fn gauss_newton_core(
     let mut it = 0;
     let mut term = Termination::MaxIterations;
     if err <= stop.error_tol {
-        return Ok((state, (e0, err, 0, Termination::Converged)));
+        term = Termination::Converged;
     }
-    while it < stop.max_iterations {
-        sys.linearize(factors, &state);
-        sys.factorize(0.0, false, 0.0, 0.0)?;
-        let d = sys.solve();
-        let new_state = sys.retract(&state, &d);
-        let new_err = sys.error(factors, &new_state);
+    while term != Termination::Converged && it < stop.max_iterations {
+        let step = match rule.step(sys, factors, &state, err, it + 1) {
+            Ok(step) => step,
+            Err(SolverError::Singular { key }) if it > 0 => {
+                term = Termination::Singular { key };
+                break;
+            }
+            Err(e) => return Err(e),
+        };
         it += 1;
-        if !new_err.is_finite() {
-            return Err(SolverError::NonFiniteError { iteration: it });
-        }
-        let conv = stop.converged(err, new_err);
-        state = new_state;
-        err = new_err;
-        if conv {
-            term = Termination::Converged;
-            break;
+        match step {
+            Step::Moved(new_state, new_err) => {
+                let conv = stop.converged(err, new_err);
+                state = new_state;
+                err = new_err;
+                if conv {
+                    term = Termination::Converged;
+                }
+            }
+            Step::Stop(t) => {
+                term = t;
+                break;
+            }
         }
     }
     Ok((state, (e0, err, it, term)))
+}
+
+/// Gauss-Newton's step: the undamped normal equations; a non-finite new error is an error.
+struct GaussNewtonStep;
+
+impl StepRule for GaussNewtonStep {
+    fn step(
+        &mut self,
+        sys: &mut LinearSystem,
+        factors: &[Factor],
+        state: &[Variable],
+        _error: f64,
+        iteration: usize,
+    ) -> Result<Step, SolverError> {
+        sys.linearize(factors, state);
+        sys.factorize(0.0, false, 0.0, 0.0)?;
+        let d = sys.solve();
+        let new_state = sys.retract(state, &d);
+        let new_err = sys.error(factors, &new_state);
+        if !new_err.is_finite() {
+            return Err(SolverError::NonFiniteError { iteration });
+        }
+        Ok(Step::Moved(new_state, new_err))
+    }
+}
+
+/// The GN loop on a prepared system; returns (state, (initial error, final error, iterations,
+/// termination)).
+pub(crate) fn gauss_newton_core(
+    sys: &mut LinearSystem,
+    graph: &FactorGraph,
+    state: Vec<Variable>,
+    stop: &StoppingCriteria,
+) -> Result<(Vec<Variable>, LoopStats), SolverError> {
+    optimize_loop(sys, graph.factors(), state, stop, &mut GaussNewtonStep)
 }
 
 /// Levenberg-Marquardt with GTSAM's λ schedule; a failed factorisation raises λ.
@@ -350,44 +426,43 @@ pub(crate) struct LmStats {
     pub termination: Termination,
 }
 
-/// The LM loop on a prepared system. `factors` must have the structure `sys` was built for
-/// (same keys in the same order); their noise models may differ (GNC reweights them).
-pub(crate) fn levenberg_marquardt_core(
-    sys: &mut LinearSystem,
-    factors: &[crate::factor::Factor],
-    state: Vec<Variable>,
-    p: &LevenbergMarquardtParams,
-) -> Result<(Vec<Variable>, LmStats), SolverError> {
-    let e0 = sys.error(factors, &state);
-    if !e0.is_finite() {
-        return Err(SolverError::NonFiniteError { iteration: 0 });
-    }
-    let mut state = state;
-    let mut err = e0;
-    let mut lambda = p.lambda_initial;
-    let mut it = 0;
-    let mut solves = 0;
-    let mut term = Termination::MaxIterations;
-    if err <= p.stopping.error_tol {
-        term = Termination::Converged;
-    }
-    'outer: while term != Termination::Converged && it < p.stopping.max_iterations {
-        sys.linearize(factors, &state);
-        let mut new_err;
+/// Levenberg-Marquardt's step: relinearise once, then try `(H + λD) δ = −g` with growing λ
+/// until a step passes the model-fidelity test (then λ shrinks) or λ reaches its upper bound.
+/// A failed factorisation or a non-finite trial error counts as a rejection.
+struct LevenbergMarquardtStep<'a> {
+    p: &'a LevenbergMarquardtParams,
+    lambda: f64,
+    solves: usize,
+}
+
+impl StepRule for LevenbergMarquardtStep<'_> {
+    fn step(
+        &mut self,
+        sys: &mut LinearSystem,
+        factors: &[Factor],
+        state: &[Variable],
+        err: f64,
+        _iteration: usize,
+    ) -> Result<Step, SolverError> {
+        let p = self.p;
+        sys.linearize(factors, state);
         loop {
-            solves += 1;
+            self.solves += 1;
             let ok = sys
-                .factorize(lambda, p.diagonal_damping, p.min_diagonal, p.max_diagonal)
+                .factorize(
+                    self.lambda,
+                    p.diagonal_damping,
+                    p.min_diagonal,
+                    p.max_diagonal,
+                )
                 .is_ok();
-            let mut accepted = false;
-            new_err = err;
             if ok {
                 let d = sys.solve();
                 // predicted decrease of 0.5‖J δ + r‖²: −(gᵀδ + 0.5 δᵀHδ)
                 let gd: f64 = sys.g.iter().zip(&d).map(|(a, b)| a * b).sum();
                 let lin_change = -(gd + 0.5 * sys.quad(&d));
                 if lin_change >= 0.0 {
-                    let cand = sys.retract(&state, &d);
+                    let cand = sys.retract(state, &d);
                     let e = sys.error(factors, &cand);
                     if e.is_finite() {
                         let change = err - e;
@@ -397,39 +472,42 @@ pub(crate) fn levenberg_marquardt_core(
                             change >= 0.0
                         };
                         if fidelity_ok {
-                            accepted = true;
-                            new_err = e;
-                            state = cand;
+                            self.lambda = (self.lambda / p.lambda_factor).max(p.lambda_lower_bound);
+                            return Ok(Step::Moved(cand, e));
                         }
                     }
                 }
             }
-            if accepted {
-                lambda = (lambda / p.lambda_factor).max(p.lambda_lower_bound);
-                break;
+            self.lambda *= p.lambda_factor;
+            if self.lambda >= p.lambda_upper_bound {
+                return Ok(Step::Stop(Termination::LambdaUpperBound));
             }
-            lambda *= p.lambda_factor;
-            if lambda >= p.lambda_upper_bound {
-                it += 1;
-                term = Termination::LambdaUpperBound;
-                break 'outer;
-            }
-        }
-        it += 1;
-        let conv = p.stopping.converged(err, new_err);
-        err = new_err;
-        if conv {
-            term = Termination::Converged;
         }
     }
+}
+
+/// The LM loop on a prepared system. `factors` must have the structure `sys` was built for
+/// (same keys in the same order); their noise models may differ (GNC reweights them).
+pub(crate) fn levenberg_marquardt_core(
+    sys: &mut LinearSystem,
+    factors: &[Factor],
+    state: Vec<Variable>,
+    p: &LevenbergMarquardtParams,
+) -> Result<(Vec<Variable>, LmStats), SolverError> {
+    let mut rule = LevenbergMarquardtStep {
+        p,
+        lambda: p.lambda_initial,
+        solves: 0,
+    };
+    let (state, (e0, err, it, term)) = optimize_loop(sys, factors, state, &p.stopping, &mut rule)?;
     Ok((
         state,
         LmStats {
             initial_error: e0,
             final_error: err,
             iterations: it,
-            linear_solves: solves,
-            lambda,
+            linear_solves: rule.solves,
+            lambda: rule.lambda,
             termination: term,
         },
     ))
@@ -464,4 +542,89 @@ pub fn profile_phases(graph: &FactorGraph, values: &Values) -> Result<[f64; 6], 
         ms(t4, t5),
         ms(t5, t6),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Pose2;
+    use crate::noise::Gaussian;
+
+    /// Gauss-Newton's step for the first `ok` iterations, then a singular system at `key`.
+    struct SingularAfter {
+        ok: usize,
+        key: Key,
+    }
+
+    impl StepRule for SingularAfter {
+        fn step(
+            &mut self,
+            sys: &mut LinearSystem,
+            factors: &[Factor],
+            state: &[Variable],
+            error: f64,
+            iteration: usize,
+        ) -> Result<Step, SolverError> {
+            if iteration > self.ok {
+                return Err(SolverError::Singular { key: self.key });
+            }
+            GaussNewtonStep.step(sys, factors, state, error, iteration)
+        }
+    }
+
+    fn chain() -> (FactorGraph, Values) {
+        let s = Gaussian::from_sigmas(&[0.1, 0.1, 0.05]).unwrap();
+        let mut g = FactorGraph::new();
+        g.add(Factor::prior_pose2(Key::pose(0), Pose2::identity(), s))
+            .unwrap();
+        for i in 0..3 {
+            let m = Pose2::new(1.0, 0.2, 0.4);
+            g.add(Factor::between_pose2(Key::pose(i), Key::pose(i + 1), m, s))
+                .unwrap();
+        }
+        let mut v = Values::new();
+        for i in 0..4 {
+            v.insert_pose(
+                Key::pose(i),
+                Pose2::new(0.7 * i as f64, -0.3, 0.9 * i as f64),
+            )
+            .unwrap();
+        }
+        (g, v)
+    }
+
+    /// A system that turns singular after a step ends the run with that step's estimate and
+    /// the failed pivot's key, as factrs returns its last values; on the first linearisation
+    /// there is no estimate, so it stays an error.
+    #[test]
+    fn singular_mid_run_returns_the_last_estimate_with_the_reason() {
+        let (g, v) = chain();
+        let stop = StoppingCriteria::default();
+        let key = Key::pose(2);
+        // reference: one plain GN iteration
+        let (mut sys, state) = prepare(&g, &v).unwrap();
+        let one = StoppingCriteria {
+            max_iterations: 1,
+            ..stop
+        };
+        let (want, (_, want_err, _, _)) = gauss_newton_core(&mut sys, &g, state, &one).unwrap();
+
+        let (mut sys, state) = prepare(&g, &v).unwrap();
+        let mut rule = SingularAfter { ok: 1, key };
+        let (got, (e0, err, it, term)) =
+            optimize_loop(&mut sys, g.factors(), state, &stop, &mut rule).unwrap();
+        assert_eq!(term, Termination::Singular { key });
+        assert_eq!(it, 1);
+        assert_eq!(got, want);
+        assert_eq!(err.to_bits(), want_err.to_bits());
+        assert!(err < e0);
+
+        let (mut sys, state) = prepare(&g, &v).unwrap();
+        let mut rule = SingularAfter { ok: 0, key };
+        let e = optimize_loop(&mut sys, g.factors(), state, &stop, &mut rule).unwrap_err();
+        assert!(
+            matches!(e, SolverError::Singular { key: k } if k == key),
+            "{e}"
+        );
+    }
 }

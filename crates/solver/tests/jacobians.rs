@@ -3,7 +3,7 @@
 
 use nlslam_seed::{Purpose, Stream};
 use nlslam_solver::testing::{jacobian_error, robust_gradient_error, variable_from_unit};
-use nlslam_solver::{Factor, Gaussian, Key, Point2, Pose2, RobustKernel, Variable};
+use nlslam_solver::{Factor, Gaussian, Key, Measurement, Point2, Pose2, RobustKernel, Variable};
 use rand::RngExt;
 
 const DRAWS: usize = 500;
@@ -14,6 +14,39 @@ fn u3(rng: &mut nlslam_seed::Rng) -> [f64; 3] {
     [rng.random(), rng.random(), rng.random()]
 }
 
+/// Which measurement variant `m` is. The match is exhaustive on purpose: a new
+/// [`Measurement`] variant does not compile here until it is given a number, and
+/// [`factors_cover_every_measurement_variant`] then fails until [`factors`] draws it, so no
+/// factor reaches the solver without its Jacobian and gradient tests.
+fn variant(m: &Measurement) -> usize {
+    match m {
+        Measurement::PriorPose2(_) => 0,
+        Measurement::PriorPoint2 { .. } => 1,
+        Measurement::BetweenPose2(_) => 2,
+        Measurement::PosePoint { .. } => 3,
+        Measurement::RangeBearing { .. } => 4,
+        Measurement::WaypointLandmark { .. } => 5,
+    }
+}
+
+/// The number of [`Measurement`] variants [`variant`] numbers.
+const VARIANTS: usize = 6;
+
+#[test]
+fn factors_cover_every_measurement_variant() {
+    let mut rng = Stream::new(7, "solver-jacobians", Purpose::Other("test"));
+    let mut seen = [false; VARIANTS];
+    for f in factors(&mut rng) {
+        seen[variant(&f.measurement)] = true;
+    }
+    let missing: Vec<usize> = (0..VARIANTS).filter(|&i| !seen[i]).collect();
+    assert!(
+        missing.is_empty(),
+        "no Jacobian test draws variants {missing:?}"
+    );
+}
+
+/// One factor of every measurement variant (and a robust one), at random measurements.
 fn factors(rng: &mut nlslam_seed::Rng) -> Vec<Factor> {
     let s3 = Gaussian::from_sigmas(&[0.1, 0.2, 0.05]).unwrap();
     let s2 = Gaussian::from_sigmas(&[0.05, 0.3]).unwrap();

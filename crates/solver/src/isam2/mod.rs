@@ -33,8 +33,10 @@ use faer::linalg::triangular_solve::{
 };
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Accum, MatMut, MatRef, Par};
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
+
+mod marginals;
 
 const NONE: u32 = u32::MAX;
 
@@ -114,6 +116,54 @@ pub(crate) struct BayesTree {
     front_buf: Vec<f64>,
     stamp: u64,
     updates: u64,
+}
+
+/// The column structure of a re-elimination (positions in its elimination order).
+struct Columns {
+    /// Orphans attached at each column (the first of their separator's columns).
+    orph_at: Vec<Vec<u32>>,
+    /// Each column's rows below the diagonal, sorted.
+    structs: Vec<Vec<u32>>,
+    /// Each column's children in the elimination tree.
+    vchildren: Vec<Vec<u32>>,
+}
+
+/// Fundamental supernodes of a re-elimination: consecutive columns merged into one clique.
+struct Supernodes {
+    /// Supernode of each column.
+    group_of: Vec<u32>,
+    /// Each supernode's columns, ascending.
+    groups: Vec<Vec<u32>>,
+}
+
+impl Supernodes {
+    /// Merges column `j` into a child's group when the child's structure is `{j} ∪ struct(j)`.
+    fn merge(cols: &Columns) -> Supernodes {
+        let structs = &cols.structs;
+        let vchildren = &cols.vchildren;
+        let n = structs.len();
+        let mut group_of: Vec<u32> = vec![NONE; n];
+        let mut groups: Vec<Vec<u32>> = Vec::new();
+        for j in 0..n {
+            let mut merged = false;
+            for &c in &vchildren[j] {
+                if structs[c as usize].len() == structs[j].len() + 1 {
+                    let g = group_of[c as usize];
+                    if groups[g as usize].last() == Some(&c) {
+                        groups[g as usize].push(j as u32);
+                        group_of[j] = g;
+                        merged = true;
+                        break;
+                    }
+                }
+            }
+            if !merged {
+                group_of[j] = groups.len() as u32;
+                groups.push(vec![j as u32]);
+            }
+        }
+        Supernodes { group_of, groups }
+    }
 }
 
 fn singular(k: Key) -> SolverError {
@@ -300,6 +350,39 @@ impl BayesTree {
         self.stamp += 1;
         let st = self.stamp;
         // 1. remove the top
+        let (rvars, orphans) = self.remove_top(marked, st);
+        stats.removed_vars = rvars.len();
+        stats.orphans = orphans.len();
+        if rvars.is_empty() {
+            return Ok(Vec::new());
+        }
+        // 2. order
+        let order = if reorder {
+            self.amd_order(&rvars, &orphans, constrained, st)?
+        } else {
+            let mut o = rvars.clone();
+            o.sort_by_key(|&v| self.rank[v as usize]);
+            o
+        };
+        for (j, &v) in order.iter().enumerate() {
+            self.pos[v as usize] = j as u32;
+        }
+        // 3. symbolic: structure of each column, supernodes
+        let cols = self.column_structure(&order, &orphans, st)?;
+        let groups = Supernodes::merge(&cols);
+        // 4. numeric, children before parents
+        self.eliminate_groups(&order, &cols, &groups, st)?;
+        for &v in &order {
+            self.pos[v as usize] = NONE;
+        }
+        // 5. back-substitution
+        Ok(self.back_substitute(wildfire, stats))
+    }
+
+    /// Removes the cliques on the paths from the `marked` variables to the root (stamping every
+    /// variable they held with `st`). Returns the removed variables (marked ones that were in no
+    /// clique included) and the orphans: the surviving children of removed cliques.
+    fn remove_top(&mut self, marked: &[u32], st: u64) -> (Vec<u32>, Vec<u32>) {
         let mut rvars: Vec<u32> = Vec::new();
         let mut rcliques: Vec<u32> = Vec::new();
         for &v in marked {
@@ -348,26 +431,21 @@ impl BayesTree {
         for &v in &rvars {
             self.var_clique[v as usize] = NONE;
         }
-        stats.removed_vars = rvars.len();
-        stats.orphans = orphans.len();
-        if rvars.is_empty() {
-            return Ok(Vec::new());
-        }
-        // 2. order
-        let order = if reorder {
-            self.amd_order(&rvars, &orphans, constrained, st)?
-        } else {
-            let mut o = rvars.clone();
-            o.sort_by_key(|&v| self.rank[v as usize]);
-            o
-        };
+        (rvars, orphans)
+    }
+
+    /// The column structure of the re-eliminated part in elimination order `order` (whose
+    /// positions are in `self.pos`): each column's later rows from the factors among the removed
+    /// variables (stamped `st`), the orphans' separators and the children's structures.
+    fn column_structure(
+        &self,
+        order: &[u32],
+        orphans: &[u32],
+        st: u64,
+    ) -> Result<Columns, SolverError> {
         let n = order.len();
-        for (j, &v) in order.iter().enumerate() {
-            self.pos[v as usize] = j as u32;
-        }
-        // 3. symbolic: structure of each column, supernodes
         let mut orph_at: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for &o in &orphans {
+        for &o in orphans {
             let a = self.cliques[o as usize]
                 .sep
                 .iter()
@@ -420,28 +498,27 @@ impl BayesTree {
             }
             structs[j] = s;
         }
-        // supernodes: merge j into a child's group when the child's structure is {j} ∪ struct(j)
-        let mut group_of: Vec<u32> = vec![NONE; n];
-        let mut groups: Vec<Vec<u32>> = Vec::new();
-        for j in 0..n {
-            let mut merged = false;
-            for &c in &vchildren[j] {
-                if structs[c as usize].len() == structs[j].len() + 1 {
-                    let g = group_of[c as usize];
-                    if groups[g as usize].last() == Some(&c) {
-                        groups[g as usize].push(j as u32);
-                        group_of[j] = g;
-                        merged = true;
-                        break;
-                    }
-                }
-            }
-            if !merged {
-                group_of[j] = groups.len() as u32;
-                groups.push(vec![j as u32]);
-            }
-        }
-        // numeric, children before parents (by the group's last column)
+        Ok(Columns {
+            orph_at,
+            structs,
+            vchildren,
+        })
+    }
+
+    /// Eliminates each supernode of `groups` into a new clique, children before parents, links
+    /// the new cliques to their children and the tree's roots, and records the new ranks.
+    fn eliminate_groups(
+        &mut self,
+        order: &[u32],
+        cols: &Columns,
+        groups: &Supernodes,
+        st: u64,
+    ) -> Result<(), SolverError> {
+        let n = order.len();
+        let Columns {
+            orph_at, structs, ..
+        } = cols;
+        let Supernodes { group_of, groups } = groups;
         let mut gorder: Vec<u32> = (0..groups.len() as u32).collect();
         gorder.sort_by_key(|&g| *groups[g as usize].last().unwrap_or(&0));
         let mut gclique: Vec<u32> = vec![NONE; groups.len()];
@@ -496,11 +573,7 @@ impl BayesTree {
                 self.roots.push(c);
             }
         }
-        for &v in &order {
-            self.pos[v as usize] = NONE;
-        }
-        // 4. back-substitution
-        Ok(self.back_substitute(wildfire, stats))
+        Ok(())
     }
 
     /// AMD on the removed variables (factor edges and orphan separators as cliques), then the
@@ -800,93 +873,6 @@ impl BayesTree {
         }
         updated
     }
-
-    /// Marginal covariance blocks of `vars` (in tangent coordinates at θ): per clique on the
-    /// path from the root, `Σ_FF = L⁻ᵀL⁻¹ + A Σ_SS Aᵀ`, `Σ_FS = A Σ_SS` with `A = −L⁻ᵀBᵀ`;
-    /// `Σ_SS` comes from the parent's joint (running intersection). Shared ancestors are
-    /// computed once per call.
-    pub fn marginals(&self, vars: &[u32]) -> Result<Vec<DMatrix<f64>>, SolverError> {
-        let mut memo: HashMap<u32, DMatrix<f64>> = HashMap::new();
-        let mut out = Vec::with_capacity(vars.len());
-        for &v in vars {
-            let c0 = self.var_clique[v as usize];
-            if c0 == NONE {
-                return Err(SolverError::UnknownKey(self.keys[v as usize]));
-            }
-            let mut path = Vec::new();
-            let mut c = c0;
-            while c != NONE && !memo.contains_key(&c) {
-                path.push(c);
-                c = self.cliques[c as usize].parent;
-            }
-            for &c in path.iter().rev() {
-                let s = self.clique_joint(c, &memo);
-                memo.insert(c, s);
-            }
-            let cl = &self.cliques[c0 as usize];
-            let mut o = 0usize;
-            for &f in &cl.frontals {
-                let d = self.dims[f as usize] as usize;
-                if f == v {
-                    out.push(memo[&c0].view((o, o), (d, d)).into_owned());
-                    break;
-                }
-                o += d;
-            }
-        }
-        Ok(out)
-    }
-
-    fn clique_joint(&self, c: u32, memo: &HashMap<u32, DMatrix<f64>>) -> DMatrix<f64> {
-        let cl = &self.cliques[c as usize];
-        let (nf, ns) = (cl.nf, cl.ns);
-        let n = nf + ns;
-        // L⁻¹ (nf × nf)
-        let mut linv = vec![0.0f64; nf * nf];
-        for i in 0..nf {
-            linv[i * nf + i] = 1.0;
-        }
-        let l = MatRef::from_column_major_slice(&cl.cond, n, nf).submatrix(0, 0, nf, nf);
-        solve_lower_triangular_in_place(
-            l,
-            MatMut::from_column_major_slice_mut(&mut linv, nf, nf),
-            Par::Seq,
-        );
-        let li = DMatrix::from_column_slice(nf, nf, &linv);
-        let cond_ff = li.transpose() * &li;
-        if ns == 0 {
-            return cond_ff;
-        }
-        // Σ_SS from the parent's joint
-        let p = cl.parent;
-        let pj = &memo[&p];
-        let pc = &self.cliques[p as usize];
-        let mut pidx: HashMap<u32, usize> = HashMap::new();
-        let mut o = 0usize;
-        for &u in pc.frontals.iter().chain(pc.sep.iter()) {
-            pidx.insert(u, o);
-            o += self.dims[u as usize] as usize;
-        }
-        let mut rows: Vec<usize> = Vec::with_capacity(ns);
-        for &u in &cl.sep {
-            let b = pidx[&u];
-            for q in 0..self.dims[u as usize] as usize {
-                rows.push(b + q);
-            }
-        }
-        let sss = DMatrix::from_fn(ns, ns, |i, j| pj[(rows[i], rows[j])]);
-        // A = −L⁻ᵀ Bᵀ = −(L⁻¹)ᵀ Bᵀ
-        let b = DMatrix::from_fn(ns, nf, |i, j| cl.cond[j * n + nf + i]);
-        let a = -(li.transpose() * b.transpose());
-        let sfs = &a * &sss;
-        let sff = cond_ff + &sfs * a.transpose();
-        let mut out = DMatrix::zeros(n, n);
-        out.view_mut((0, 0), (nf, nf)).copy_from(&sff);
-        out.view_mut((0, nf), (nf, ns)).copy_from(&sfs);
-        out.view_mut((nf, 0), (ns, nf)).copy_from(&sfs.transpose());
-        out.view_mut((nf, nf), (ns, ns)).copy_from(&sss);
-        out
-    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -974,6 +960,7 @@ mod tests {
     use super::*;
     use crate::geometry::{Point2, Pose2};
     use crate::noise::Gaussian;
+    use nalgebra::DMatrix;
 
     /// Dense `H`, `g` of the tree's linearised factors (variables in id order).
     fn dense(t: &BayesTree) -> (DMatrix<f64>, Vec<usize>, nalgebra::DVector<f64>) {
