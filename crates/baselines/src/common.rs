@@ -1,10 +1,10 @@
 //! Pieces both baselines share: dead reckoning, the object memory, the view footprint, the
 //! text-similarity adapter, and helpers on the agent crate's [`NavGrid`].
 
+use nlslam_geometry::wrap_angle;
 use nlslam_nav::NavGrid;
 use nlslam_sim::{Detection, DetectorConfig, Observation, Odometry};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// Errors building a baseline agent for an episode.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -31,15 +31,6 @@ pub enum BaselineError {
         /// The pose `[x_m, y_m, theta_rad]`.
         pose: [f64; 3],
     },
-}
-
-/// Wrap an angle (rad) to (−π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut r = a.rem_euclid(2.0 * PI);
-    if r > PI {
-        r -= 2.0 * PI;
-    }
-    r
 }
 
 /// Dead reckoning: the estimated pose `T_world_robot` obtained by composing the start pose with
@@ -411,6 +402,7 @@ impl ObjectMemory {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     fn det(label: &str, r: f64, b: f64) -> Detection {
         Detection {

@@ -512,7 +512,7 @@ mod tests {
     fn bearing(space: &NavGrid, pose: [f64; 3], c: Cell) -> (f64, f64) {
         let m = space.center(c);
         let (dx, dy) = (m[0] - pose[0], m[1] - pose[1]);
-        let b = crate::common::wrap_angle(dy.atan2(dx) - pose[2]);
+        let b = nlslam_geometry::wrap_angle(dy.atan2(dx) - pose[2]);
         (b, dx.hypot(dy))
     }
 

@@ -16,10 +16,10 @@
 //!
 //! Frames: world frame, metres, radians counter-clockwise from +x.
 
+use nlslam_geometry::wrap_angle;
 use nlslam_nav::{NavDecision, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// Parameters of the oracle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -94,11 +94,6 @@ pub struct OracleAgent {
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn wrap(a: f64) -> f64 {
-    let r = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if r <= -PI { r + 2.0 * PI } else { r }
 }
 
 impl OracleAgent {
@@ -183,7 +178,7 @@ impl OracleAgent {
             k += 1;
         }
         let target = self.path[k];
-        let err = wrap((target[1] - p[1]).atan2(target[0] - p[0]) - pose[2]);
+        let err = wrap_angle((target[1] - p[1]).atan2(target[0] - p[0]) - pose[2]);
         let half_turn = (self.config.turn_deg / 2.0).to_radians();
         if err > half_turn {
             Action::TurnLeft
@@ -213,6 +208,7 @@ impl Agent for OracleAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     /// Kinematic roll-out with exact VLN-CE actions (0.25 m, 15°).
     fn rollout(

@@ -25,8 +25,8 @@ use crate::reference::{Reference, ReferenceConfig, refer};
 use crate::render::{Clause, Companion, Forward, Step, render_with};
 use crate::route::{
     ActionSpace, Point, dist, heading_at, point_at, polyline_length, resample, string_pull,
-    wrap_angle,
 };
+use nlslam_geometry::wrap_angle;
 use nlslam_language::{ActionKind, RelationKind};
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_world::Vocabulary;

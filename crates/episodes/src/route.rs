@@ -2,7 +2,7 @@
 //! (string pulling), resampling at a fixed spacing, turning angles, and the VLN-CE
 //! shortest-path action count.
 
-use std::f64::consts::PI;
+use nlslam_geometry::wrap_angle;
 
 /// A point in the world frame, `[x_m, y_m]`.
 pub type Point = [f64; 2];
@@ -15,17 +15,6 @@ pub fn dist(a: Point, b: Point) -> f64 {
 /// Length of a polyline, metres (sum of Euclidean segment lengths).
 pub fn polyline_length(path: &[Point]) -> f64 {
     path.windows(2).map(|w| dist(w[0], w[1])).sum()
-}
-
-/// Wrap an angle to `(-π, π]`, radians.
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a <= -PI {
-        a += 2.0 * PI
-    } else if a > PI {
-        a -= 2.0 * PI
-    }
-    a
 }
 
 /// Heading of the segment `a → b` in the world frame, radians (CCW from +x).
@@ -222,6 +211,7 @@ pub fn vlnce_action_count(path: &[Point], start_theta_rad: f64, space: &ActionSp
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn resample_spacing_and_ends() {
@@ -288,14 +278,5 @@ mod tests {
         for w in p.windows(2) {
             assert!(segment_is_free(w[0], w[1], 0.01, &wall));
         }
-    }
-
-    #[test]
-    fn wrap_angle_range() {
-        for k in -20..20 {
-            let a = wrap_angle(k as f64 * 0.7);
-            assert!(a > -PI && a <= PI);
-        }
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
     }
 }

@@ -161,7 +161,7 @@ impl AmbiguityStats {
             for (p, h) in [([e.start[0], e.start[1]], e.start[2]), (end, end_heading)] {
                 for o in objs {
                     let d = crate::route::dist(o.position, p);
-                    let b = crate::route::wrap_angle(
+                    let b = nlslam_geometry::wrap_angle(
                         (o.position[1] - p[1]).atan2(o.position[0] - p[0]) - h,
                     );
                     if d <= KEY_RANGE_M && (b.abs() <= half_fov || d < 0.5) && w.visible(p, o.id) {

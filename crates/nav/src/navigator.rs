@@ -21,6 +21,7 @@
 pub(crate) use crate::grid::{Cell, NavGrid};
 use crate::search::Replanner;
 use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig};
+use nlslam_geometry::wrap_angle;
 use nlslam_sim::{Action, RangeScan};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -561,7 +562,7 @@ impl Navigator {
             return NavDecision::Unreachable;
         };
         let bearing = (aim[1] - p[1]).atan2(aim[0] - p[0]);
-        let err = wrap(bearing - pose[2]);
+        let err = wrap_angle(bearing - pose[2]);
         let half_turn = self.config.turn_step_deg.to_radians() * 0.5;
         let turn = if err > 0.0 {
             Action::TurnLeft
@@ -584,16 +585,6 @@ impl Navigator {
             NavDecision::Act(Action::Forward)
         }
     }
-}
-
-/// Wraps an angle (rad) to (−π, π].
-pub(crate) fn wrap(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    let mut r = a.rem_euclid(2.0 * PI);
-    if r > PI {
-        r -= 2.0 * PI;
-    }
-    r
 }
 
 #[cfg(test)]
@@ -693,8 +684,8 @@ mod tests {
                             assert!(g.is_navigable_point(n), "drove into the wall at {n:?}");
                             pose = [n[0], n[1], pose[2]];
                         }
-                        Action::TurnLeft => pose[2] = wrap(pose[2] + 15f64.to_radians()),
-                        Action::TurnRight => pose[2] = wrap(pose[2] - 15f64.to_radians()),
+                        Action::TurnLeft => pose[2] = wrap_angle(pose[2] + 15f64.to_radians()),
+                        Action::TurnRight => pose[2] = wrap_angle(pose[2] - 15f64.to_radians()),
                         Action::Stop => unreachable!(),
                     },
                 }

@@ -490,7 +490,7 @@ impl SensedMap {
         let at = compose(built_with, t_anchor_robot);
         let replay = self.last_replayed.is_none_or(|q| {
             (at[0] - q[0]).hypot(at[1] - q[1]) >= self.config.rebuild_min_travel_m
-                || crate::navigator::wrap(at[2] - q[2]).abs()
+                || nlslam_geometry::wrap_angle(at[2] - q[2]).abs()
                     >= self.config.rebuild_min_turn_deg.to_radians()
         });
         if replay {
@@ -725,7 +725,7 @@ impl SensedMap {
         for (id, used) in updated.iter_mut() {
             if let Some(now) = anchor_pose(*id) {
                 let shift = (now[0] - used[0]).hypot(now[1] - used[1]);
-                let dth = crate::navigator::wrap(now[2] - used[2]).abs();
+                let dth = nlslam_geometry::wrap_angle(now[2] - used[2]).abs();
                 if shift > self.config.rebuild_shift_m || dth > turn {
                     moved = true;
                 }
@@ -861,7 +861,7 @@ pub fn compose(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[0] + c * b[0] - s * b[1],
         a[1] + s * b[0] + c * b[1],
-        crate::navigator::wrap(a[2] + b[2]),
+        nlslam_geometry::wrap_angle(a[2] + b[2]),
     ]
 }
 
@@ -872,7 +872,7 @@ pub fn between(b: [f64; 3], a: [f64; 3]) -> [f64; 3] {
     [
         c * dx + s * dy,
         -s * dx + c * dy,
-        crate::navigator::wrap(a[2] - b[2]),
+        nlslam_geometry::wrap_angle(a[2] - b[2]),
     ]
 }
 

@@ -5,8 +5,8 @@
 //! robot frame has x forward and y to the left.
 
 use nalgebra::{Isometry2, Vector2};
+pub use nlslam_geometry::wrap_angle;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// A planar pose `T_world_robot`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -71,15 +71,6 @@ impl Pose2 {
     }
 }
 
-/// Wrap an angle to `(-π, π]`.
-pub fn wrap_angle(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let w = a.rem_euclid(2.0 * PI);
-    if w > PI { w - 2.0 * PI } else { w }
-}
-
 /// Closed-form unicycle motion in the robot frame: drive an arc of length `arc_m` while the
 /// heading changes uniformly by `dtheta_rad`. Returns `T_before_after`.
 ///
@@ -106,21 +97,6 @@ pub fn unicycle_delta(arc_m: f64, dtheta_rad: f64) -> Pose2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wrap_is_in_range() {
-        for k in -20..=20 {
-            let a = f64::from(k) * 0.7;
-            let w = wrap_angle(a);
-            assert!(w > -PI && w <= PI);
-            assert!(
-                ((a - w) / (2.0 * PI)).fract().abs() < 1e-9
-                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9
-            );
-        }
-        assert_eq!(wrap_angle(PI), PI);
-        assert_eq!(wrap_angle(-PI), PI);
-    }
 
     #[test]
     fn between_inverts_compose() {

@@ -10,22 +10,13 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// A point in R² (metres).
 pub type Point2 = Vector2<f64>;
 
-/// Wraps an angle (rad) to (−π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let mut r = a.rem_euclid(2.0 * PI);
-    if r > PI {
-        r -= 2.0 * PI;
-    }
-    r
-}
+/// Wraps an angle (rad) to (−π, π] (the workspace's one `wrap_angle`, re-exported so that the
+/// solver can be used on its own).
+pub use nlslam_geometry::wrap_angle;
 
 /// 2×2 rotation matrix `R(θ)` (θ in rad).
 pub fn rot(theta: f64) -> Matrix2<f64> {

@@ -24,10 +24,11 @@ use crate::grid::{GridConfig, OccupancyGrid};
 use crate::model::{Doorway, Generator, GeneratorKind, Polygon, Room, World, WorldObject};
 use crate::vocabulary::{Category, Mount, Vocabulary};
 use nalgebra::Point2;
+use nlslam_geometry::wrap_angle;
 use nlslam_seed::{Purpose, Rng, Stream};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
 
 /// Version tag written into every generated world's `generator.version`.
 pub const GENERATOR_VERSION: &str = "nlslam-world-gen/1";
@@ -1008,9 +1009,13 @@ impl Placer<'_> {
                 let back = dist - cfg.wall_gap_m - size[1] / 2.0;
                 let pos = Point2::new(p.x + d[0] * back, p.y + d[1] * back);
                 let yaw = d[1].atan2(d[0]) + FRAC_PI_2;
-                (pos, wrap(yaw), Some(d))
+                (pos, wrap_angle(yaw), Some(d))
             } else {
-                (p, wrap(rng.random_range(0..4) as f64 * FRAC_PI_2), None)
+                (
+                    p,
+                    wrap_angle(rng.random_range(0..4) as f64 * FRAC_PI_2),
+                    None,
+                )
             };
             let obj = WorldObject {
                 id: 0,
@@ -1146,15 +1151,4 @@ pub fn round_geometry_mm(world: &mut World) {
 
 fn round_mm(x: f64) -> f64 {
     (x * 1000.0).round() / 1000.0
-}
-
-/// Wrap an angle to (-π, π].
-fn wrap(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
 }
