@@ -19,7 +19,7 @@ pub fn repo_root() -> PathBuf {
 
 /// `../shared/data` beside the repository (CI has it there).
 pub fn shared_data() -> PathBuf {
-    repo_root().join("../shared/data")
+    nlslam_shared_data::dir()
 }
 
 /// Run `nlslam ARGS` in `dir` and return its output.

@@ -19,6 +19,8 @@ pub mod reference;
 pub mod render;
 pub mod route;
 pub mod stats;
+/// A small hand-built world for tests (feature `testing`; not part of the API).
+#[cfg(any(test, feature = "testing"))]
 pub mod synthetic;
 pub mod world_map;
 

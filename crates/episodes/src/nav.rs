@@ -47,7 +47,8 @@ pub trait NavWorld {
     /// Whether the robot disc centred at `p` is free by the **simulator's own collision test**
     /// (exact geometry, not the planning grid): an episode whose start or path fails it would be
     /// refused or blocked by the simulator. Worlds whose planning grid is their exact geometry
-    /// (as [`crate::synthetic::SyntheticWorld`]) keep the default, [`NavWorld::is_navigable`].
+    /// (as the `testing` feature's `synthetic::SyntheticWorld`) keep the default,
+    /// [`NavWorld::is_navigable`].
     fn disc_free(&self, p: Point) -> bool {
         self.is_navigable(p)
     }

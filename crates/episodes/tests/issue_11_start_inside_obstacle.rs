@@ -10,10 +10,9 @@ use nlslam_world::{
     GeneratorConfig as WorldGenConfig, GridConfig, ImportConfig, LayoutKind, Scene, generate,
     import_ros,
 };
-use std::path::Path;
 
 fn maps() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+    nlslam_shared_data::path("maps")
 }
 
 #[test]

@@ -57,7 +57,7 @@ fn every_regression_input_replays_without_panic() {
 
 #[test]
 fn full_size_shared_data_parses_through_the_targets() {
-    let data = repo().join("../shared/data");
+    let data = nlslam_shared_data::dir();
     for f in files(&data.join("posegraphs")) {
         let sel = match f.extension().and_then(|e| e.to_str()) {
             Some("g2o") => 0,

@@ -10,8 +10,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 fn real_lines() -> Vec<String> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/instructions_real");
+    let dir = nlslam_shared_data::path("instructions_real");
     let mut out = Vec::new();
     for f in ["R2R_val_seen.txt", "REVERIE_val_seen.txt"] {
         let text = std::fs::read_to_string(dir.join(f)).expect("real instructions");

@@ -5,7 +5,7 @@ use nlslam_language::parse;
 use std::path::PathBuf;
 
 fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/instructions_real")
+    nlslam_shared_data::path("instructions_real")
 }
 
 /// (lines, with >= 1 landmark, with >= 1 action, with both)

@@ -94,8 +94,7 @@ fn the_parser_reads_every_vocabulary_phrase() {
 
 #[test]
 fn shared_indoor_categories_are_nouns_and_embedded() {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/categories/mp3d_hm3d_category_mappings_top200.txt");
+    let p = nlslam_shared_data::path("categories/mp3d_hm3d_category_mappings_top200.txt");
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     let (lex, emb) = (Lexicon::builtin(), TextEmbeddings::builtin());
     let mut missing = Vec::new();

@@ -187,8 +187,7 @@ fn clone_solver(steps: &[(Vec<Factor>, Values)]) -> IncrementalSolver {
 
 fn batch(c: &mut Criterion) {
     set_sequential();
-    let data = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/posegraphs");
+    let data = nlslam_shared_data::path("posegraphs");
     let mut g = c.benchmark_group("batch_lm");
     g.sample_size(10);
     for file in ["intel.g2o", "M3500.g2o", "example.graph"] {
@@ -214,8 +213,7 @@ fn batch(c: &mut Criterion) {
 /// (the reference in the same run), LM with a Huber kernel on the loop closures, and GNC (TLS).
 fn robust(c: &mut Criterion) {
     set_sequential();
-    let data = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/posegraphs");
+    let data = nlslam_shared_data::path("posegraphs");
     let Ok(mut ds) = io::read(&data.join("intel.g2o"), None) else {
         return;
     };

@@ -187,7 +187,7 @@ fn run() -> Result<(), String> {
         }
     }
     if files.is_empty() {
-        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/posegraphs");
+        let data = nlslam_shared_data::path("posegraphs");
         files = ["M3500.g2o", "intel.g2o", "csail.g2o"]
             .iter()
             .map(|f| data.join(f))

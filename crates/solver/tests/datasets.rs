@@ -7,7 +7,7 @@ use serde_json::Value;
 use std::path::PathBuf;
 
 fn data() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/posegraphs")
+    nlslam_shared_data::path("posegraphs")
 }
 
 fn reference(name: &str) -> Value {

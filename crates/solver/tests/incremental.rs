@@ -9,7 +9,7 @@ use rand::RngExt;
 use std::path::PathBuf;
 
 fn data() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/posegraphs")
+    nlslam_shared_data::path("posegraphs")
 }
 
 fn sig3() -> Gaussian {

@@ -199,10 +199,10 @@ pub enum RosError {
     },
 }
 
-fn num(v: &serde_yaml::Value) -> Option<f64> {
+fn num(v: &serde_yaml_ng::Value) -> Option<f64> {
     match v {
-        serde_yaml::Value::Number(n) => n.as_f64(),
-        serde_yaml::Value::String(s) => s.trim().parse().ok(),
+        serde_yaml_ng::Value::Number(n) => n.as_f64(),
+        serde_yaml_ng::Value::String(s) => s.trim().parse().ok(),
         _ => None,
     }
 }
@@ -214,14 +214,14 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
         field,
         problem,
     };
-    let doc: serde_yaml::Value =
-        serde_yaml::from_str(text).map_err(|e| field("yaml", format!("malformed YAML: {e}")))?;
+    let doc: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(text).map_err(|e| field("yaml", format!("malformed YAML: {e}")))?;
     let map = doc
         .as_mapping()
         .ok_or_else(|| field("yaml", "not a mapping".into()))?;
-    let get = |k: &str| map.get(serde_yaml::Value::String(k.into()));
+    let get = |k: &str| map.get(serde_yaml_ng::Value::String(k.into()));
     let image = match get("image") {
-        Some(serde_yaml::Value::String(s)) if !s.trim().is_empty() => s.trim().to_string(),
+        Some(serde_yaml_ng::Value::String(s)) if !s.trim().is_empty() => s.trim().to_string(),
         Some(_) => return Err(field("image", "must be a file name".into())),
         None => return Err(field("image", "missing".into())),
     };
@@ -241,7 +241,7 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
         ));
     }
     let origin = match get("origin") {
-        Some(serde_yaml::Value::Sequence(s)) if s.len() == 3 => {
+        Some(serde_yaml_ng::Value::Sequence(s)) if s.len() == 3 => {
             let v: Vec<Option<f64>> = s.iter().map(num).collect();
             match v[..] {
                 [Some(x), Some(y), Some(t)] if x.is_finite() && y.is_finite() && t.is_finite() => {
@@ -260,7 +260,7 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
     };
     let negate = match get("negate") {
         None => false,
-        Some(serde_yaml::Value::Bool(b)) => *b,
+        Some(serde_yaml_ng::Value::Bool(b)) => *b,
         Some(v) => match num(v) {
             Some(x) if x == 0.0 => false,
             Some(x) if x == 1.0 => true,
@@ -286,7 +286,7 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
     }
     let mode = match get("mode") {
         None => MapMode::Trinary,
-        Some(serde_yaml::Value::String(s)) => match s.trim() {
+        Some(serde_yaml_ng::Value::String(s)) => match s.trim() {
             "trinary" => MapMode::Trinary,
             "scale" => MapMode::Scale,
             "raw" => MapMode::Raw,

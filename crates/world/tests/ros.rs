@@ -5,7 +5,7 @@ use nlslam_world::*;
 use std::path::{Path, PathBuf};
 
 fn maps_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+    nlslam_shared_data::path("maps")
 }
 
 fn all_yamls() -> Vec<PathBuf> {

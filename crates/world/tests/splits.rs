@@ -14,7 +14,7 @@ fn worlds_dir() -> PathBuf {
 }
 
 fn maps() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+    nlslam_shared_data::path("maps")
 }
 
 fn houseexpo(id: &str) -> PathBuf {

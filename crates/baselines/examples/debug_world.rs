@@ -1,5 +1,14 @@
-//! Diagnostics on a real world file (ignored by default): `BASELINE_DEBUG=FILE:ID cargo test
-//! -p nlslam-baselines --test debug_world -- --ignored --nocapture`.
+//! Diagnostics of the baselines on a real world file, printed step by step:
+//!
+//! ```text
+//! cargo run -p nlslam-baselines --example debug_world -- objectnav FILE:ID   [ORACLE_DET=1]
+//! cargo run -p nlslam-baselines --example debug_world -- planner FILE:ID     [LOC=true] [OBJ=label]
+//! cargo run -p nlslam-baselines --example debug_world -- planner-stats FILE:N [LOC=true] [MINRUN=k]
+//! ```
+//!
+//! `FILE` is an episode file (JSONL), `ID` an episode id in it, `N` a number of its first
+//! episodes; worlds are read from `worlds/` of the repository. The optional environment
+//! variables switch what each diagnostic does (see its doc comment).
 
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig};
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
@@ -9,12 +18,26 @@ use nlslam_sim::{Action, Agent, DetectorMode, SimConfig, Simulator};
 use nlslam_world::{GridConfig, NavigableGrid, Scene, World};
 use std::sync::Arc;
 
-#[test]
-#[ignore]
-fn debug_objectnav_on_a_world_episode() {
-    let Ok(spec) = std::env::var("BASELINE_DEBUG") else {
-        return;
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: debug_world objectnav|planner FILE:ID | planner-stats FILE:N";
+    let (Some(which), Some(spec)) = (args.first(), args.get(1)) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
     };
+    match which.as_str() {
+        "objectnav" => debug_objectnav_on_a_world_episode(spec),
+        "planner" => debug_planner_on_a_world_episode(spec),
+        "planner-stats" => planner_goal_statistics(spec),
+        _ => {
+            eprintln!("{usage}");
+            std::process::exit(2);
+        }
+    }
+}
+
+/// ObjectNav (true pose) on episode `FILE:ID`; `ORACLE_DET` set: the oracle detector.
+fn debug_objectnav_on_a_world_episode(spec: &str) {
     let (file, id) = spec.split_once(':').unwrap();
     let text = std::fs::read_to_string(file).unwrap();
     let ep: Episode = text
@@ -84,15 +107,10 @@ fn debug_objectnav_on_a_world_episode() {
 /// drives on the true pose, otherwise on dead reckoning. One line per step: true pose, the
 /// pose used, the action, the bump sensor, the plan step and phase, and whether the cell under
 /// the pose used is navigable on the planning grid.
-#[test]
-#[ignore]
-fn debug_planner_on_a_world_episode() {
+fn debug_planner_on_a_world_episode(spec: &str) {
     use nlslam_baselines::{PlannerAgent, PlannerConfig};
     use nlslam_rollout::{EpisodeSettings, FileWorld, MetricsConfig, run_with_agent};
     use nlslam_sim::Observation;
-    let Ok(spec) = std::env::var("PLANNER_DEBUG") else {
-        return;
-    };
     let (file, id) = spec.split_once(':').unwrap();
     let text = std::fs::read_to_string(file).unwrap();
     let ep: Episode = text
@@ -218,15 +236,10 @@ fn debug_planner_on_a_world_episode() {
 /// Over the first `N` episodes of a file (`PLANNER_STATS=FILE:N [LOC=true] [MINRUN=k]`), how
 /// often the planner baseline's navigation goal lies off the world's navigable cells (inside
 /// furniture or a wall's inflated margin), with the sensed map's `max_range_min_run = k`.
-#[test]
-#[ignore]
-fn planner_goal_statistics() {
+fn planner_goal_statistics(spec: &str) {
     use nlslam_baselines::{PlannerAgent, PlannerConfig};
     use nlslam_rollout::{EnvWorld, EpisodeSettings, FileWorld, MetricsConfig, run_with_agent};
     use nlslam_sim::Observation;
-    let Ok(spec) = std::env::var("PLANNER_STATS") else {
-        return;
-    };
     let (file, n) = spec.split_once(':').unwrap();
     let n: usize = n.parse().unwrap();
     let truth = std::env::var("LOC").is_ok_and(|v| v == "true");
