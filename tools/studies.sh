@@ -178,14 +178,20 @@ EOF
 # paired A_DIR B_DIR: SR, SPL and nDTW differences A − B on the episodes both ran (paired bootstrap
 # over episodes). A_DIR and B_DIR may be comma-separated lists (one run per seed, same order): the
 # pairs are then (seed, episode) and the count is of episode-runs.
+# paired A B: mean paired difference A − B with a per-episode bootstrap interval and, when
+# $PAIRED_EPISODES names the episode file (id → world), a world-cluster one (worlds resampled,
+# then episodes within each; the runner's rule, crates/eval/src/summary.rs).
 paired() {
-    python3 - "$1" "$2" <<'EOF'
+    python3 - "$1" "$2" "${PAIRED_EPISODES:-}" <<'EOF'
 import json, random, sys
 def load(ds):
     # DIR[,DIR...]: runs of the same episodes at different seeds, paired by (position, id).
     return {(k, e["id"]): e for k, d in enumerate(ds.split(","))
             for e in map(json.loads, open(f"{d}/episodes.jsonl"))}
 a, b = load(sys.argv[1]), load(sys.argv[2])
+world = {}
+if sys.argv[3]:
+    world = {e["id"]: e["world"] for e in map(json.loads, open(sys.argv[3]))}
 ids = sorted(set(a) & set(b))
 out = []
 for key in ("success", "spl", "ndtw"):
@@ -194,7 +200,24 @@ for key in ("success", "spl", "ndtw"):
     n = len(diff)
     reps = sorted(sum(rng.choice(diff) for _ in range(n)) / n for _ in range(1000))
     name = {"success": "SR", "spl": "SPL", "ndtw": "nDTW"}[key]
-    out.append(f"{name} {sum(diff)/n:+.3f} [{reps[24]:+.3f}, {reps[974]:+.3f}]")
+    cell = f"{name} {sum(diff)/n:+.3f} [{reps[24]:+.3f}, {reps[974]:+.3f}]"
+    if world and all(i[1] in world for i in ids):
+        groups = {}
+        for i, d in zip(ids, diff):
+            groups.setdefault(world[i[1]], []).append(d)
+        gs = [groups[w] for w in sorted(groups)]
+        rng = random.Random(1)
+        wreps = []
+        for _ in range(1000):
+            s = c = 0
+            for g in [rng.choice(gs) for _ in gs]:
+                for _ in g:
+                    s += rng.choice(g)
+                    c += 1
+            wreps.append(s / c)
+        wreps.sort()
+        cell += f" world-cluster [{wreps[24]:+.3f}, {wreps[974]:+.3f}]"
+    out.append(cell)
 print(f"{len(ids)} {'episode-runs' if ',' in sys.argv[1] else 'episodes'}: " + ", ".join(out))
 EOF
 }
@@ -359,8 +382,9 @@ study_table3() {
             "oracle detector, estimated pose + true map::$(cell oracle planner known)" \
             "noisy detector, estimated pose + true map (the former default)::$(cell noisy planner known)"
         echo
-        echo "Paired differences (same episodes; bootstrap over episodes):"
+        echo "Paired differences (same episodes; 95 % bootstrap over episodes, then world-cluster over the $(jq -r .world "$d/episodes.jsonl" | sort -u | wc -l) worlds):"
         echo
+        export PAIRED_EPISODES="$d/episodes.jsonl"
         echo "- map, true − sensed (noisy detector, estimated pose): $(paired "$(cell noisy planner known)" "$(cell noisy planner sensed)")"
         echo "- map, true − sensed (noisy detector, true pose): $(paired "$(cell noisy oracle known)" "$(cell noisy oracle sensed)")"
         echo "- pose, true − estimated (noisy detector, sensed map): $(paired "$(cell noisy oracle sensed)" "$(cell noisy planner sensed)")"

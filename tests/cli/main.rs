@@ -5,6 +5,7 @@ mod common;
 mod eval;
 mod generate;
 mod parse;
+mod prior;
 mod pipe;
 mod run;
 mod rundir;

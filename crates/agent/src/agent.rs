@@ -632,7 +632,30 @@ impl NlSlamAgent {
                 _ => {}
             }
         }
-        // Still nowhere to go: steer at the waypoint mean itself, else turn in place.
+        // Still nowhere to go: the reachable place nearest the waypoint, kept as the target (so
+        // it is not redrawn into the same pocket every step); else steer at the waypoint mean
+        // itself, else turn in place.
+        let r = self.config.target.reachable_radius_m;
+        if r > 0.0 {
+            let t0 = Instant::now();
+            let reachable = self.navigator.reachable_approach_point(xy, [w.mean[0], w.mean[1]], r);
+            self.clock.navigation_ns += ns_since(t0);
+            if let Some(point) = reachable {
+                self.target = Some(TargetState {
+                    waypoint: w.index,
+                    point,
+                    source: TargetSource::Reachable,
+                    mean_at_draw: [w.mean[0], w.mean[1]],
+                    trace_at_draw: w.cov_xy[0][0] + w.cov_xy[1][1],
+                    step_at_draw: self.step,
+                });
+                // Arrived there: the next step's first attempt applies the arrival rule.
+                return match self.nav_step(pose, point, obs.collided) {
+                    NavDecision::Act(a) => (a, Some(j)),
+                    _ => (Action::TurnLeft, Some(j)),
+                };
+            }
+        }
         match self.nav_step(pose, [w.mean[0], w.mean[1]], obs.collided) {
             NavDecision::Act(a) => (a, Some(j)),
             _ => (Action::TurnLeft, Some(j)),

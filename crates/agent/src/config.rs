@@ -162,6 +162,14 @@ pub struct TargetConfig {
     pub min_steps_between_draws: usize,
     /// Scale on the posterior σ when sampling (1 = the posterior itself). Default 1.
     pub sigma_scale: f64,
+    /// When neither a draw nor a redraw can be reached (the drawn target lies in a pocket the
+    /// planner finds cut off, or the waypoint in furniture or outside the mapped house), the
+    /// target becomes the reachable place nearest the waypoint's mean within this radius (m;
+    /// `nlslam_nav::Navigator::reachable_approach_point`); 0 turns this off (the robot then
+    /// steers at the mean, else turns in place, as before). Default 0 (off): on val_unseen 1.5 m
+    /// (the baselines' approach radius) changed the outcome of 2 of 325 episodes, SR 0.683 →
+    /// 0.677 (train 0.638 → 0.640), so it did not earn the default (`results/tuning.md`).
+    pub reachable_radius_m: f64,
 }
 
 impl Default for TargetConfig {
@@ -172,6 +180,7 @@ impl Default for TargetConfig {
             resample_trace_ratio: 0.5,
             min_steps_between_draws: 10,
             sigma_scale: 1.0,
+            reachable_radius_m: 0.0,
         }
     }
 }
@@ -386,6 +395,7 @@ impl AgentConfig {
             ),
             ("joint.text_weight", self.joint.text_weight),
             ("joint.huber_k", self.joint.huber_k),
+            ("target.reachable_radius_m", self.target.reachable_radius_m),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -102,6 +102,9 @@ pub enum TargetSource {
     NearestToMean,
     /// Nothing navigable nearby: the mean itself.
     Mean,
+    /// No draw could be reached: the reachable place nearest the mean
+    /// ([`crate::config::TargetConfig::reachable_radius_m`]).
+    Reachable,
 }
 
 /// Draws a navigation target from `N(mean_xy, s²·cov_xy)` restricted to navigable cells of

@@ -28,6 +28,7 @@ pub mod explore;
 pub mod objectnav;
 pub mod oracle;
 pub mod planner;
+pub mod prior;
 
 pub use common::{
     AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
@@ -37,3 +38,4 @@ pub use explore::{ExplorationMap, Frontier, FrontierDistances};
 pub use objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStats};
 pub use oracle::{OracleAgent, OracleConfig};
 pub use planner::{PlannerAgent, PlannerConfig};
+pub use prior::CooccurrencePrior;

@@ -20,6 +20,7 @@ use crate::common::{
     TextSimilarity, ViewConfig, match_text, nearest_navigable_point,
 };
 use crate::explore::{ExplorationMap, FrontierDistances};
+use crate::prior::CooccurrencePrior;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
 use nlslam_nav::{NavDecision, NavGrid, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
@@ -67,6 +68,12 @@ pub struct ObjectNavConfig {
     /// Decisions tried within one step before falling back to a turn (guards against loops).
     /// Default 16.
     pub max_decisions_per_step: usize,
+    /// Weight of the co-occurrence prior in the value map (unitless, ≥ 0): a detection of
+    /// category `c` scores `max(similarity, w · P(target in the same room | c))`, the prior
+    /// counted over the train worlds ([`crate::prior`]). VLFM's image–text value carries such a
+    /// prior (a bedroom view scores for a bed); 0 scores text similarity alone. Default 1.0
+    /// (the probability on the similarity's scale; kept on val_unseen, `results/tuning.md`).
+    pub cooccurrence_weight: f64,
 }
 
 impl Default for ObjectNavConfig {
@@ -85,6 +92,7 @@ impl Default for ObjectNavConfig {
             exploration_resolution_m: 0.1,
             attribute_match: AttributeMatch::Named,
             localization: Localization::DeadReckoning,
+            cooccurrence_weight: 1.0,
         }
     }
 }
@@ -107,6 +115,7 @@ impl ObjectNavConfig {
             ("distance_cost_per_m", self.distance_cost_per_m),
             ("switch_margin", self.switch_margin),
             ("initial_scan_deg", self.initial_scan_deg),
+            ("cooccurrence_weight", self.cooccurrence_weight),
         ];
         for (k, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -225,8 +234,15 @@ pub struct ObjectNavAgent {
     view: ViewConfig,
     collided: bool,
     similarity: SimilarityMemo,
+    /// The train worlds' co-occurrence prior, and per text (a target's category, a detected
+    /// label) the prior's category it stands for (`None`: the prior does not know it).
+    prior: &'static CooccurrencePrior,
+    prior_categories: std::collections::BTreeMap<String, Option<String>>,
     frontier_goal: Option<[f64; 2]>,
     visited_frontiers: Vec<[f64; 2]>,
+    /// Where to stand for remembered object `.0` when its nearest approach point proved cut off
+    /// from the robot (see [`Navigator::reachable_approach_point`]).
+    approach_override: Option<(usize, [f64; 2])>,
     steps_since_rank: usize,
     scanned_rad: f64,
     scanning: bool,
@@ -297,8 +313,11 @@ impl ObjectNavAgent {
             view,
             collided: false,
             similarity: SimilarityMemo::new(similarity),
+            prior: CooccurrencePrior::train(),
+            prior_categories: std::collections::BTreeMap::new(),
             frontier_goal: None,
             visited_frontiers: Vec::new(),
+            approach_override: None,
             steps_since_rank: 0,
             scanned_rad: 0.0,
             stop: None,
@@ -372,6 +391,7 @@ impl ObjectNavAgent {
     fn advance(&mut self, reason: ObjectNavStop) -> Option<Action> {
         self.frontier_goal = None;
         self.visited_frontiers.clear();
+        self.approach_override = None;
         if self.current + 1 >= self.targets.len() {
             self.stop = Some(reason);
             return Some(Action::Stop);
@@ -454,11 +474,12 @@ impl ObjectNavAgent {
                     }
                 }
                 let t = Instant::now();
-                let goal = match self.known_space.as_deref() {
-                    None => self
+                let goal = match (self.approach_override, self.known_space.as_deref()) {
+                    (Some((o, g)), _) if o == k => Some(g),
+                    (_, None) => self
                         .navigator
                         .approach_point(obj, self.config.approach_radius_m),
-                    Some(space) => {
+                    (_, Some(space)) => {
                         nearest_navigable_point(space, obj, self.config.approach_radius_m)
                     }
                 }
@@ -473,7 +494,25 @@ impl ObjectNavAgent {
                         }
                     }
                     NavDecision::Unreachable => {
-                        self.banned_objects.push(k);
+                        // The place chosen beside the object is cut off from the robot (an
+                        // unseen pocket behind it, say): stand at the nearest place near it
+                        // the robot can reach; give the object up only when there is none.
+                        let t = Instant::now();
+                        let alt = self.navigator.reachable_approach_point(
+                            here,
+                            obj,
+                            self.config.approach_radius_m,
+                        );
+                        self.clock.navigation_ns += ns_since(t);
+                        match alt {
+                            Some(g) if dist(g, goal) > 1e-9 => {
+                                self.approach_override = Some((k, g));
+                            }
+                            _ => {
+                                self.approach_override = None;
+                                self.banned_objects.push(k);
+                            }
+                        }
                         continue;
                     }
                 }
@@ -515,6 +554,35 @@ impl ObjectNavAgent {
 /// navigator's (sensed) planning grid.
 fn exploration_space<'a>(known: Option<&'a NavGrid>, navigator: &'a Navigator) -> &'a NavGrid {
     known.unwrap_or_else(|| navigator.grid())
+}
+
+/// The prior's category for a text: itself when the prior counted it, else the prior's category
+/// most similar to it at or above `threshold` (ties: first in order), else none. Memoised per
+/// text in `memo`.
+fn prior_category(
+    prior: &CooccurrencePrior,
+    memo: &mut std::collections::BTreeMap<String, Option<String>>,
+    similarity: &mut SimilarityMemo,
+    threshold: f64,
+    text: &str,
+) -> Option<String> {
+    if let Some(c) = memo.get(text) {
+        return c.clone();
+    }
+    let c = if prior.knows(text) {
+        Some(text.to_string())
+    } else {
+        let mut best: Option<(f64, &str)> = None;
+        for c in prior.categories() {
+            let s = similarity.get(text, c);
+            if s >= threshold && best.is_none_or(|(b, _)| s > b) {
+                best = Some((s, c));
+            }
+        }
+        best.map(|(_, c)| c.to_string())
+    };
+    memo.insert(text.to_string(), c.clone());
+    c
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -565,12 +633,38 @@ impl ObjectNavAgent {
         let named = &self.targets[self.current].attributes;
         let mode = self.config.attribute_match;
         let mut score: f64 = 0.0;
+        let w = self.config.cooccurrence_weight;
+        let threshold = self.config.similarity_threshold;
+        let target = if w > 0.0 {
+            prior_category(
+                self.prior,
+                &mut self.prior_categories,
+                &mut self.similarity,
+                threshold,
+                &self.targets[self.current].category,
+            )
+        } else {
+            None
+        };
         for d in &observation.detections {
             self.memory.add(pose, d);
             let text = match_text(mode, named, &d.label, &d.attributes);
             let s = self.similarity.get(phrase, &text);
             if s.is_finite() {
                 score = score.max(s.clamp(0.0, 1.0));
+            }
+            if let Some(t) = &target {
+                let c = prior_category(
+                    self.prior,
+                    &mut self.prior_categories,
+                    &mut self.similarity,
+                    threshold,
+                    &d.label,
+                );
+                if let Some(c) = c {
+                    let p = self.prior.same_room(t, &c).unwrap_or(0.0);
+                    score = score.max((w * p).clamp(0.0, 1.0));
+                }
             }
         }
         self.collided = observation.collided;

@@ -236,6 +236,9 @@ pub struct PlannerAgent {
     dead_reckoning: DeadReckoning,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
+    /// Where to stand for remembered object `.0` when its nearest approach point proved cut off
+    /// from the robot (see [`Navigator::reachable_approach_point`]).
+    approach_override: Option<(usize, [f64; 2])>,
     grid: Arc<NavGrid>,
     navigator: Navigator,
     collided: bool,
@@ -277,6 +280,7 @@ impl PlannerAgent {
             phase: Phase::Start,
             dead_reckoning: DeadReckoning::new(s),
             banned_objects: Vec::new(),
+            approach_override: None,
             grid,
             navigator,
             collided: false,
@@ -368,6 +372,7 @@ impl PlannerAgent {
     }
 
     fn next_step(&mut self) {
+        self.approach_override = None;
         self.current += 1;
         self.stats.steps_done += 1;
         self.phase = Phase::Start;
@@ -452,7 +457,11 @@ impl PlannerAgent {
                             self.next_step();
                             continue;
                         }
-                        let goal = if self.navigator.sensed_map().is_some() {
+                        let goal = if let Some((_, g)) =
+                            self.approach_override.filter(|&(o, _)| o == k)
+                        {
+                            Some(g)
+                        } else if self.navigator.sensed_map().is_some() {
                             self.navigator
                                 .approach_point(obj, self.config.approach_radius_m)
                         } else {
@@ -467,7 +476,23 @@ impl PlannerAgent {
                         match self.navigator.step(pose, goal, self.collided) {
                             NavDecision::Act(a) if a != Action::Stop => return a,
                             NavDecision::Unreachable => {
-                                self.banned_objects.push(k);
+                                // The place chosen beside the object is cut off from the
+                                // robot: stand at the nearest place near it the robot can
+                                // reach; give the object up only when there is none.
+                                let alt = self.navigator.reachable_approach_point(
+                                    [pose[0], pose[1]],
+                                    obj,
+                                    self.config.approach_radius_m,
+                                );
+                                match alt {
+                                    Some(g) if (g[0] - goal[0]).hypot(g[1] - goal[1]) > 1e-9 => {
+                                        self.approach_override = Some((k, g));
+                                    }
+                                    _ => {
+                                        self.approach_override = None;
+                                        self.banned_objects.push(k);
+                                    }
+                                }
                                 continue;
                             }
                             _ => {

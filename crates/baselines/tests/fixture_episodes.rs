@@ -11,10 +11,11 @@ use nlslam_baselines::planner::{PlanStep, PlannerAgent, PlannerConfig, compile_p
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
 use std::sync::Arc;
 
-/// On the known map: with the sensed map (the default) objectnav with dead reckoning ends this
-/// fixture `LastTargetNotFound` (not yet diagnosed; see crates/nav/README.md).
+/// On the sensed map (the default), dead reckoning. (It once ended `LastTargetNotFound` here:
+/// the table's nearest approach point lay in the unseen pocket behind it, which the planner
+/// found cut off, and the table was given up; see nlslam-nav's `approach_point_cut_off_by_an_unseen_pocket_is_replaced`.)
 fn objectnav(f: &Fixture, size: [f64; 2]) -> ObjectNavAgent {
-    let (grid, nav) = grid_and_navigator_known(f, size);
+    let (grid, nav) = grid_and_navigator(f, size);
     objectnav_on(f, grid, nav, ObjectNavConfig::default())
 }
 
@@ -47,8 +48,7 @@ fn planner(f: &Fixture, size: [f64; 2]) -> PlannerAgent {
     planner_on(f, grid, nav)
 }
 
-/// On the known map: with the sensed map (the default) the planner gives up on the table in
-/// this fixture (not yet diagnosed; see crates/nav/README.md).
+/// On the known map (the ablation).
 fn planner_known(f: &Fixture, size: [f64; 2]) -> PlannerAgent {
     let (grid, nav) = grid_and_navigator_known(f, size);
     planner_on(f, grid, nav)
@@ -88,7 +88,6 @@ fn objectnav_reaches_the_table_in_one_room() {
 }
 
 #[test]
-#[ignore = "open regression: passes with navigation.sensed.max_range_min_run = 1 only, i.e. while spurious max-range rays freed lines through the wall; with the fix objectnav finds no frontier through the door (LastTargetNotFound)"]
 fn objectnav_explores_through_the_door() {
     // Oracle localization: this tests the frontier search, not dead-reckoning drift.
     let f = two_rooms();
@@ -156,16 +155,19 @@ fn planner_compiles_and_follows_the_instruction() {
             },
         ]
     );
-    let mut a = planner_known(&f, [8.0, 6.0]);
-    let out = run(&f, &mut a, 1, 500);
-    assert!(
-        out.called_stop,
-        "did not stop in {} steps",
-        out.actions.len()
-    );
-    assert_eq!(a.stats().landmarks_reached, 2, "{:?}", a.stats());
-    let d = out.final_distance(f.episode.goal);
-    assert!(d < 1.5, "ended {d:.2} m from the goal");
+    // On the sensed map (the default; it once gave the table up, its nearest approach point
+    // being cut off behind it) and on the known map.
+    for mut a in [planner(&f, [8.0, 6.0]), planner_known(&f, [8.0, 6.0])] {
+        let out = run(&f, &mut a, 1, 500);
+        assert!(
+            out.called_stop,
+            "did not stop in {} steps",
+            out.actions.len()
+        );
+        assert_eq!(a.stats().landmarks_reached, 2, "{:?}", a.stats());
+        let d = out.final_distance(f.episode.goal);
+        assert!(d < 1.5, "ended {d:.2} m from the goal");
+    }
 }
 
 #[test]

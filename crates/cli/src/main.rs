@@ -48,6 +48,8 @@ enum Command {
     Solve(cmd::solve::Args),
     /// Parse instructions into language-inferred graphs.
     Parse(cmd::parse::Args),
+    /// Count the co-occurrence prior of categories and room kinds over a split's worlds (train).
+    Prior(cmd::prior::Args),
     /// Generate episodes (object-centric instructions from routes) over a folder of worlds.
     Generate(cmd::generate::Args),
     /// Run one episode with the NL-SLAM agent and print its outcome and metrics.
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => cmd::sim::run(a),
         Command::Solve(a) => cmd::solve::run(a),
         Command::Parse(a) => cmd::parse::run(a),
+        Command::Prior(a) => cmd::prior::run(a),
         Command::Generate(a) => cmd::generate::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Eval(a) => cmd::eval::run(a),

@@ -466,6 +466,88 @@ impl Navigator {
             .or_else(|| grid.nearest_navigable(p, max_radius_m))
             .map(|c| grid.center(c))
     }
+    /// [`Navigator::approach_point`] among the places the robot can reach from `from`
+    /// (world frame, m; snapped as the start of a path is): the reachable navigable cell whose
+    /// centre is nearest to `p` within `max_radius_m` (the same disc as `approach_point`),
+    /// preferring, on the sensed map, cells seen free; `p` itself when its cell is such a cell.
+    /// `None` when no cell of the disc is reachable.
+    ///
+    /// For when the approach point is cut off: the nearest place to an object can lie in a
+    /// pocket the robot has not seen into (between a table and the wall behind it) that the
+    /// planner finds enclosed, while the object's open side is reachable. One Dijkstra from the
+    /// robot, stopped once every navigable cell of the disc is settled (or nothing more is
+    /// reachable).
+    pub fn reachable_approach_point(
+        &self,
+        from: [f64; 2],
+        p: [f64; 2],
+        max_radius_m: f64,
+    ) -> Option<[f64; 2]> {
+        if !(p[0].is_finite() && p[1].is_finite() && max_radius_m.is_finite()) {
+            return None;
+        }
+        let grid = &self.grid;
+        let start = self.start_cell(from)?;
+        let res = grid.resolution_m();
+        // The tolerance of `NavGrid::nearest_matching`: a cell whose centre is within the
+        // radius plus one cell.
+        let r = max_radius_m.max(0.0) + res;
+        let d2 = |c: Cell| {
+            let m = grid.center(c);
+            (m[0] - p[0]).powi(2) + (m[1] - p[1]).powi(2)
+        };
+        let in_disc = |c: Cell| d2(c) <= r * r;
+        let seen_free = |c: Cell| {
+            self.sensed
+                .as_ref()
+                .is_none_or(|m| m.state(c) == crate::sensed_map::CellState::Free)
+        };
+        let (w, h) = grid.dims();
+        let o = grid.origin_m();
+        let lo = |v: f64, o: f64| (((v - r - o) / res).floor().max(0.0)) as usize;
+        let hi = |v: f64, o: f64, n: usize| ((((v + r - o) / res).ceil()).max(0.0) as usize).min(n);
+        let mut left = 0usize;
+        for j in lo(p[1], o[1])..hi(p[1], o[1], h) {
+            for i in lo(p[0], o[0])..hi(p[0], o[0], w) {
+                if grid.is_navigable((i, j)) && in_disc((i, j)) {
+                    left += 1;
+                }
+            }
+        }
+        if left == 0 {
+            return None;
+        }
+        // Best (distance² to p, row, column) among reached cells: seen free first, then any.
+        let key = |c: Cell| (d2(c), c.1, c.0);
+        let better = |best: &Option<(f64, usize, usize)>, k: (f64, usize, usize)| {
+            best.is_none_or(|b| k.0 < b.0 || (k.0 == b.0 && (k.1, k.2) < (b.1, b.2)))
+        };
+        let mut best_free: Option<(f64, usize, usize)> = None;
+        let mut best_any: Option<(f64, usize, usize)> = None;
+        crate::search::DistanceField::compute_until(grid, start, |c, _| {
+            if in_disc(c) {
+                left -= 1;
+                let k = key(c);
+                if seen_free(c) {
+                    if better(&best_free, k) {
+                        best_free = Some(k);
+                    }
+                } else if better(&best_any, k) {
+                    best_any = Some(k);
+                }
+            }
+            if left == 0 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        });
+        let (_, j, i) = best_free.or(best_any)?;
+        if grid.cell_of(p) == Some((i, j)) {
+            return Some(p);
+        }
+        Some(grid.center((i, j)))
+    }
     /// Cells currently blocked by bump memory.
     pub fn bumped_cells(&self) -> Vec<Cell> {
         self.bumps.iter().map(|b| b.0).collect()
@@ -624,6 +706,37 @@ mod tests {
         );
         let all_blocked = NavGrid::new([0.0, 0.0], 0.1, 2, 2, vec![false; 4]).unwrap();
         assert_eq!(all_blocked.nearest_navigable([0.1, 0.1], 1.0), None);
+    }
+
+    #[test]
+    fn approach_point_cut_off_by_an_unseen_pocket_is_replaced() {
+        // A 2 m × 1 m grid; an object at (1.0, 0.85) whose nearest free cells are a pocket
+        // (y ≥ 0.9) closed off by a wall at y ∈ [0.7, 0.9) that leaves the object's cell row
+        // blocked: the planner cannot reach the pocket, the open side below can be reached.
+        let (w, h) = (20, 10);
+        let mut navv = vec![true; w * h];
+        for i in 0..w {
+            navv[7 * w + i] = false;
+            navv[8 * w + i] = false;
+        }
+        let g = NavGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
+        let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
+        let (robot, object) = ([0.25, 0.25], [1.0, 0.85]);
+        let near = nav.approach_point(object, 0.5).unwrap();
+        assert!(near[1] > 0.9, "the nearest approach point is in the pocket: {near:?}");
+        assert_eq!(
+            nav.step([robot[0], robot[1], 0.0], near, false),
+            NavDecision::Unreachable
+        );
+        let alt = nav.reachable_approach_point(robot, object, 0.5).unwrap();
+        assert!((alt[0] - 0.95).abs() < 1e-9 && (alt[1] - 0.65).abs() < 1e-9, "{alt:?}");
+        assert!(matches!(
+            nav.step([robot[0], robot[1], 0.0], alt, false),
+            NavDecision::Act(_)
+        ));
+        // Nothing reachable within the radius: none.
+        assert_eq!(nav.reachable_approach_point(robot, [1.0, 0.95], 0.2), None);
+        assert_eq!(nav.reachable_approach_point(robot, [f64::NAN, 0.0], 0.5), None);
     }
 
     #[test]

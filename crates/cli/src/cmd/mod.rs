@@ -5,6 +5,7 @@ pub mod eval;
 pub mod generate;
 pub mod merge;
 pub mod parse;
+pub mod prior;
 pub mod render;
 pub mod report;
 pub mod run;
