@@ -33,12 +33,14 @@ use std::time::Instant;
 #[serde(default, deny_unknown_fields)]
 pub struct ObjectNavConfig {
     /// Minimum text similarity between the target phrase and a detection for a match
-    /// (similarity units, cosine-like). Default 0.75, chosen by the tuning protocol
-    /// (`results/tuning.md`, val_unseen); 0.8 before.
+    /// (similarity units, cosine-like). Default 0.85, chosen by the tuning protocol
+    /// (`results/tuning.md`, val_unseen, rerun after the cut-off approach fix); 0.75 before
+    /// (0.8 in the paper-era defaults).
     pub similarity_threshold: f64,
     /// Distance to the matched object's estimated position at which a target counts as reached,
-    /// metres. Default 1.5, chosen by the tuning protocol every method gets (`tools/tune.sh`,
-    /// `results/tuning.md`, val_unseen); 1.0 before.
+    /// metres. Default 0.75, chosen by the tuning protocol every method gets (`tools/tune.sh`,
+    /// `results/tuning.md`, val_unseen, rerun after the cut-off approach fix); 1.5 before (1.0 in
+    /// the paper-era defaults).
     pub reach_m: f64,
     /// Radius around an object's estimate (or the estimated pose) searched for a navigable cell
     /// to plan to (from), metres. Default 1.5.
@@ -79,8 +81,8 @@ pub struct ObjectNavConfig {
 impl Default for ObjectNavConfig {
     fn default() -> Self {
         ObjectNavConfig {
-            similarity_threshold: 0.75,
-            reach_m: 1.5,
+            similarity_threshold: 0.85,
+            reach_m: 0.75,
             approach_radius_m: 1.5,
             distance_cost_per_m: 0.05,
             switch_margin: 0.1,
