@@ -52,7 +52,8 @@ pub struct Reference {
     pub lookalike: bool,
 }
 
-/// English order of adjectives: size, then colour, then material.
+/// English order of adjectives: size, then colour, then material (by the world vocabulary that
+/// gave the object its attributes; the one attribute order of the workspace).
 fn attribute_rank(vocab: &Vocabulary, w: &str) -> u8 {
     match vocab.attribute_kind(w) {
         Some(AttributeKind::Size) => 0,

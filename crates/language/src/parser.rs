@@ -22,7 +22,7 @@
 //!    waypoint if it has no relation yet; `stop at X` attaches to the last waypoint the same way or
 //!    adds a `go_to` waypoint; "turn right at the sofa" is a waypoint at the sofa, then the turn.
 
-use crate::lexicon::{AttributeClass, Lexicon, NounKind};
+use crate::lexicon::{Lexicon, NounKind};
 use crate::spec::{ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, Transition};
 use serde::{Deserialize, Serialize};
 
@@ -1699,16 +1699,5 @@ fn relation_for(m: &Mention, default: RelationKind) -> RelationKind {
         (RelationKind::Near | RelationKind::InFrontOf, Some(Side::Left)) => RelationKind::LeftOf,
         (RelationKind::Near | RelationKind::InFrontOf, Some(Side::Right)) => RelationKind::RightOf,
         _ => base,
-    }
-}
-
-/// Canonical attribute order helper for other crates: size, colour, material, shape, then others.
-pub fn attribute_rank(word: &str) -> u8 {
-    match Lexicon::builtin().attribute(word) {
-        Some(AttributeClass::Size) => 0,
-        Some(AttributeClass::Colour) => 1,
-        Some(AttributeClass::Material) => 2,
-        Some(AttributeClass::Shape) => 3,
-        None => 4,
     }
 }
