@@ -20,7 +20,7 @@
 
 use crate::episode::Episode;
 use crate::manoeuvre::{EventKind, SegmentConfig, segment};
-use crate::nav::{DistanceField, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
 use crate::reference::{Reference, ReferenceConfig, refer};
 use crate::render::{Clause, Companion, Forward, Step, render_with};
 use crate::route::{
@@ -315,7 +315,7 @@ fn edge_distance(o: &ObjectInfo, p: Point) -> f64 {
 /// The goal point of object `o` from a field rooted at the start: see the module docs.
 fn goal_point(
     world: &dyn NavWorld,
-    field: &dyn DistanceField,
+    field: &dyn DistanceToSource,
     o: &ObjectInfo,
     cfg: &GeneratorConfig,
 ) -> Option<(Point, f64)> {

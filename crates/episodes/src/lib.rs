@@ -30,7 +30,7 @@ pub use io::{
     EpisodeError, PathCheck, check_episode, parse_jsonl, read_jsonl, validate_in_world,
     validate_in_world_with, write_jsonl,
 };
-pub use nav::{DistanceField, NavWorld, ObjectInfo};
+pub use nav::{DistanceToSource, NavWorld, ObjectInfo};
 pub use reference::ReferenceConfig;
 pub use route::ActionSpace;
 pub use stats::{AmbiguityStats, DatasetStats};

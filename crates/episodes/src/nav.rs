@@ -24,7 +24,7 @@ pub struct ObjectInfo {
 }
 
 /// A geodesic distance field from one source point over the navigable space.
-pub trait DistanceField {
+pub trait DistanceToSource {
     /// Geodesic distance from `p` to the source, metres (`None` when unreachable or outside).
     fn distance_m(&self, p: Point) -> Option<f64>;
     /// A shortest path from `p` to the source (first point near `p`, last near the source).
@@ -56,5 +56,5 @@ pub trait NavWorld {
     /// blocking objects).
     fn visible(&self, from: Point, object_id: u32) -> bool;
     /// The geodesic distance field from `source` (`None` if `source` is not navigable).
-    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceField + '_>>;
+    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceToSource + '_>>;
 }

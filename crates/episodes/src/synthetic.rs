@@ -2,7 +2,7 @@
 //! the world files: axis-aligned wall rectangles and objects (blocking ones as discs), an
 //! inflated navigability grid, ray-marched line of sight and an 8-connected Dijkstra field.
 
-use crate::nav::{DistanceField, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
 use crate::route::Point;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -164,7 +164,7 @@ struct GridField<'a> {
     parent: Vec<usize>,
 }
 
-impl DistanceField for GridField<'_> {
+impl DistanceToSource for GridField<'_> {
     fn distance_m(&self, p: Point) -> Option<f64> {
         let c = self.w.cell(p)?;
         self.dist[c].is_finite().then_some(self.dist[c])
@@ -243,7 +243,7 @@ impl NavWorld for SyntheticWorld {
         true
     }
 
-    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceField + '_>> {
+    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceToSource + '_>> {
         let s = self.cell(source).filter(|&c| !self.blocked[c])?;
         let n = self.nx * self.ny;
         let mut dist = vec![f64::INFINITY; n];

@@ -1,7 +1,7 @@
 //! [`NavWorld`] for the world crate's worlds: a [`World`] with its [`Scene`] (line of sight) and
 //! inflated [`NavigableGrid`] (navigability, geodesic fields).
 
-use crate::nav::{DistanceField, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
 use crate::route::Point;
 use nalgebra::Point2;
 use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, World};
@@ -163,7 +163,7 @@ impl WorldMap {
 
 struct Field(GeodesicField);
 
-impl DistanceField for Field {
+impl DistanceToSource for Field {
     fn distance_m(&self, p: Point) -> Option<f64> {
         self.0.distance_m(Point2::new(p[0], p[1]))
     }
@@ -206,9 +206,9 @@ impl NavWorld for WorldMap {
         self.scene.visible(Point2::new(from[0], from[1]), object_id)
     }
 
-    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceField + '_>> {
+    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceToSource + '_>> {
         GeodesicField::new(&self.grid, Point2::new(source[0], source[1]))
             .ok()
-            .map(|f| Box::new(Field(f)) as Box<dyn DistanceField>)
+            .map(|f| Box::new(Field(f)) as Box<dyn DistanceToSource>)
     }
 }

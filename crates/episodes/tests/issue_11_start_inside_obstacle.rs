@@ -7,7 +7,7 @@
 use nalgebra::Point2;
 use nlslam_episodes::{GeneratorConfig, NavWorld, WorldMap, generate_set};
 use nlslam_world::{
-    GeneratorConfig as WorldGenConfig, GridConfig, ImportConfig, LayoutKind, Scene, generate,
+    WorldGeneratorConfig as WorldGenConfig, GridConfig, ImportConfig, LayoutKind, Scene, generate,
     import_ros,
 };
 

@@ -54,11 +54,11 @@ impl std::str::FromStr for LayoutKind {
     }
 }
 
-/// Parameters of the layout generator. Defaults ([`GeneratorConfig::house`]) make houses of
-/// 8–16 m per side with 5–8 rooms; [`GeneratorConfig::office`] makes 12–16 m offices with 7–10.
+/// Parameters of the layout generator. Defaults ([`WorldGeneratorConfig::house`]) make houses of
+/// 8–16 m per side with 5–8 rooms; [`WorldGeneratorConfig::office`] makes 12–16 m offices with 7–10.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct GeneratorConfig {
+pub struct WorldGeneratorConfig {
     /// House or office. Default house.
     pub kind: LayoutKind,
     /// Smallest side of the outer rectangle, metres. Default 8 (office 12).
@@ -85,16 +85,16 @@ pub struct GeneratorConfig {
     pub furniture: FurnitureConfig,
 }
 
-impl Default for GeneratorConfig {
+impl Default for WorldGeneratorConfig {
     fn default() -> Self {
-        GeneratorConfig::house()
+        WorldGeneratorConfig::house()
     }
 }
 
-impl GeneratorConfig {
+impl WorldGeneratorConfig {
     /// Defaults for houses.
     pub fn house() -> Self {
-        GeneratorConfig {
+        WorldGeneratorConfig {
             kind: LayoutKind::House,
             side_min_m: 8.0,
             side_max_m: 16.0,
@@ -112,13 +112,13 @@ impl GeneratorConfig {
 
     /// Defaults for offices.
     pub fn office() -> Self {
-        GeneratorConfig {
+        WorldGeneratorConfig {
             kind: LayoutKind::Office,
             side_min_m: 12.0,
             side_max_m: 16.0,
             rooms_min: 7,
             rooms_max: 10,
-            ..GeneratorConfig::house()
+            ..WorldGeneratorConfig::house()
         }
     }
 
@@ -239,7 +239,7 @@ impl Default for FurnitureConfig {
 
 /// Why a world could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum GenerateError {
+pub enum WorldGenerateError {
     /// A configuration value is out of range.
     #[error("generator config: {field}: {problem}")]
     Config {
@@ -287,8 +287,8 @@ fn leaves_under(nodes: &[Node], i: usize, out: &mut Vec<usize>) {
     }
 }
 
-fn check_config(c: &GeneratorConfig) -> Result<(), GenerateError> {
-    let bad = |field: &'static str, problem: String| Err(GenerateError::Config { field, problem });
+fn check_config(c: &WorldGeneratorConfig) -> Result<(), WorldGenerateError> {
+    let bad = |field: &'static str, problem: String| Err(WorldGenerateError::Config { field, problem });
     if !(c.side_min_m > 0.0 && c.side_min_m <= c.side_max_m && c.side_max_m.is_finite()) {
         return bad(
             "side_min_m",
@@ -339,7 +339,7 @@ fn check_config(c: &GeneratorConfig) -> Result<(), GenerateError> {
 }
 
 /// Generate a world named `name` from `seed`.
-pub fn generate(name: &str, seed: u64, config: &GeneratorConfig) -> Result<World, GenerateError> {
+pub fn generate(name: &str, seed: u64, config: &WorldGeneratorConfig) -> Result<World, WorldGenerateError> {
     check_config(config)?;
     let kind_name = match config.kind {
         LayoutKind::House => "house",
@@ -361,10 +361,10 @@ pub fn generate(name: &str, seed: u64, config: &GeneratorConfig) -> Result<World
             return Ok(world);
         }
     }
-    Err(GenerateError::NoLayout(config.max_attempts))
+    Err(WorldGenerateError::NoLayout(config.max_attempts))
 }
 
-fn layout(name: &str, seed: u64, c: &GeneratorConfig, rng: &mut Rng) -> Option<World> {
+fn layout(name: &str, seed: u64, c: &WorldGeneratorConfig, rng: &mut Rng) -> Option<World> {
     let w = rng.random_range(c.side_min_m..=c.side_max_m);
     let h = rng.random_range(c.side_min_m..=c.side_max_m);
     let (w, h) = ((w * 10.0).round() / 10.0, (h * 10.0).round() / 10.0);
@@ -653,7 +653,7 @@ pub fn place_furniture(
     world: &mut World,
     rng: &mut Rng,
     cfg: &FurnitureConfig,
-) -> Result<usize, GenerateError> {
+) -> Result<usize, WorldGenerateError> {
     let voc = Vocabulary::builtin();
     let grid_cfg = GridConfig {
         objects_block: true,

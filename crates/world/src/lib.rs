@@ -22,7 +22,7 @@ pub use grid::{
 };
 pub mod generate;
 pub use generate::{
-    FurnitureConfig, GENERATOR_VERSION, GenerateError, GeneratorConfig, LayoutKind, generate,
+    FurnitureConfig, GENERATOR_VERSION, WorldGenerateError, WorldGeneratorConfig, LayoutKind, generate,
     place_furniture,
 };
 pub mod render;

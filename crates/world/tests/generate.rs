@@ -9,7 +9,7 @@ fn worlds_dir() -> PathBuf {
 
 #[test]
 fn same_seed_same_world_different_seed_different_world() {
-    let c = GeneratorConfig::house();
+    let c = WorldGeneratorConfig::house();
     let a = generate("h", 7, &c).unwrap();
     let b = generate("h", 7, &c).unwrap();
     assert_eq!(a.to_json_string(), b.to_json_string());
@@ -25,7 +25,7 @@ fn generated_worlds_are_connected_and_have_confusers() {
         (LayoutKind::House, 2),
         (LayoutKind::Office, 3),
     ] {
-        let c = GeneratorConfig::for_kind(kind);
+        let c = WorldGeneratorConfig::for_kind(kind);
         let w = generate("t", seed, &c).unwrap();
         w.validate().unwrap();
         let (lo, hi) = w.bounds().unwrap();
@@ -88,7 +88,7 @@ fn generated_worlds_are_connected_and_have_confusers() {
 
 #[test]
 fn house_has_television_and_fireplace() {
-    let w = generate("h", 11, &GeneratorConfig::house()).unwrap();
+    let w = generate("h", 11, &WorldGeneratorConfig::house()).unwrap();
     let counts = w.category_counts();
     assert!(
         counts.contains_key("television") && counts.contains_key("fireplace"),
@@ -106,7 +106,7 @@ fn shipped_worlds_match_the_generator() {
         .chain((0..4).map(|i| (format!("office_{i:02}"), LayoutKind::Office, 200 + i)))
         .collect();
     for (name, kind, seed) in list {
-        let w = generate(&name, seed, &GeneratorConfig::for_kind(kind)).unwrap();
+        let w = generate(&name, seed, &WorldGeneratorConfig::for_kind(kind)).unwrap();
         let path = worlds_dir().join(format!("{name}.json"));
         if regenerate {
             w.save(&path).unwrap();

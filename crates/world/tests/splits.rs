@@ -146,7 +146,7 @@ fn recipes() -> Vec<(&'static str, String, Recipe)> {
 fn make(path: &Path, stem: &str, r: &Recipe) -> World {
     match r {
         Recipe::Procedural(kind, seed) => {
-            generate(stem, *seed, &GeneratorConfig::for_kind(*kind)).unwrap()
+            generate(stem, *seed, &WorldGeneratorConfig::for_kind(*kind)).unwrap()
         }
         Recipe::HouseExpo(id, seed) => {
             let yaml = houseexpo(id);

@@ -13,7 +13,7 @@
 use anyhow::Context;
 use nlslam_config::Override;
 use nlslam_world::{
-    GeneratorConfig, GridConfig, ImportConfig, LayoutKind, NavigableGrid, RenderStyle, World,
+    WorldGeneratorConfig, GridConfig, ImportConfig, LayoutKind, NavigableGrid, RenderStyle, World,
     WorldSvg, generate, import_ros, source_relative_to,
 };
 use serde::{Deserialize, Serialize};
@@ -96,7 +96,7 @@ struct ImportRoot {
 #[derive(Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 struct GenerateRoot {
-    generator: GeneratorConfig,
+    generator: WorldGeneratorConfig,
 }
 
 fn overrides<T: Serialize + serde::de::DeserializeOwned>(
@@ -212,7 +212,7 @@ pub fn run(cmd: WorldCommand) -> anyhow::Result<()> {
                 .parse()
                 .map_err(|e: String| anyhow::anyhow!("--kind: {e}"))?;
             let root = GenerateRoot {
-                generator: GeneratorConfig::for_kind(kind),
+                generator: WorldGeneratorConfig::for_kind(kind),
             };
             let config = overrides(&root, &set)?.generator;
             let name = match name {
