@@ -7,7 +7,7 @@
 use nalgebra::Point2;
 use nlslam_episodes::{GeneratorConfig, NavWorld, WorldMap, generate_set};
 use nlslam_world::{
-    WorldGeneratorConfig as WorldGenConfig, GridConfig, ImportConfig, LayoutKind, Scene, generate,
+    GridConfig, ImportConfig, LayoutKind, Scene, WorldGeneratorConfig as WorldGenConfig, generate,
     import_ros,
 };
 

@@ -288,7 +288,8 @@ fn leaves_under(nodes: &[Node], i: usize, out: &mut Vec<usize>) {
 }
 
 fn check_config(c: &WorldGeneratorConfig) -> Result<(), WorldGenerateError> {
-    let bad = |field: &'static str, problem: String| Err(WorldGenerateError::Config { field, problem });
+    let bad =
+        |field: &'static str, problem: String| Err(WorldGenerateError::Config { field, problem });
     if !(c.side_min_m > 0.0 && c.side_min_m <= c.side_max_m && c.side_max_m.is_finite()) {
         return bad(
             "side_min_m",
@@ -339,7 +340,11 @@ fn check_config(c: &WorldGeneratorConfig) -> Result<(), WorldGenerateError> {
 }
 
 /// Generate a world named `name` from `seed`.
-pub fn generate(name: &str, seed: u64, config: &WorldGeneratorConfig) -> Result<World, WorldGenerateError> {
+pub fn generate(
+    name: &str,
+    seed: u64,
+    config: &WorldGeneratorConfig,
+) -> Result<World, WorldGenerateError> {
     check_config(config)?;
     let kind_name = match config.kind {
         LayoutKind::House => "house",

@@ -22,8 +22,8 @@ pub use grid::{
 };
 pub mod generate;
 pub use generate::{
-    FurnitureConfig, GENERATOR_VERSION, WorldGenerateError, WorldGeneratorConfig, LayoutKind, generate,
-    place_furniture,
+    FurnitureConfig, GENERATOR_VERSION, LayoutKind, WorldGenerateError, WorldGeneratorConfig,
+    generate, place_furniture,
 };
 pub mod render;
 pub use render::{RenderStyle, WorldSvg};

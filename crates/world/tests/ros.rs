@@ -110,6 +110,10 @@ fn depot_grey_205_is_free_and_default_threshold_makes_it_unknown() {
 }
 
 #[test]
+#[expect(
+    clippy::approx_constant,
+    reason = "the map file writes its origin yaw as 3.14, not π"
+)]
 fn stata_origin_yaw_is_applied() {
     let y = maps_dir().join("mit_stata_basement/stata_basement.yaml");
     let m = load_map(&y, 0.05).unwrap();

@@ -13,7 +13,7 @@
 use anyhow::Context;
 use nlslam_config::Override;
 use nlslam_world::{
-    WorldGeneratorConfig, GridConfig, ImportConfig, LayoutKind, NavigableGrid, RenderStyle, World,
+    GridConfig, ImportConfig, LayoutKind, NavigableGrid, RenderStyle, World, WorldGeneratorConfig,
     WorldSvg, generate, import_ros, source_relative_to,
 };
 use serde::{Deserialize, Serialize};

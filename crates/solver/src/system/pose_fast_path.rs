@@ -152,6 +152,10 @@ mod tests {
     use nlslam_seed::{Purpose, Stream};
     use rand::RngExt;
 
+    #[expect(
+        clippy::approx_constant,
+        reason = "angles drawn just inside (−π, π); the test draws depend on these bounds"
+    )]
     fn pose(r: &mut nlslam_seed::Rng, small: bool) -> Pose2 {
         let th = if small {
             r.random_range(-2e-5..2e-5)
