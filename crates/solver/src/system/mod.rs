@@ -429,7 +429,8 @@ mod tests {
         clippy::approx_constant,
         reason = "angles drawn just inside (−π, π); the test draws depend on these bounds"
     )]
-    fn pose(r: &mut nlslam_seed::Rng, small: bool) -> Pose2 {
+    /// A random pose in ±5 m; heading within ±2e-5 rad (`small`) or just inside (−π, π).
+    pub(super) fn pose(r: &mut nlslam_seed::Rng, small: bool) -> Pose2 {
         let th = if small {
             r.random_range(-2e-5..2e-5)
         } else {

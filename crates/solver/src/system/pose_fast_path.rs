@@ -148,22 +148,9 @@ mod tests {
     use super::*;
     use crate::key::Key;
     use crate::noise::Gaussian;
+    use crate::system::tests::pose;
     use nalgebra::DMatrix;
     use nlslam_seed::{Purpose, Stream};
-    use rand::RngExt;
-
-    #[expect(
-        clippy::approx_constant,
-        reason = "angles drawn just inside (−π, π); the test draws depend on these bounds"
-    )]
-    fn pose(r: &mut nlslam_seed::Rng, small: bool) -> Pose2 {
-        let th = if small {
-            r.random_range(-2e-5..2e-5)
-        } else {
-            r.random_range(-3.14159..3.14159)
-        };
-        Pose2::new(r.random_range(-5.0..5.0), r.random_range(-5.0..5.0), th)
-    }
 
     /// The cached-trigonometry prior / between paths agree with `Factor::linearize_whitened`
     /// and `Factor::error`, including near-zero residual angles, angles near ±π and robust
