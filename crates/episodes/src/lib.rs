@@ -19,6 +19,8 @@ pub mod reference;
 pub mod render;
 pub mod route;
 pub mod stats;
+/// A small hand-built world for tests (feature `testing`; not part of the API).
+#[cfg(any(test, feature = "testing"))]
 pub mod synthetic;
 pub mod world_map;
 
@@ -28,7 +30,7 @@ pub use io::{
     EpisodeError, PathCheck, check_episode, parse_jsonl, read_jsonl, validate_in_world,
     validate_in_world_with, write_jsonl,
 };
-pub use nav::{DistanceField, NavWorld, ObjectInfo};
+pub use nav::{DistanceToSource, NavWorld, ObjectInfo};
 pub use reference::ReferenceConfig;
 pub use route::ActionSpace;
 pub use stats::{AmbiguityStats, DatasetStats};

@@ -24,7 +24,7 @@ pub struct ObjectInfo {
 }
 
 /// A geodesic distance field from one source point over the navigable space.
-pub trait DistanceField {
+pub trait DistanceToSource {
     /// Geodesic distance from `p` to the source, metres (`None` when unreachable or outside).
     fn distance_m(&self, p: Point) -> Option<f64>;
     /// A shortest path from `p` to the source (first point near `p`, last near the source).
@@ -47,7 +47,8 @@ pub trait NavWorld {
     /// Whether the robot disc centred at `p` is free by the **simulator's own collision test**
     /// (exact geometry, not the planning grid): an episode whose start or path fails it would be
     /// refused or blocked by the simulator. Worlds whose planning grid is their exact geometry
-    /// (as [`crate::synthetic::SyntheticWorld`]) keep the default, [`NavWorld::is_navigable`].
+    /// (as the `testing` feature's `synthetic::SyntheticWorld`) keep the default,
+    /// [`NavWorld::is_navigable`].
     fn disc_free(&self, p: Point) -> bool {
         self.is_navigable(p)
     }
@@ -55,5 +56,5 @@ pub trait NavWorld {
     /// blocking objects).
     fn visible(&self, from: Point, object_id: u32) -> bool;
     /// The geodesic distance field from `source` (`None` if `source` is not navigable).
-    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceField + '_>>;
+    fn distance_field(&self, source: Point) -> Option<Box<dyn DistanceToSource + '_>>;
 }

@@ -7,13 +7,12 @@
 use nalgebra::Point2;
 use nlslam_episodes::{GeneratorConfig, NavWorld, WorldMap, generate_set};
 use nlslam_world::{
-    GeneratorConfig as WorldGenConfig, GridConfig, ImportConfig, LayoutKind, Scene, generate,
+    GridConfig, ImportConfig, LayoutKind, Scene, WorldGeneratorConfig as WorldGenConfig, generate,
     import_ros,
 };
-use std::path::Path;
 
 fn maps() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+    nlslam_shared_data::path("maps")
 }
 
 #[test]

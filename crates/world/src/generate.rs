@@ -24,10 +24,11 @@ use crate::grid::{GridConfig, OccupancyGrid};
 use crate::model::{Doorway, Generator, GeneratorKind, Polygon, Room, World, WorldObject};
 use crate::vocabulary::{Category, Mount, Vocabulary};
 use nalgebra::Point2;
+use nlslam_geometry::wrap_angle;
 use nlslam_seed::{Purpose, Rng, Stream};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
 
 /// Version tag written into every generated world's `generator.version`.
 pub const GENERATOR_VERSION: &str = "nlslam-world-gen/1";
@@ -53,11 +54,11 @@ impl std::str::FromStr for LayoutKind {
     }
 }
 
-/// Parameters of the layout generator. Defaults ([`GeneratorConfig::house`]) make houses of
-/// 8–16 m per side with 5–8 rooms; [`GeneratorConfig::office`] makes 12–16 m offices with 7–10.
+/// Parameters of the layout generator. Defaults ([`WorldGeneratorConfig::house`]) make houses of
+/// 8–16 m per side with 5–8 rooms; [`WorldGeneratorConfig::office`] makes 12–16 m offices with 7–10.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct GeneratorConfig {
+pub struct WorldGeneratorConfig {
     /// House or office. Default house.
     pub kind: LayoutKind,
     /// Smallest side of the outer rectangle, metres. Default 8 (office 12).
@@ -84,16 +85,16 @@ pub struct GeneratorConfig {
     pub furniture: FurnitureConfig,
 }
 
-impl Default for GeneratorConfig {
+impl Default for WorldGeneratorConfig {
     fn default() -> Self {
-        GeneratorConfig::house()
+        WorldGeneratorConfig::house()
     }
 }
 
-impl GeneratorConfig {
+impl WorldGeneratorConfig {
     /// Defaults for houses.
     pub fn house() -> Self {
-        GeneratorConfig {
+        WorldGeneratorConfig {
             kind: LayoutKind::House,
             side_min_m: 8.0,
             side_max_m: 16.0,
@@ -111,13 +112,13 @@ impl GeneratorConfig {
 
     /// Defaults for offices.
     pub fn office() -> Self {
-        GeneratorConfig {
+        WorldGeneratorConfig {
             kind: LayoutKind::Office,
             side_min_m: 12.0,
             side_max_m: 16.0,
             rooms_min: 7,
             rooms_max: 10,
-            ..GeneratorConfig::house()
+            ..WorldGeneratorConfig::house()
         }
     }
 
@@ -238,7 +239,7 @@ impl Default for FurnitureConfig {
 
 /// Why a world could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum GenerateError {
+pub enum WorldGenerateError {
     /// A configuration value is out of range.
     #[error("generator config: {field}: {problem}")]
     Config {
@@ -286,8 +287,9 @@ fn leaves_under(nodes: &[Node], i: usize, out: &mut Vec<usize>) {
     }
 }
 
-fn check_config(c: &GeneratorConfig) -> Result<(), GenerateError> {
-    let bad = |field: &'static str, problem: String| Err(GenerateError::Config { field, problem });
+fn check_config(c: &WorldGeneratorConfig) -> Result<(), WorldGenerateError> {
+    let bad =
+        |field: &'static str, problem: String| Err(WorldGenerateError::Config { field, problem });
     if !(c.side_min_m > 0.0 && c.side_min_m <= c.side_max_m && c.side_max_m.is_finite()) {
         return bad(
             "side_min_m",
@@ -338,7 +340,11 @@ fn check_config(c: &GeneratorConfig) -> Result<(), GenerateError> {
 }
 
 /// Generate a world named `name` from `seed`.
-pub fn generate(name: &str, seed: u64, config: &GeneratorConfig) -> Result<World, GenerateError> {
+pub fn generate(
+    name: &str,
+    seed: u64,
+    config: &WorldGeneratorConfig,
+) -> Result<World, WorldGenerateError> {
     check_config(config)?;
     let kind_name = match config.kind {
         LayoutKind::House => "house",
@@ -360,10 +366,10 @@ pub fn generate(name: &str, seed: u64, config: &GeneratorConfig) -> Result<World
             return Ok(world);
         }
     }
-    Err(GenerateError::NoLayout(config.max_attempts))
+    Err(WorldGenerateError::NoLayout(config.max_attempts))
 }
 
-fn layout(name: &str, seed: u64, c: &GeneratorConfig, rng: &mut Rng) -> Option<World> {
+fn layout(name: &str, seed: u64, c: &WorldGeneratorConfig, rng: &mut Rng) -> Option<World> {
     let w = rng.random_range(c.side_min_m..=c.side_max_m);
     let h = rng.random_range(c.side_min_m..=c.side_max_m);
     let (w, h) = ((w * 10.0).round() / 10.0, (h * 10.0).round() / 10.0);
@@ -652,7 +658,7 @@ pub fn place_furniture(
     world: &mut World,
     rng: &mut Rng,
     cfg: &FurnitureConfig,
-) -> Result<usize, GenerateError> {
+) -> Result<usize, WorldGenerateError> {
     let voc = Vocabulary::builtin();
     let grid_cfg = GridConfig {
         objects_block: true,
@@ -1008,9 +1014,13 @@ impl Placer<'_> {
                 let back = dist - cfg.wall_gap_m - size[1] / 2.0;
                 let pos = Point2::new(p.x + d[0] * back, p.y + d[1] * back);
                 let yaw = d[1].atan2(d[0]) + FRAC_PI_2;
-                (pos, wrap(yaw), Some(d))
+                (pos, wrap_angle(yaw), Some(d))
             } else {
-                (p, wrap(rng.random_range(0..4) as f64 * FRAC_PI_2), None)
+                (
+                    p,
+                    wrap_angle(rng.random_range(0..4) as f64 * FRAC_PI_2),
+                    None,
+                )
             };
             let obj = WorldObject {
                 id: 0,
@@ -1146,15 +1156,4 @@ pub fn round_geometry_mm(world: &mut World) {
 
 fn round_mm(x: f64) -> f64 {
     (x * 1000.0).round() / 1000.0
-}
-
-/// Wrap an angle to (-π, π].
-fn wrap(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
 }

@@ -14,7 +14,7 @@ fn worlds_dir() -> PathBuf {
 }
 
 fn maps() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps")
+    nlslam_shared_data::path("maps")
 }
 
 fn houseexpo(id: &str) -> PathBuf {
@@ -146,7 +146,7 @@ fn recipes() -> Vec<(&'static str, String, Recipe)> {
 fn make(path: &Path, stem: &str, r: &Recipe) -> World {
     match r {
         Recipe::Procedural(kind, seed) => {
-            generate(stem, *seed, &GeneratorConfig::for_kind(*kind)).unwrap()
+            generate(stem, *seed, &WorldGeneratorConfig::for_kind(*kind)).unwrap()
         }
         Recipe::HouseExpo(id, seed) => {
             let yaml = houseexpo(id);
