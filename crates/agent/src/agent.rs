@@ -28,6 +28,7 @@ use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_sim::{Action, Agent, Detection, Observation};
 use nlslam_solver::{Key, RobustKernel};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Errors constructing the agent.
@@ -73,8 +74,11 @@ pub struct AgentStats {
 /// estimator's parts come from [`crate::estimator::SolveTimes`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 struct StageClock {
-    /// Odometry composition, detection filtering, world-frame Gaussians, text similarities.
+    /// Odometry composition, detection filtering, world-frame Gaussians.
     sensing_ns: u64,
+    /// Text similarities of detections to the inferred landmarks (memo misses: embedding
+    /// lookups, or the run's encoder for a phrase it had not encoded up front).
+    text_ns: u64,
     /// Association rules, keyframe creation, adding factors.
     association_ns: u64,
     /// Waypoint selection, reach tests, target draws (decide minus navigator calls).
@@ -96,7 +100,7 @@ pub struct NlSlamAgent {
     truth: Option<[f64; 3]>,
     config: AgentConfig,
     spec: InferredGraph,
-    embeddings: &'static TextEmbeddings,
+    embeddings: Arc<TextEmbeddings>,
     estimator: Estimator,
     navigator: Navigator,
     rng: Rng,
@@ -145,7 +149,7 @@ impl NlSlamAgent {
         Ok(NlSlamAgent {
             truth: None,
             spec,
-            embeddings: TextEmbeddings::builtin(),
+            embeddings: TextEmbeddings::builtin_shared(),
             estimator,
             navigator,
             rng: Stream::new(run_seed, episode_id, Purpose::Policy),
@@ -165,6 +169,13 @@ impl NlSlamAgent {
             setup_solve,
             config,
         })
+    }
+
+    /// Associate with the run's phrase vectors (the compiled-in table otherwise).
+    pub fn with_embeddings(mut self, embeddings: Arc<TextEmbeddings>) -> NlSlamAgent {
+        self.embeddings = embeddings;
+        self.sim_memo.clear();
+        self
     }
 
     /// Record a per-step [`Trace`] from now on.
@@ -240,7 +251,7 @@ impl NlSlamAgent {
             .iter()
             .map(|l| {
                 text_similarity(
-                    self.embeddings,
+                    &self.embeddings,
                     l,
                     &d.label,
                     &d.attributes,
@@ -293,7 +304,10 @@ impl NlSlamAgent {
             return Vec::new();
         }
         let world: Vec<Gaussian2> = dets.iter().map(|d| self.detection_world(d)).collect();
+        let t_text = Instant::now();
         let sim: Vec<Vec<f64>> = dets.iter().map(|d| self.similarities(d)).collect();
+        let text_ns = ns_since(t_text);
+        self.clock.text_ns += text_ns;
         // Only landmarks with a variable can take observations.
         let usable: Vec<bool> = (0..self.spec.landmarks.len())
             .map(|j| self.estimator.has_landmark(j))
@@ -307,7 +321,7 @@ impl NlSlamAgent {
                     .collect()
             })
             .collect();
-        self.clock.sensing_ns += ns_since(t_sense);
+        self.clock.sensing_ns += ns_since(t_sense).saturating_sub(text_ns);
         let matches: Vec<Match> = match self.config.association {
             AssociationMode::Pairwise => {
                 associate_pairwise(&sim_usable, self.config.similarity_threshold)
@@ -726,6 +740,7 @@ impl Agent for NlSlamAgent {
         let predicted_ns = ns_since(t0);
         let solve_before = self.estimator.solve_times();
         let sensing_before = self.clock.sensing_ns;
+        let text_before = self.clock.text_ns;
         let t_sense = Instant::now();
         let keyframes_before = self.estimator.keyframes();
         let assoc = self.sense(obs);
@@ -736,8 +751,10 @@ impl Agent for NlSlamAgent {
         let solved = self.estimator.keyframes() > keyframes_before;
         self.map(obs, solved);
         let sensing_part = self.clock.sensing_ns - sensing_before;
+        let text_part = self.clock.text_ns - text_before;
         self.clock.sensing_ns += predicted_ns;
-        self.clock.association_ns += sense_ns.saturating_sub(sensing_part + solve_ns);
+        self.clock.association_ns +=
+            sense_ns.saturating_sub(sensing_part + text_part + solve_ns);
         let nav_before = self.clock.navigation_ns;
         let t_decide = Instant::now();
         let (action, _) = self.decide(obs);
@@ -761,6 +778,7 @@ impl Agent for NlSlamAgent {
         let e = self.estimator.solve_times().since(&self.setup_solve);
         let parts = [
             ("sensing", c.sensing_ns),
+            ("text", c.text_ns),
             ("association", c.association_ns),
             ("solve", e.update_ns),
             ("marginals", e.marginals_ns),

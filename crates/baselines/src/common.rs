@@ -205,6 +205,18 @@ impl TextSimilarity for EmbeddingSimilarity {
     }
 }
 
+/// The similarity of a run's phrase vectors (the compiled-in table, a user's table file, or
+/// the sentence encoder the run loaded): what the runner hands every method, so that all
+/// methods match text with the same vectors.
+#[derive(Debug, Clone)]
+pub struct TableSimilarity(pub std::sync::Arc<nlslam_language::TextEmbeddings>);
+
+impl TextSimilarity for TableSimilarity {
+    fn similarity(&self, phrase: &str, observed: &str) -> f64 {
+        self.0.similarity(phrase, observed)
+    }
+}
+
 /// Memoised similarities of instruction phrases against detection texts, per agent (texts
 /// repeat every step; the embedding lookup does not need to).
 pub struct SimilarityMemo {

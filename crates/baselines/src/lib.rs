@@ -31,6 +31,7 @@ pub mod planner;
 
 pub use common::{
     AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
+    TableSimilarity,
     TextSimilarity, ViewConfig, WordOverlap,
 };
 pub use explore::{ExplorationMap, Frontier, FrontierDistances};

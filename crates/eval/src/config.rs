@@ -72,6 +72,10 @@ pub struct RunConfig {
     pub eval: EvalConfig,
     /// Baseline methods.
     pub baselines: BaselinesConfig,
+    /// The phrase vectors every method compares text with: `text.encoder = auto` (default:
+    /// the sentence encoder at `text.model` when it is there, else the compiled-in table, said
+    /// in a warning and recorded in `run.json`/`metrics.json`), `model`, or `table`.
+    pub text: nlslam_encoder::TextConfig,
 }
 
 /// Short names for frequently swept keys: `(alias, dotted path)`.
@@ -242,6 +246,13 @@ impl RunConfig {
         self.baselines.objectnav.validate().map_err(baseline)?;
         self.baselines.planner.validate().map_err(baseline)?;
         self.baselines.oracle.validate().map_err(baseline)?;
+        self.text.validate().map_err(|e| match e {
+            nlslam_encoder::EncoderError::Config { key, problem } => {
+                let value = leaf_value(self, &key);
+                range(key, value, problem)
+            }
+            other => range("text".into(), String::new(), other.to_string()),
+        })?;
         let e = &self.eval;
         if e.max_steps == 0 {
             return Err(range(

@@ -85,6 +85,12 @@ pub enum EvalError {
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
     ThreadPool(String),
+    /// The run's text encoder failed on the run's phrases.
+    #[error("text encoder: {0}")]
+    Text(String),
+    /// The run's text encoder could not be loaded (`text.encoder`, `text.model`).
+    #[error(transparent)]
+    Encoder(#[from] nlslam_encoder::EncoderError),
 }
 
 /// `: line N` for a line number, nothing for a whole-file problem (`line == 0`).

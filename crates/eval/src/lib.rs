@@ -25,10 +25,12 @@ pub mod rundir;
 pub mod runner;
 pub mod summary;
 pub mod sweep;
+pub mod text;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
 pub use error::EvalError;
-pub use method::{METHODS, method_by_name};
+pub use method::{METHODS, method_by_name, method_with_text};
+pub use nlslam_encoder::{LoadedText, TextConfig};
 /// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
 pub use nlslam_rollout::world as env;
 /// The episode loop's world, method and metric vocabulary, re-exported from `nlslam-rollout`.

@@ -1,14 +1,16 @@
 //! The methods `--method NAME` runs, each behind the episode loop's [`Method`] trait
-//! (`nlslam-rollout`). A method is built once per run from the resolved [`RunConfig`] and keeps
-//! the sections it uses; [`method_by_name`] is the registry.
+//! (`nlslam-rollout`). A method is built once per run from the resolved [`RunConfig`] and the
+//! run's phrase vectors (the `text` section, loaded once: [`nlslam_encoder::TextConfig::load`])
+//! and keeps the sections it uses; [`method_with_text`] is the registry.
 
 use crate::config::RunConfig;
 use crate::error::EvalError;
 use nlslam_agent::{AgentConfig, Navigator, NavigatorConfig, NlSlamAgent};
 use nlslam_baselines::{
-    EmbeddingSimilarity, Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
+    Localization, TableSimilarity, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
     PlannerAgent, PlannerConfig, ViewConfig,
 };
+use nlslam_language::TextEmbeddings;
 use nlslam_rollout::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
 use nlslam_sim::Agent;
 use std::sync::Arc;
@@ -61,17 +63,20 @@ impl Method for Oracle {
 pub struct NlSlam {
     agent: AgentConfig,
     graph: GraphSource,
+    text: Arc<TextEmbeddings>,
 }
 
 impl NlSlam {
-    /// The method with `config`'s `agent` and `navigation` sections and `eval.inferred_graph`.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `agent` and `navigation` sections and `eval.inferred_graph`,
+    /// associating with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         NlSlam {
             agent: AgentConfig {
                 navigation: config.navigation.clone(),
                 ..config.agent.clone()
             },
             graph: config.eval.inferred_graph,
+            text,
         }
     }
 
@@ -87,6 +92,7 @@ impl NlSlam {
             ctx.run_seed,
             ctx.id,
         )
+        .map(|a| a.with_embeddings(self.text.clone()))
         .map_err(|e| SetupError::new(ctx, e))
     }
 }
@@ -104,6 +110,9 @@ impl Method for NlSlam {
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         Ok(Box::new(self.build(ctx)?))
     }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
+    }
 }
 
 /// VLFM-like sequential object search ([`nlslam_baselines::ObjectNavAgent`]).
@@ -112,16 +121,19 @@ pub struct ObjectNav {
     navigation: NavigatorConfig,
     view: ViewConfig,
     graph: GraphSource,
+    text: Arc<TextEmbeddings>,
 }
 
 impl ObjectNav {
-    /// The method with `config`'s `baselines.objectnav`, `navigation` section and detector view.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `baselines.objectnav`, `navigation` section and detector view,
+    /// matching text with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         ObjectNav {
             config: config.baselines.objectnav.clone(),
             navigation: config.navigation.clone(),
             view: ViewConfig::from_detector(&config.sim.detector),
             graph: config.eval.inferred_graph,
+            text,
         }
     }
 }
@@ -148,10 +160,13 @@ impl Method for ObjectNav {
             grid,
             nav,
             self.view.clone(),
-            Arc::new(EmbeddingSimilarity),
+            Arc::new(TableSimilarity(self.text.clone())),
         )
         .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
+    }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
     }
 }
 
@@ -160,15 +175,18 @@ pub struct Planner {
     config: PlannerConfig,
     navigation: NavigatorConfig,
     graph: GraphSource,
+    text: Arc<TextEmbeddings>,
 }
 
 impl Planner {
-    /// The method with `config`'s `baselines.planner` and `navigation` sections.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `baselines.planner` and `navigation` sections, matching text
+    /// with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         Planner {
             config: config.baselines.planner.clone(),
             navigation: config.navigation.clone(),
             graph: config.eval.inferred_graph,
+            text,
         }
     }
 }
@@ -194,10 +212,13 @@ impl Method for Planner {
             &graph,
             grid,
             nav,
-            Arc::new(EmbeddingSimilarity),
+            Arc::new(TableSimilarity(self.text.clone())),
         )
         .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
+    }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
     }
 }
 
@@ -205,12 +226,24 @@ impl Method for Planner {
 pub const METHODS: &[&str] = &["nlslam", "objectnav", "planner", "oracle"];
 
 /// The method called `name`, configured from `config` (resolved and validated:
-/// [`RunConfig::resolve`]).
+/// [`RunConfig::resolve`]), comparing text with the compiled-in table whatever `config.text`
+/// says (tests and tools that need no model; the CLI loads `config.text` and calls
+/// [`method_with_text`]).
 pub fn method_by_name(name: &str, config: &RunConfig) -> Result<Box<dyn Method>, EvalError> {
+    method_with_text(name, config, TextEmbeddings::builtin_shared())
+}
+
+/// The method called `name`, configured from `config`, comparing text with `text` (the run's
+/// phrase vectors: [`nlslam_encoder::TextConfig::load`] of `config.text`).
+pub fn method_with_text(
+    name: &str,
+    config: &RunConfig,
+    text: Arc<TextEmbeddings>,
+) -> Result<Box<dyn Method>, EvalError> {
     match name {
-        "nlslam" => Ok(Box::new(NlSlam::new(config))),
-        "objectnav" => Ok(Box::new(ObjectNav::new(config))),
-        "planner" => Ok(Box::new(Planner::new(config))),
+        "nlslam" => Ok(Box::new(NlSlam::new(config, text))),
+        "objectnav" => Ok(Box::new(ObjectNav::new(config, text))),
+        "planner" => Ok(Box::new(Planner::new(config, text))),
         "oracle" => Ok(Box::new(Oracle::new(config))),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),

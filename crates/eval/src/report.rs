@@ -1,6 +1,7 @@
 //! Reports: the metrics table (markdown, with intervals) of one or more runs, and plots.
 
 use crate::runner::MetricsFile;
+use std::collections::BTreeSet;
 
 /// Columns of the metrics table: `(metrics.json key, header)`.
 pub const TABLE_COLUMNS: &[(&str, &str)] = &[
@@ -354,11 +355,21 @@ pub fn write_report_with_worlds(
     md.push_str(
         "SR/SPL/OSR at 3.0 m (VLN-CE), SR@1m/SPL@1m at 1.0 m; NE geodesic, TL Euclidean.\n\n",
     );
+    // Which encoder made the phrase vectors of the figures, never left implicit.
+    let encoders: BTreeSet<String> = runs
+        .iter()
+        .filter_map(|(_, m)| m.text_encoder.as_ref().map(|e| e.summary()))
+        .collect();
+    if !encoders.is_empty() {
+        md.push_str("Text encoder (phrase vectors of association): ");
+        md.push_str(&encoders.into_iter().collect::<Vec<_>>().join("; "));
+        md.push_str(".\n\n");
+    }
     md.push_str(&table);
-    md.push_str("\n![metrics](metrics.svg)\n\n| run | method | seed | episodes | map | localisation | source commit | config fingerprint |\n|---|---|---:|---:|---|---|---|---|\n");
+    md.push_str("\n![metrics](metrics.svg)\n\n| run | method | seed | episodes | map | localisation | text encoder | source commit | config fingerprint |\n|---|---|---:|---:|---|---|---|---|---|\n");
     for (d, m) in &runs {
         md.push_str(&format!(
-            "| `{}` | {} | {} | {} | {} | {} | `{}` | `{}` |\n",
+            "| `{}` | {} | {} | {} | {} | {} | {} | `{}` | `{}` |\n",
             d.display(),
             m.method,
             m.seed,
@@ -369,6 +380,10 @@ pub fn write_report_with_worlds(
                 m.config.map_setting()
             },
             m.config.localisation(&m.method),
+            m.text_encoder.as_ref().map_or_else(
+                || "none".to_string(),
+                |e| format!("{} `{}`", e.kind, e.checksum.chars().take(23).collect::<String>())
+            ),
             m.source_commit.as_deref().unwrap_or("unknown"),
             crate::config::RunConfig::fingerprint(&m.config)
         ));

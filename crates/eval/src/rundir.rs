@@ -226,6 +226,11 @@ pub struct RunIdentity {
     pub config_fingerprint: String,
     /// The full configuration.
     pub config: RunConfig,
+    /// What made the phrase vectors the method compared text with (the compiled-in table, a
+    /// table file, or a model run by the binary, with its checksum); `None` for a method that
+    /// reads no text and for runs that predate this field.
+    #[serde(default)]
+    pub text_encoder: Option<nlslam_language::EncoderInfo>,
 }
 
 impl RunIdentity {
@@ -255,6 +260,16 @@ impl RunIdentity {
                     "config fingerprint",
                     self.config_fingerprint.clone(),
                     other.config_fingerprint.clone(),
+                )
+            })
+            .or_else(|| {
+                let enc = |e: &Option<nlslam_language::EncoderInfo>| {
+                    e.as_ref().map_or("none".to_string(), |e| e.summary())
+                };
+                f(
+                    "text encoder",
+                    enc(&self.text_encoder),
+                    enc(&other.text_encoder),
                 )
             })
     }

@@ -169,6 +169,9 @@ pub struct MetricsFile {
     /// run as written): counted here, left out of every mean and interval.
     #[serde(default)]
     pub invalid_episodes: usize,
+    /// What made the phrase vectors (see [`RunIdentity::text_encoder`]).
+    #[serde(default)]
+    pub text_encoder: Option<nlslam_language::EncoderInfo>,
     /// The full configuration.
     pub config: RunConfig,
 }
@@ -190,8 +193,15 @@ pub struct RunReport {
 }
 
 /// The identity of a request, for `run.json`.
-fn identity(req: &RunRequest, config: &RunConfig, bytes: &[u8], total: usize) -> RunIdentity {
+fn identity(
+    req: &RunRequest,
+    config: &RunConfig,
+    method: &dyn Method,
+    bytes: &[u8],
+    total: usize,
+) -> RunIdentity {
     RunIdentity {
+        text_encoder: method.text_embeddings().map(|t| t.info().clone()),
         format: rundir::RUN_FORMAT.to_string(),
         method: req.method.clone(),
         seed: req.seed,
@@ -247,11 +257,15 @@ struct Prepared {
 
 /// Open (or resume) the run directory of `req`: identity checked or written, `--repair`
 /// applied, torn lines cut, the episodes still to run listed.
-fn prepare(req: &RunRequest, config: &RunConfig) -> Result<Prepared, EvalError> {
+fn prepare(
+    req: &RunRequest,
+    config: &RunConfig,
+    method: &dyn Method,
+) -> Result<Prepared, EvalError> {
     let bytes =
         std::fs::read(&req.episodes_file).map_err(|e| EvalError::io(&req.episodes_file, e))?;
     let episodes = nlslam_episodes::read_jsonl(&req.episodes_file)?;
-    let id = identity(req, config, &bytes, episodes.len());
+    let id = identity(req, config, method, &bytes, episodes.len());
     std::fs::create_dir_all(&req.out).map_err(|e| EvalError::io(&req.out, e))?;
     // One process owns the directory from here to the end (released on drop, or by the OS
     // when the process dies).
@@ -336,7 +350,7 @@ pub fn evaluate_together(
     use std::sync::atomic::Ordering::Relaxed;
     let prepared: Vec<Prepared> = runs
         .iter()
-        .map(|r| prepare(r.request, r.config))
+        .map(|r| prepare(r.request, r.config, r.method))
         .collect::<Result<_, _>>()?;
     // Episode-major: job k of every run, then job k + 1.
     let longest = prepared.iter().map(|p| p.todo.len()).max().unwrap_or(0);
@@ -373,6 +387,8 @@ pub fn evaluate_together(
             .map(|n| worlds.load(n).map(|w| (n.to_string(), w)))
             .collect::<Result<_, _>>()?;
         let world_of: BTreeMap<String, Arc<dyn EnvWorld>> = loaded.into_iter().collect();
+        // Every phrase the methods will compare, encoded once, in batches, before any episode.
+        encode_up_front(runs, &prepared, &jobs, &world_of)?;
         let appenders = runs
             .iter()
             .map(|r| Appender::open(&r.request.out).map(Mutex::new))
@@ -581,8 +597,44 @@ fn metrics_file(
         threads,
         source_commit: None,
         invalid_episodes,
+        text_encoder: id.text_encoder.clone(),
         config: id.config.clone(),
     })
+}
+
+/// The phrases the runs' methods will compare (see [`crate::text::run_phrases`]), encoded in
+/// batches by each distinct encoder-backed table before the first episode.
+fn encode_up_front(
+    runs: &[Run<'_>],
+    prepared: &[Prepared],
+    jobs: &[(usize, usize)],
+    world_of: &BTreeMap<String, Arc<dyn EnvWorld>>,
+) -> Result<(), EvalError> {
+    let mut done: Vec<*const nlslam_language::TextEmbeddings> = Vec::new();
+    for run in runs {
+        let Some(text) = run.method.text_embeddings() else {
+            continue;
+        };
+        if !text.has_encoder() || done.contains(&(text as *const _)) {
+            continue;
+        }
+        done.push(text as *const _);
+        // The episodes of every run that shares this table.
+        let episodes: Vec<&Episode> = jobs
+            .iter()
+            .filter(|(q, _)| {
+                runs[*q]
+                    .method
+                    .text_embeddings()
+                    .is_some_and(|t| std::ptr::eq(t, text))
+            })
+            .map(|&(q, i)| &prepared[q].episodes[i])
+            .collect();
+        let phrases = crate::text::run_phrases(&episodes, world_of, &run.config.sim.detector);
+        text.precompute(&phrases, run.config.text.batch)
+            .map_err(|e| EvalError::Text(format!("{}: {e}", text.info().summary())))?;
+    }
+    Ok(())
 }
 
 /// Join the directories of a sharded run into `out`: the same `episodes.jsonl`,

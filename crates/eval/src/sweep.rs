@@ -24,13 +24,14 @@
 use crate::config::RunConfig;
 use crate::env::WorldSource;
 use crate::error::EvalError;
-use crate::method::method_by_name;
+use crate::method::method_with_text;
 use crate::record::EpisodeRecord;
 use crate::rundir;
 use crate::runner::{Run, RunRequest, evaluate_together};
 use crate::summary::{MetricsSummary, summarise};
 use nlslam_config::Override;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The metrics a sweep reports, in column order.
 pub const SWEEP_METRICS: [&str; 4] = ["SR", "SPL", "OSR", "nDTW"];
@@ -271,11 +272,23 @@ pub fn run_sweep(
             })
         })
         .collect::<Result<_, _>>()?;
-    // Each cell's method carries that cell's (validated) configuration.
-    let methods = configs
-        .iter()
-        .map(|c| method_by_name(&req.method, c))
-        .collect::<Result<Vec<_>, _>>()?;
+    // Each cell's method carries that cell's (validated) configuration, and the phrase vectors
+    // of its `text` section (loaded once per distinct section; a cell without its model falls
+    // back to the compiled-in table, as `run.json`/`metrics.json` then record).
+    let mut texts: Vec<(nlslam_encoder::TextConfig, Arc<nlslam_language::TextEmbeddings>)> =
+        Vec::new();
+    let mut methods = Vec::with_capacity(configs.len());
+    for c in &configs {
+        let text = match texts.iter().find(|(t, _)| *t == c.text) {
+            Some((_, e)) => e.clone(),
+            None => {
+                let e = c.text.load().map_err(EvalError::from)?.embeddings;
+                texts.push((c.text.clone(), e.clone()));
+                e
+            }
+        };
+        methods.push(method_with_text(&req.method, c, text)?);
+    }
     let cells_dir = req.out.join("cells");
     std::fs::create_dir_all(&cells_dir).map_err(|e| EvalError::io(&cells_dir, e))?;
     let n = all.len();

@@ -20,18 +20,32 @@
 //!    different space, so [`TextEmbeddings::similarity`] compares two phrases by trigrams
 //!    whenever either of them needs this fallback (a purely lexical similarity).
 //!
+//! # A real encoder at run time ([`PhraseEncoder`], [`TextEmbeddings::from_encoder`])
+//! A [`TextEmbeddings`] may instead be backed by a sentence encoder (the `nlslam-encoder` crate
+//! runs all-MiniLM-L6-v2 or another BERT-family model in pure Rust). Then every phrase is
+//! encoded by the model itself (no composition, no trigrams: [`VectorSource::Encoded`]), once
+//! per table: [`TextEmbeddings::precompute`] encodes a run's phrases in batches up front, and a
+//! phrase met later is encoded alone and cached. Encoders must give a phrase the same vector
+//! alone or in any batch (the encoder crate tests it), so the cache's contents never depend on
+//! the order in which threads asked. [`TextEmbeddings::info`] names what made the vectors.
+//!
 //! # File format `nlslam-embeddings/1` (integers u32 little-endian)
 //! `b"NLSLAMEM"`, version = 1, dim, count, phrase_bytes, the phrases in UTF-8 joined by `\n`
 //! (`phrase_bytes` bytes, lower case, unique), then `count × dim` f32 little-endian
 //! (each vector is re-normalised on load).
 
 use crate::spec::LandmarkSpec;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// The compiled-in table (`data/text_embeddings.bin`).
 pub const DEFAULT_EMBEDDINGS: &[u8] = include_bytes!("../data/text_embeddings.bin");
+
+/// [`EncoderInfo::name`] of the compiled-in table.
+pub const BUILTIN_NAME: &str =
+    "all-MiniLM-L6-v2 (compiled-in table of 1411 phrases, Python reference; composed/trigram fallback)";
 
 const MAGIC: &[u8; 8] = b"NLSLAMEM";
 /// Dimension of the trigram fallback space.
@@ -67,6 +81,74 @@ pub enum VectorSource {
     Composed,
     /// Hashed character trigrams (a different, lexical space).
     Trigram,
+    /// Computed by the table's sentence encoder ([`TextEmbeddings::from_encoder`]).
+    Encoded,
+}
+
+/// What made a table's vectors: recorded in every run's `run.json` and `metrics.json` and
+/// printed in report headers, so that no figure hides its encoder.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EncoderInfo {
+    /// `builtin-table` (the compiled-in table), `table-file` (a user's `nlslam-embeddings/1`
+    /// file) or `model` (a sentence encoder run by the binary).
+    pub kind: String,
+    /// Human-readable name: `all-MiniLM-L6-v2 (compiled-in table, Python reference)`, the
+    /// table's path, or the model's name and folder.
+    pub name: String,
+    /// Checksum of what the vectors came from (`sha256:` + hex): the table bytes, or the
+    /// model's files (see the encoder crate's README for what is hashed).
+    pub checksum: String,
+}
+
+impl EncoderInfo {
+    /// One line for report headers: `model all-MiniLM-L6-v2 (…) sha256:1234abcd…`.
+    pub fn summary(&self) -> String {
+        let short: String = self.checksum.chars().take(23).collect();
+        format!("{} {} {short}", self.kind, self.name)
+    }
+}
+
+/// A sentence encoder: phrases → unit vectors of a fixed dimension. Implementations must be
+/// deterministic and give a phrase the same vector whether it is encoded alone or in a batch.
+pub trait PhraseEncoder: Send + Sync {
+    /// Vector dimension.
+    fn dim(&self) -> usize;
+    /// What the vectors come from (kind `model`).
+    fn info(&self) -> EncoderInfo;
+    /// Unit vectors of `phrases` (normalised lower-case text), one per phrase, in order.
+    fn encode(&self, phrases: &[String]) -> Result<Vec<Vec<f32>>, String>;
+}
+
+/// Counters of an encoder-backed table (what the stage profile reports).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EncoderStats {
+    /// Phrases encoded in batches by [`TextEmbeddings::precompute`].
+    pub precomputed: u64,
+    /// Phrases met later and encoded alone.
+    pub lazily_encoded: u64,
+    /// Lookups answered from the cache.
+    pub cache_hits: u64,
+    /// Encoder failures (the phrase then falls back to the trigram vector).
+    pub errors: u64,
+    /// Wall time spent inside the encoder, nanoseconds.
+    pub encode_ns: u64,
+}
+
+struct EncoderCache {
+    encoder: Box<dyn PhraseEncoder>,
+    vectors: Mutex<BTreeMap<String, Arc<[f32]>>>,
+    stats: Mutex<EncoderStats>,
+}
+
+/// Checksum of a table's bytes: 64-bit FNV-1a (`fnv1a:` + 16 hex digits); this crate stays free
+/// of hashing dependencies (the encoder crate hashes model files with SHA-256).
+fn fnv1a(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("fnv1a:{h:016x}")
 }
 
 /// A unit vector for a phrase, and how it was obtained.
@@ -78,13 +160,27 @@ pub struct PhraseVector {
     pub source: VectorSource,
 }
 
-/// A table of phrase → unit vector.
-#[derive(Debug, Clone)]
+/// A table of phrase → unit vector, optionally backed by a sentence encoder (then the table
+/// is a cache of what the encoder computed). Cloning shares the encoder and its cache.
+#[derive(Clone)]
 pub struct TextEmbeddings {
     dim: usize,
     phrases: Vec<String>,
     index: BTreeMap<String, usize>,
     data: Vec<f32>,
+    info: EncoderInfo,
+    encoder: Option<Arc<EncoderCache>>,
+}
+
+impl std::fmt::Debug for TextEmbeddings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TextEmbeddings")
+            .field("dim", &self.dim)
+            .field("phrases", &self.phrases.len())
+            .field("info", &self.info)
+            .field("encoder", &self.encoder.is_some())
+            .finish()
+    }
 }
 
 impl TextEmbeddings {
@@ -97,13 +193,142 @@ impl TextEmbeddings {
         })
     }
 
-    /// Load a table file in the `nlslam-embeddings/1` format.
+    /// [`TextEmbeddings::builtin`] behind a shared pointer (one copy per process).
+    pub fn builtin_shared() -> Arc<TextEmbeddings> {
+        static TABLE: OnceLock<Arc<TextEmbeddings>> = OnceLock::new();
+        TABLE
+            .get_or_init(|| Arc::new(Self::builtin().clone()))
+            .clone()
+    }
+
+    /// Load a table file in the `nlslam-embeddings/1` format ([`EncoderInfo`] kind
+    /// `table-file`).
     pub fn from_file(path: &Path) -> Result<Self, EmbeddingError> {
         let bytes = std::fs::read(path).map_err(|source| EmbeddingError::Io {
             path: path.display().to_string(),
             source,
         })?;
-        Self::from_bytes(&bytes, &path.display().to_string())
+        let mut t = Self::from_bytes(&bytes, &path.display().to_string())?;
+        t.info = EncoderInfo {
+            kind: "table-file".into(),
+            name: path.display().to_string(),
+            checksum: fnv1a(&bytes),
+        };
+        Ok(t)
+    }
+
+    /// An empty table backed by `encoder`: every phrase is encoded by it, once
+    /// ([`TextEmbeddings::precompute`] in batches, otherwise alone on first use).
+    pub fn from_encoder(encoder: Box<dyn PhraseEncoder>) -> Self {
+        TextEmbeddings {
+            dim: encoder.dim(),
+            phrases: Vec::new(),
+            index: BTreeMap::new(),
+            data: Vec::new(),
+            info: encoder.info(),
+            encoder: Some(Arc::new(EncoderCache {
+                encoder,
+                vectors: Mutex::new(BTreeMap::new()),
+                stats: Mutex::new(EncoderStats::default()),
+            })),
+        }
+    }
+
+    /// What made this table's vectors.
+    pub fn info(&self) -> &EncoderInfo {
+        &self.info
+    }
+
+    /// Whether the vectors come from a sentence encoder run by this process.
+    pub fn has_encoder(&self) -> bool {
+        self.encoder.is_some()
+    }
+
+    /// The encoder's counters (all zero for a plain table).
+    pub fn encoder_stats(&self) -> EncoderStats {
+        self.encoder.as_ref().map_or_else(EncoderStats::default, |c| {
+            *c.stats.lock().unwrap_or_else(|p| p.into_inner())
+        })
+    }
+
+    /// Encode every phrase of `phrases` that is not cached yet, `batch` phrases per encoder
+    /// call (in sorted order, so the batches do not depend on the caller's order). A no-op for
+    /// a plain table. Returns the number of phrases newly encoded.
+    pub fn precompute<I, S>(&self, phrases: I, batch: usize) -> Result<usize, String>
+    where
+        I: IntoIterator<Item = S>,
+        S: AsRef<str>,
+    {
+        let Some(cache) = &self.encoder else {
+            return Ok(0);
+        };
+        let wanted: std::collections::BTreeSet<String> = phrases
+            .into_iter()
+            .map(|p| normalise(p.as_ref()))
+            .filter(|p| !p.is_empty())
+            .collect();
+        let missing: Vec<String> = {
+            let v = cache.vectors.lock().unwrap_or_else(|p| p.into_inner());
+            wanted.into_iter().filter(|p| !v.contains_key(p)).collect()
+        };
+        let t0 = std::time::Instant::now();
+        for chunk in missing.chunks(batch.max(1)) {
+            let vectors = cache.encoder.encode(chunk)?;
+            if vectors.len() != chunk.len() || vectors.iter().any(|v| v.len() != self.dim) {
+                return Err(format!(
+                    "encoder returned {} vectors for {} phrases (dimension {} expected)",
+                    vectors.len(),
+                    chunk.len(),
+                    self.dim
+                ));
+            }
+            let mut v = cache.vectors.lock().unwrap_or_else(|p| p.into_inner());
+            for (p, x) in chunk.iter().zip(vectors) {
+                v.insert(p.clone(), x.into());
+            }
+        }
+        let mut s = cache.stats.lock().unwrap_or_else(|p| p.into_inner());
+        s.precomputed += missing.len() as u64;
+        s.encode_ns += t0.elapsed().as_nanos() as u64;
+        Ok(missing.len())
+    }
+
+    /// The encoder's vector of the normalised phrase `p` (cached), `None` on encoder failure.
+    fn encoded(&self, cache: &EncoderCache, p: &str) -> Option<Arc<[f32]>> {
+        if let Some(v) = cache
+            .vectors
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(p)
+        {
+            let v = v.clone();
+            cache.stats.lock().unwrap_or_else(|p| p.into_inner()).cache_hits += 1;
+            return Some(v);
+        }
+        // Encoded outside the lock: two threads may encode the same phrase at once; both get
+        // the same vector (the encoder is deterministic), so the cache holds it either way.
+        let t0 = std::time::Instant::now();
+        let out = cache.encoder.encode(&[p.to_string()]);
+        let ns = t0.elapsed().as_nanos() as u64;
+        let mut s = cache.stats.lock().unwrap_or_else(|p| p.into_inner());
+        s.encode_ns += ns;
+        match out {
+            Ok(mut v) if v.len() == 1 && v[0].len() == self.dim => {
+                s.lazily_encoded += 1;
+                drop(s);
+                let v: Arc<[f32]> = v.pop().expect("one vector").into();
+                cache
+                    .vectors
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .insert(p.to_string(), v.clone());
+                Some(v)
+            }
+            _ => {
+                s.errors += 1;
+                None
+            }
+        }
     }
 
     /// Parse a table from bytes; `origin` names it in errors.
@@ -189,36 +414,42 @@ impl TextEmbeddings {
             phrases,
             index,
             data,
+            info: EncoderInfo {
+                kind: "builtin-table".into(),
+                name: BUILTIN_NAME.into(),
+                checksum: fnv1a(bytes),
+            },
+            encoder: None,
         })
     }
 
     /// Build a table from phrases and vectors (each normalised); for tests and exporters.
     pub fn from_vectors(entries: &[(&str, Vec<f32>)]) -> Result<Self, EmbeddingError> {
-        let mut t = TextEmbeddings {
-            dim: 0,
-            phrases: vec![],
-            index: BTreeMap::new(),
-            data: vec![],
-        };
-        t.dim = entries.first().map_or(1, |e| e.1.len());
+        let dim = entries.first().map_or(1, |e| e.1.len());
         let mut bytes = Vec::new();
         bytes.extend_from_slice(MAGIC);
         let names = entries.iter().map(|e| e.0).collect::<Vec<_>>().join("\n");
-        for w in [1u32, t.dim as u32, entries.len() as u32, names.len() as u32] {
+        for w in [1u32, dim as u32, entries.len() as u32, names.len() as u32] {
             bytes.extend_from_slice(&w.to_le_bytes());
         }
         bytes.extend_from_slice(names.as_bytes());
         for (p, v) in entries {
-            if v.len() != t.dim {
+            if v.len() != dim {
                 return Err(EmbeddingError::Format {
                     origin: "<vectors>".into(),
-                    reason: format!("\"{p}\": {} dims, expected {}", v.len(), t.dim),
+                    reason: format!("\"{p}\": {} dims, expected {dim}", v.len()),
                 });
             }
             v.iter()
                 .for_each(|x| bytes.extend_from_slice(&x.to_le_bytes()));
         }
-        Self::from_bytes(&bytes, "<vectors>")
+        let mut t = Self::from_bytes(&bytes, "<vectors>")?;
+        t.info = EncoderInfo {
+            kind: "table-file".into(),
+            name: "<vectors>".into(),
+            checksum: fnv1a(&bytes),
+        };
+        Ok(t)
     }
 
     /// Serialise in the `nlslam-embeddings/1` format.
@@ -267,9 +498,19 @@ impl TextEmbeddings {
         Some(&self.data[i * self.dim..(i + 1) * self.dim])
     }
 
-    /// The vector of any phrase: exact, composed, or trigram (see the module docs).
+    /// The vector of any phrase: encoded (a table backed by an encoder), else exact, composed,
+    /// or trigram (see the module docs).
     pub fn embed(&self, phrase: &str) -> PhraseVector {
         let p = normalise(phrase);
+        if let Some(cache) = &self.encoder
+            && !p.is_empty()
+            && let Some(v) = self.encoded(cache, &p)
+        {
+            return PhraseVector {
+                vector: v.to_vec(),
+                source: VectorSource::Encoded,
+            };
+        }
         if let Some(v) = self.get(&p) {
             return PhraseVector {
                 vector: v.to_vec(),
@@ -550,5 +791,63 @@ mod tests {
         assert!(good > look_alike && look_alike > wrong);
         assert_eq!(t.landmark_vector(&l).source, VectorSource::Exact);
         assert_eq!(t.detection_vector("chair", &[]).vector.len(), 384);
+    }
+
+    /// A deterministic stand-in encoder (the trigram vector), counting its calls.
+    struct Trigrams(std::sync::atomic::AtomicUsize);
+
+    impl PhraseEncoder for Trigrams {
+        fn dim(&self) -> usize {
+            TRIGRAM_DIM
+        }
+        fn info(&self) -> EncoderInfo {
+            EncoderInfo {
+                kind: "model".into(),
+                name: "trigrams".into(),
+                checksum: "sha256:00".into(),
+            }
+        }
+        fn encode(&self, phrases: &[String]) -> Result<Vec<Vec<f32>>, String> {
+            self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if phrases.iter().any(|p| p == "fail") {
+                return Err("refused".into());
+            }
+            Ok(phrases.iter().map(|p| trigram_vector(p)).collect())
+        }
+    }
+
+    #[test]
+    fn encoder_backed_table_encodes_each_phrase_once() {
+        let t = TextEmbeddings::from_encoder(Box::new(Trigrams(Default::default())));
+        assert!(t.has_encoder());
+        assert_eq!(t.info().kind, "model");
+        assert_eq!(t.precompute(["Blue Chair", "chair", "blue chair"], 1).unwrap(), 2);
+        assert_eq!(t.precompute(["chair"], 8).unwrap(), 0);
+        let v = t.embed("blue  chair");
+        assert_eq!(v.source, VectorSource::Encoded);
+        assert_eq!(v.vector, trigram_vector("blue chair"));
+        // Not precomputed: encoded alone, then cached.
+        assert_eq!(t.embed("sofa").source, VectorSource::Encoded);
+        assert_eq!(t.embed("sofa").source, VectorSource::Encoded);
+        let s = t.encoder_stats();
+        assert_eq!((s.precomputed, s.lazily_encoded, s.cache_hits), (2, 1, 2));
+        // A failure falls back (to trigrams: the table itself is empty) and is counted.
+        assert_eq!(t.embed("fail").source, VectorSource::Trigram);
+        assert_eq!(t.encoder_stats().errors, 1);
+        assert!(t.precompute(["fail"], 4).is_err());
+        // Clones share the cache.
+        let c = t.clone();
+        assert_eq!(c.embed("chair").source, VectorSource::Encoded);
+        assert_eq!(t.encoder_stats().cache_hits, 3);
+        assert!((t.similarity("chair", "chair") - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn tables_say_what_made_them() {
+        let b = TextEmbeddings::builtin().info();
+        assert_eq!(b.kind, "builtin-table");
+        assert!(b.checksum.starts_with("fnv1a:"));
+        assert!(b.summary().contains("all-MiniLM-L6-v2"));
+        assert_eq!(TextEmbeddings::builtin().encoder_stats(), EncoderStats::default());
     }
 }

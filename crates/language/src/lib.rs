@@ -17,7 +17,9 @@ pub mod llm;
 pub mod parser;
 pub mod spec;
 
-pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};
+pub use embeddings::{
+    EncoderInfo, EncoderStats, PhraseEncoder, PhraseVector, TextEmbeddings, VectorSource,
+};
 pub use factors::{FactorTable, R2Gaussian, Se2Gaussian};
 pub use llm::{LlmClientConfig, LlmError, import_llm_answer, render_prompt};
 pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};

@@ -125,6 +125,12 @@ pub trait Method: Send + Sync {
     }
     /// The agent for one episode.
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError>;
+    /// The phrase vectors its agents compare instruction phrases and detections with, when it
+    /// compares text: the runner encodes a run's phrases with them up front and records what
+    /// made them ([`nlslam_language::EncoderInfo`]). Default: none (the method reads no text).
+    fn text_embeddings(&self) -> Option<&nlslam_language::TextEmbeddings> {
+        None
+    }
 }
 
 /// Where methods take the instruction's language-inferred graph from.

@@ -262,6 +262,10 @@ pub struct DetectorConfig {
     /// Probability that a false positive carries an attribute of each kind (colour, material,
     /// size) its category allows, chosen uniformly among the allowed words. Default 0.5.
     pub false_positive_attribute_prob: f64,
+    /// The names detections carry: `world` (the world's categories, default) or `hm3d` (an
+    /// HM3D-trained detector's names, [`crate::labels`]); the instruction's words are not
+    /// changed, association bridges the two by text features.
+    pub labels: crate::labels::LabelSet,
 }
 
 impl Default for DetectorConfig {
@@ -281,6 +285,7 @@ impl Default for DetectorConfig {
             false_positives_per_step: 0.05,
             attribute_drop_prob: 0.2,
             false_positive_attribute_prob: 0.5,
+            labels: crate::labels::LabelSet::World,
         }
     }
 }

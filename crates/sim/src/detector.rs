@@ -124,7 +124,7 @@ impl Detector {
             match self.config.mode {
                 DetectorMode::Oracle => out.push(Sighting {
                     detection: Detection {
-                        label: l.category.clone(),
+                        label: self.config.labels.label(&l.category).to_string(),
                         attributes: l.attributes.clone(),
                         range_m: range,
                         bearing_rad: bearing,
@@ -156,11 +156,12 @@ impl Detector {
             return None;
         }
         let alikes = &self.look_alikes[i];
-        let label = if !alikes.is_empty() && rng.random::<f64>() < c.misclassification_prob {
-            alikes[rng.random_range(0..alikes.len())].clone()
+        let category = if !alikes.is_empty() && rng.random::<f64>() < c.misclassification_prob {
+            alikes[rng.random_range(0..alikes.len())].as_str()
         } else {
-            l.category.clone()
+            l.category.as_str()
         };
+        let label = c.labels.label(category).to_string();
         let attributes = l
             .attributes
             .iter()
@@ -204,7 +205,7 @@ impl Detector {
             let bearing = wrap_angle((2.0 * rng.random::<f64>() - 1.0) * self.half_fov_rad);
             out.push(Sighting {
                 detection: Detection {
-                    label: cat.name.clone(),
+                    label: self.config.labels.label(&cat.name).to_string(),
                     attributes,
                     range_m: range,
                     bearing_rad: bearing,

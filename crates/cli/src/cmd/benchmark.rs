@@ -4,7 +4,9 @@
 
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::write_report_with_worlds;
-use nlslam_eval::{METHODS, Run, RunConfig, RunRequest, evaluate_together, method_by_name};
+use nlslam_eval::{
+    METHODS, Run, RunConfig, RunRequest, evaluate_together, method_by_name, method_with_text,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -131,9 +133,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grid: config.eval.grid.clone(),
     };
     // Every method is built (and so every name checked) before the first episode runs.
+    for name in &methods {
+        method_by_name(name, &config)?;
+    }
+    let text = super::eval::load_text(&config)?;
     let built = methods
         .iter()
-        .map(|name| method_by_name(name, &config).map(|m| (name, m)))
+        .map(|name| method_with_text(name, &config, text.clone()).map(|m| (name, m)))
         .collect::<Result<Vec<_>, _>>()?;
     let requests: Vec<RunRequest> = built
         .iter()
@@ -171,6 +177,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.set_position(d as u64);
     })?;
     bar.finish_and_clear();
+    super::eval::report_text(&text);
     let mut dirs = Vec::new();
     let mut invalid = Vec::new();
     let mut summaries = Vec::new();
@@ -200,11 +207,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("test run logged in {TEST_LOG}");
     }
     outln!(
-        "{label} benchmark: {} (seed {}, {} threads, map {}{})\n",
+        "{label} benchmark: {} (seed {}, {} threads, map {}, text encoder {}{})\n",
         episodes.display(),
         args.seed,
         args.threads,
         config.map_setting(),
+        text.info().summary(),
         if args.limit > 0 {
             format!(", first {} episodes; --limit 0 for all", args.limit)
         } else {
@@ -257,6 +265,7 @@ fn test_log_line(
                     "OSR": m.means.get("OSR"),
                     "nDTW": m.means.get("nDTW"),
                     "ci95_world": m.ci95_world,
+                    "text_encoder": m.text_encoder,
                 }),
             )
         })

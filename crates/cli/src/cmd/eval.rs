@@ -5,7 +5,7 @@ use nlslam_config::Override;
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::{metrics_table, world_cluster_table};
 use nlslam_eval::summary::profile_table;
-use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name};
+use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name, method_with_text};
 use std::path::PathBuf;
 
 /// Arguments of `nlslam eval`.
@@ -95,6 +95,34 @@ pub fn default_worlds(episodes: &std::path::Path) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("worlds"))
 }
 
+/// The run's phrase vectors (`text` section), loaded once: the warning of `text.encoder =
+/// auto` without a model, and the encoder that makes the figures, go to stderr.
+pub fn load_text(
+    config: &RunConfig,
+) -> anyhow::Result<std::sync::Arc<nlslam_language::TextEmbeddings>> {
+    let loaded = config.text.load()?;
+    if let Some(w) = &loaded.warning {
+        eprintln!("{w}");
+    }
+    eprintln!("text encoder: {}", loaded.embeddings.info().summary());
+    Ok(loaded.embeddings)
+}
+
+/// One stderr line on what the run's encoder did (nothing for a plain table).
+pub fn report_text(text: &nlslam_language::TextEmbeddings) {
+    if text.has_encoder() {
+        let s = text.encoder_stats();
+        eprintln!(
+            "text encoder: {} phrases encoded up front, {} on first use, {} cached lookups, {} failures, {:.2} s in the encoder",
+            s.precomputed,
+            s.lazily_encoded,
+            s.cache_hits,
+            s.errors,
+            s.encode_ns as f64 * 1e-9
+        );
+    }
+}
+
 /// Default thread count: the machine's parallelism.
 pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -104,7 +132,10 @@ pub fn default_threads() -> usize {
 pub fn run(args: Args) -> anyhow::Result<()> {
     // The whole configuration is resolved and checked before anything is written.
     let config = RunConfig::resolve(args.config.as_deref(), &overrides(&args.set)?)?;
-    let method = method_by_name(&args.method, &config)?;
+    // Every name is checked before the model loads.
+    method_by_name(&args.method, &config)?;
+    let text = load_text(&config)?;
+    let method = method_with_text(&args.method, &config, text.clone())?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     if args.threads == Some(0) {
         anyhow::bail!("--threads must be at least 1");
@@ -138,6 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.set_position(done as u64);
     })
     .with_context(|| format!("eval {}", args.episodes.display()))?;
+    report_text(&text);
     bar.finish_and_clear();
     if let Some(r) = &report.repaired {
         outln!(

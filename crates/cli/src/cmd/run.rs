@@ -86,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // The runner's world: the same scene, grids, landmarks and geodesic metric as `eval`.
     let world = FileWorld::load(&episode.world, &world_path, &config.eval.grid)?;
 
-    let method = NlSlam::new(&config);
+    let method = NlSlam::new(&config, super::eval::load_text(&config)?);
     // A trace records the true pose beside the estimate, so a traced run hands the agent the
     // truth; only the oracle navigator acts on it (the planner navigator never reads it).
     let privileged = method.privileges() || args.trace.is_some();
