@@ -10,6 +10,24 @@ use std::sync::OnceLock;
 /// The compiled-in lexicon file.
 pub const DEFAULT_LEXICON_TOML: &str = include_str!("../data/lexicon.toml");
 
+/// English words one edit from a lexicon noun (`data/dictionary_words.txt`, generated from
+/// Debian's `wamerican` list by `tools/dictionary_words.py`): never spelling-corrected.
+pub const DICTIONARY_WORDS: &str = include_str!("../data/dictionary_words.txt");
+
+/// Whether `word` (lower case) is a listed English word that spelling correction leaves alone.
+pub fn is_dictionary_word(word: &str) -> bool {
+    static WORDS: OnceLock<HashSet<&'static str>> = OnceLock::new();
+    WORDS
+        .get_or_init(|| {
+            DICTIONARY_WORDS
+                .lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                .collect()
+        })
+        .contains(word)
+}
+
 /// Class of an attribute word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum AttributeClass {
@@ -195,10 +213,11 @@ impl Lexicon {
     }
 
     /// The unique single-word landmark or region noun at Damerau-Levenshtein distance 1 from a
-    /// word of at least 5 letters, if there is exactly one.
+    /// word of at least 5 letters, if there is exactly one and the word is not an English word
+    /// ([`is_dictionary_word`]: "garbage" stays "garbage", never "garage").
     pub fn correct_typo(&self, word: &str) -> Option<&str> {
         let n = word.len();
-        if n < 5 || !word.is_ascii() {
+        if n < 5 || !word.is_ascii() || is_dictionary_word(word) {
             return None;
         }
         let mut found: Option<&str> = None;

@@ -12,6 +12,7 @@
 
 pub mod embeddings;
 pub mod factors;
+pub mod grounding;
 pub mod lexicon;
 pub mod llm;
 pub mod parser;

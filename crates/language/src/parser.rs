@@ -22,6 +22,8 @@
 //!    waypoint if it has no relation yet; `stop at X` attaches to the last waypoint the same way or
 //!    adds a `go_to` waypoint; "turn right at the sofa" is a waypoint at the sofa, then the turn.
 
+use crate::embeddings::TextEmbeddings;
+use crate::grounding::{Grounding, GroundingConfig, ground};
 use crate::lexicon::{AttributeClass, Lexicon, NounKind};
 use crate::spec::{ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, Transition};
 use serde::{Deserialize, Serialize};
@@ -38,8 +40,12 @@ pub struct ParserConfig {
     pub regions_as_landmarks: bool,
     /// Take an unknown word after a determiner ("the divider") as a landmark noun, with a warning.
     pub guess_unknown_nouns: bool,
-    /// Correct words at edit distance 1 from a lexicon noun ("fireplce" → "fireplace").
+    /// Correct words at edit distance 1 from a lexicon noun ("fireplce" → "fireplace"), never
+    /// an English word of the `wamerican` list (`data/dictionary_words.txt`).
     pub correct_typos: bool,
+    /// Ground landmark nouns to the detector's labels by text similarity ("tv" → "television";
+    /// [`crate::grounding`]: nearest label with cosine ≥ 0.6 and a lead ≥ 0.05 over the next).
+    pub grounding: GroundingConfig,
 }
 
 impl Default for ParserConfig {
@@ -49,6 +55,7 @@ impl Default for ParserConfig {
             regions_as_landmarks: false,
             guess_unknown_nouns: true,
             correct_typos: true,
+            grounding: GroundingConfig::default(),
         }
     }
 }
@@ -587,7 +594,8 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
             continue;
         }
         // Merge a verbless, directionless segment into the previous clause ("…, the table and the lamp").
-        let has_head = seg.iter().enumerate().any(|(i, w)| {
+        let has_head = seg.first().is_some_and(|w| w == "then")
+            || seg.iter().enumerate().any(|(i, w)| {
             verb_class(w).is_some()
                 || side_word(w).is_some()
                 || is_subordinator_at(seg, i)
@@ -1348,15 +1356,46 @@ impl<'a> Builder<'a> {
             }
         }
         let id = format!("l{}", self.graph.landmarks.len());
+        let category = self.ground(&np.category);
         self.graph.landmarks.push(LandmarkSpec {
             id: id.clone(),
             phrase: np.phrase.clone(),
-            category: np.category.clone(),
+            category,
             attributes: np.attributes.clone(),
             ordinal: np.ordinal,
         });
         self.last_landmark = Some(id.clone());
         Some(id)
+    }
+
+    /// The detector label a landmark noun stands for (or the noun), with a warning saying how.
+    fn ground(&mut self, noun: &str) -> String {
+        if !self.cfg.grounding.enabled {
+            return noun.to_string();
+        }
+        let g = ground(noun, &self.cfg.grounding, TextEmbeddings::builtin());
+        match &g {
+            Grounding::Label => {}
+            Grounding::Nearest {
+                label,
+                similarity,
+                margin,
+                via_head,
+            } => self.warnings.push(format!(
+                "\"{noun}\" grounded to \"{label}\" (cosine {similarity:.2}, lead {margin:.2}{})",
+                if *via_head { ", by its head word" } else { "" }
+            )),
+            Grounding::SameHead { label } => self.warnings.push(format!(
+                "\"{noun}\" grounded to \"{label}\" (the only label with its head word)"
+            )),
+            Grounding::Kept { nearest } => self.warnings.push(match nearest {
+                Some((l, s, m)) => format!(
+                    "\"{noun}\" not grounded: nearest label \"{l}\" (cosine {s:.2}, lead {m:.2}) below the threshold"
+                ),
+                None => format!("\"{noun}\" not grounded: no encoder vector"),
+            }),
+        }
+        g.category(noun).to_string()
     }
 
     fn relate(&mut self, wp: &str, m: &Mention, relation: RelationKind) {
