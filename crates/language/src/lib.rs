@@ -8,6 +8,8 @@
 //!   OpenAI-compatible chat-completions client.
 //! * [`embeddings`]: [`TextEmbeddings`], all-MiniLM-L6-v2 phrase vectors for data association.
 //! * [`lexicon`]: the parser's nouns and attributes.
+//! * [`phrases`]: how people say turns, passes, approaches and stops (mined from R2R / REVERIE).
+//! * [`grounding`]: instruction nouns → the detector's labels by text similarity.
 #![warn(missing_docs)]
 
 pub mod embeddings;
@@ -16,6 +18,7 @@ pub mod grounding;
 pub mod lexicon;
 pub mod llm;
 pub mod parser;
+pub mod phrases;
 pub mod spec;
 
 pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};

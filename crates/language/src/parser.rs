@@ -117,7 +117,21 @@ pub fn parse_with(text: &str, config: &ParserConfig) -> Result<ParseOutput, Pars
     let lex = Lexicon::builtin();
     let mut b = Builder::new(config);
     for sentence in &sentences {
-        let clauses = split_sentence(sentence);
+        let mut clauses = split_sentence(sentence);
+        for c in &mut clauses {
+            // "then" / "first" / "and" ... before the step itself
+            let start = c
+                .words
+                .iter()
+                .take_while(|w| {
+                    matches!(
+                        w.as_str(),
+                        "then" | "first" | "next" | "now" | "finally" | "lastly" | "and" | "please"
+                    )
+                })
+                .count();
+            crate::phrases::PhraseTable::builtin().rewrite_clause_start(&mut c.words, start);
+        }
         let mut analysed: Vec<Clause> = clauses
             .iter()
             .map(|c| analyse(c, lex, config, &mut b.warnings))
