@@ -5,7 +5,8 @@ the parser's phrase table crates/language/data/phrases.toml (issue 14).
 Reads ../shared/data/instructions_real/{R2R,REVERIE}_val_seen.txt. Each line is lower-cased, cut
 into clauses at punctuation and at "and" / "then", and the words a clause starts with (after
 "then", "first", "now", ...) are matched against one pattern per kind of step, with the verb
-left open so that the data says which verbs people use:
+left open so that the data says which verbs people use (a verb seen more often turning than
+approaching, like "turn", is no approach verb: "turn to the door"):
 
   turn_left / turn_right  VERB [a|an] [slight|sharp|hard|quick] left|right
   turn_around             VERB [a|an] [full|complete] around|u-turn   (ending the clause)
@@ -110,6 +111,19 @@ def main():
             else:
                 phrase = f"{v}{mid} {m.group('prep')}"
             counts[phrase][kind] += 1
+    # a verb that says "turn" more often than "go to" is not an approach verb ("turn to the door")
+    turn_verbs = collections.Counter()
+    approach_verbs = collections.Counter()
+    for phrase, by_kind in counts.items():
+        v = phrase.split(" ")[0]
+        turn_verbs[v] += by_kind.get("turn", 0) + by_kind.get("turn_around", 0)
+        approach_verbs[v] += by_kind.get("approach", 0)
+    for phrase in list(counts):
+        v = phrase.split(" ")[0]
+        if "approach" in counts[phrase] and turn_verbs[v] > approach_verbs[v]:
+            del counts[phrase]["approach"]
+            if not counts[phrase]:
+                del counts[phrase]
     rows = []
     for phrase, by_kind in counts.items():
         kind, n = by_kind.most_common(1)[0]

@@ -4,6 +4,7 @@ mod benchmark;
 mod common;
 mod eval;
 mod generate;
+mod llm;
 mod parse;
 mod pipe;
 mod run;

@@ -143,6 +143,10 @@ pub struct GeneratorConfig {
     /// the X", "turn left", "stop at the X"); when positive, clauses are also joined mostly
     /// without a word (", " or ". "; 5 % ", then ", no " and ") (default 0).
     pub terse_prob: f64,
+    /// Paraphrase mode: probability of each rewording of [`crate::paraphrase`] (everyday nouns,
+    /// synonyms from `data/paraphrase_lexicon.toml`, fronted turns, dropped articles, casual
+    /// casing), from a lexicon the parser never reads (default 0: off, the templates as they are).
+    pub paraphrase_prob: f64,
     /// Naming of landmarks: ambiguity and look-alike shares.
     pub reference: ReferenceConfig,
     /// Segmentation of routes into manoeuvres.
@@ -190,6 +194,7 @@ impl Default for GeneratorConfig {
             between_prob: 0.0,
             companion_range_m: 1.5,
             terse_prob: 0.0,
+            paraphrase_prob: 0.0,
             reference: ReferenceConfig::default(),
             segment: SegmentConfig::default(),
             actions: ActionSpace::default(),
@@ -273,6 +278,7 @@ impl GeneratorConfig {
             ("companion_prob", self.companion_prob),
             ("between_prob", self.between_prob),
             ("terse_prob", self.terse_prob),
+            ("paraphrase_prob", self.paraphrase_prob),
             (
                 "goal_confuser_share",
                 self.goal_confuser_share.unwrap_or(0.0),
@@ -856,7 +862,17 @@ pub fn generate_episode(
             &mut rng,
         );
         let start_pose = [choice.start[0], choice.start[1], theta];
-        let out = render_with(&steps, start_pose, cfg.terse_prob, &mut rng);
+        let mut out = render_with(&steps, start_pose, cfg.terse_prob, &mut rng);
+        if cfg.paraphrase_prob > 0.0 {
+            // its own stream, so that the routes and templates are those of the plain run
+            let mut words = Stream::new(seed, id, Purpose::Other("paraphrase"));
+            out.text = crate::paraphrase::paraphrase(
+                &out.text,
+                &mut out.gold,
+                cfg.paraphrase_prob,
+                &mut words,
+            );
+        }
         let tags = episode_tags(world.objects(), vocab, &steps);
         let reference_path = resample(route, cfg.spacing_m);
         let episode = round_for_file(Episode {

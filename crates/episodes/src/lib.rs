@@ -15,6 +15,7 @@ pub mod generator;
 pub mod io;
 pub mod manoeuvre;
 pub mod nav;
+pub mod paraphrase;
 pub mod reference;
 pub mod render;
 pub mod route;

@@ -181,3 +181,38 @@ fn parser_recovery_on_held_out_paraphrases() {
     let paraphrased = recovery(h.iter().map(|(e, p)| (e, p.as_str())), "held-out paraphrased", 0);
     assert_eq!(templated.parse_errors + paraphrased.parse_errors, 0);
 }
+
+/// The generator's paraphrase mode (`paraphrase_prob`): same routes and gold structure as the
+/// templates, other words; the parser's recovery on it is printed and held above a floor.
+#[test]
+fn generator_paraphrase_mode_rewords_and_the_parser_still_reads_it() {
+    use nlslam_episodes::synthetic::SyntheticWorld;
+    use nlslam_episodes::{GeneratorConfig, NavWorld, generate_set};
+    let w = SyntheticWorld::two_rooms();
+    let cfg = |p: f64| GeneratorConfig {
+        min_path_m: 3.0,
+        max_path_m: 9.0,
+        paraphrase_prob: p,
+        ..Default::default()
+    };
+    let plain = generate_set(&[&w as &dyn NavWorld], 200, 5, "para", &cfg(0.0)).unwrap();
+    let para = generate_set(&[&w as &dyn NavWorld], 200, 5, "para", &cfg(0.5)).unwrap();
+    let changed = plain
+        .iter()
+        .zip(&para)
+        .filter(|(a, b)| a.instruction != b.instruction)
+        .count();
+    for (a, b) in plain.iter().zip(&para) {
+        // the same episode: route, goal and the gold graph's structure and categories
+        assert_eq!(a.reference_path, b.reference_path);
+        assert_eq!(a.gold.transitions, b.gold.transitions);
+        assert_eq!(a.gold.relations, b.gold.relations);
+        let cats = |e: &Episode| categories(&e.gold);
+        assert_eq!(cats(a), cats(b));
+    }
+    assert!(changed >= 150, "only {changed} of 200 reworded");
+    let t = recovery(plain.iter().map(|e| (e, e.instruction.as_str())), "generator templated", 0);
+    let p = recovery(para.iter().map(|e| (e, e.instruction.as_str())), "generator paraphrased", 10);
+    assert_eq!(t.parse_errors + p.parse_errors, 0);
+    assert!(p.recall() >= 0.85, "{}", p.line());
+}

@@ -17,7 +17,10 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
-    /// Where the inferred graph comes from: `parsed` (default) or `gold`.
+    /// Where the inferred graph comes from: `parsed` (default: the rule parser), `gold` (the
+    /// episode's gold graph, an oracle ablation) or `llm` (cached LLM answers given with
+    /// `nlslam eval --llm-answers FILE`, the rule parser for an episode without a valid one).
+    /// Alias `parser` (`--set parser=llm`).
     pub inferred_graph: GraphSource,
     /// Step limit of an episode (actions, the final `Stop` included). Default 500 (VLN-CE).
     pub max_steps: usize,
@@ -85,6 +88,7 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("range", "sim.range.mode"),
     ("pose_sensor", "sim.pose_sensor.mode"),
     ("graph", "eval.inferred_graph"),
+    ("parser", "eval.inferred_graph"),
     ("detector", "sim.detector.mode"),
     ("fov", "sim.detector.fov_deg"),
     ("max_range", "sim.detector.max_range_m"),

@@ -28,7 +28,7 @@ pub mod sweep;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
 pub use error::EvalError;
-pub use method::{METHODS, method_by_name};
+pub use method::{GraphChoice, METHODS, llm_graph_sources, method_by_name, method_with_answers};
 /// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
 pub use nlslam_rollout::world as env;
 /// The episode loop's world, method and metric vocabulary, re-exported from `nlslam-rollout`.

@@ -9,9 +9,53 @@ use nlslam_baselines::{
     EmbeddingSimilarity, Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
     PlannerAgent, PlannerConfig, ViewConfig,
 };
-use nlslam_rollout::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
+use nlslam_language::{InferredGraph, LlmAnswers};
+use nlslam_rollout::{
+    EpisodeContext, GraphSource, Method, SetupError, inferred_graph, inferred_graph_llm,
+};
 use nlslam_sim::Agent;
 use std::sync::Arc;
+
+/// Where a method takes each episode's inferred graph from: `eval.inferred_graph`, and under
+/// `llm` the cached answers (an episode without a valid one falls back to the rule parser;
+/// `nlslam eval` reports how many did, from [`llm_graph_sources`]).
+#[derive(Clone)]
+pub struct GraphChoice {
+    /// `eval.inferred_graph`.
+    pub source: GraphSource,
+    /// The cached LLM answers (needed under [`GraphSource::Llm`]).
+    pub llm: Option<Arc<LlmAnswers>>,
+}
+
+impl GraphChoice {
+    fn graph(&self, ctx: &EpisodeContext<'_>) -> Result<InferredGraph, SetupError> {
+        match (self.source, &self.llm) {
+            (GraphSource::Llm, Some(a)) => inferred_graph_llm(ctx, a).map(|(g, _)| g),
+            (s, _) => inferred_graph(ctx, s),
+        }
+    }
+}
+
+/// Which graph source each episode of `episodes` gets under `eval.inferred_graph = llm`, in
+/// file order: `(id, origin)`; the same rule as the methods use (no instruction is parsed).
+pub fn llm_graph_sources<'e>(
+    episodes: impl IntoIterator<Item = &'e str>,
+    answers: &LlmAnswers,
+) -> Vec<(String, nlslam_rollout::LlmGraphOrigin)> {
+    use nlslam_language::LlmLookup;
+    use nlslam_rollout::LlmGraphOrigin;
+    episodes
+        .into_iter()
+        .map(|id| {
+            let o = match answers.lookup(id) {
+                LlmLookup::Answer(_) => LlmGraphOrigin::Llm,
+                LlmLookup::Invalid(e) => LlmGraphOrigin::RulesInvalid(e.to_string()),
+                LlmLookup::Missing => LlmGraphOrigin::RulesMissing,
+            };
+            (id.to_string(), o)
+        })
+        .collect()
+}
 
 /// The ground-truth upper bound: follows the reference path with the true pose
 /// ([`nlslam_baselines::OracleAgent`]).
@@ -60,7 +104,7 @@ impl Method for Oracle {
 /// ([`nlslam_agent::NlSlamAgent`]).
 pub struct NlSlam {
     agent: AgentConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
 }
 
 impl NlSlam {
@@ -71,13 +115,16 @@ impl NlSlam {
                 navigation: config.navigation.clone(),
                 ..config.agent.clone()
             },
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
         }
     }
 
     /// The agent of one episode, as the concrete type (`nlslam run` reads its trace).
     pub fn build(&self, ctx: &EpisodeContext<'_>) -> Result<NlSlamAgent, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.agent.navigation.map)?;
         NlSlamAgent::new(
             self.agent.clone(),
@@ -99,7 +146,7 @@ impl Method for NlSlam {
     fn privileges(&self) -> bool {
         self.agent.navigator == nlslam_agent::NavigatorKind::Oracle
             || self.agent.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         Ok(Box::new(self.build(ctx)?))
@@ -111,7 +158,7 @@ pub struct ObjectNav {
     config: ObjectNavConfig,
     navigation: NavigatorConfig,
     view: ViewConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
 }
 
 impl ObjectNav {
@@ -121,7 +168,10 @@ impl ObjectNav {
             config: config.baselines.objectnav.clone(),
             navigation: config.navigation.clone(),
             view: ViewConfig::from_detector(&config.sim.detector),
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
         }
     }
 }
@@ -134,10 +184,10 @@ impl Method for ObjectNav {
     fn privileges(&self) -> bool {
         self.config.localization == Localization::TruePose
             || self.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = ObjectNavAgent::new(
@@ -159,7 +209,7 @@ impl Method for ObjectNav {
 pub struct Planner {
     config: PlannerConfig,
     navigation: NavigatorConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
 }
 
 impl Planner {
@@ -168,7 +218,10 @@ impl Planner {
         Planner {
             config: config.baselines.planner.clone(),
             navigation: config.navigation.clone(),
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
         }
     }
 }
@@ -181,10 +234,10 @@ impl Method for Planner {
     fn privileges(&self) -> bool {
         self.config.localization == Localization::TruePose
             || self.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = PlannerAgent::new(
@@ -207,10 +260,40 @@ pub const METHODS: &[&str] = &["nlslam", "objectnav", "planner", "oracle"];
 /// The method called `name`, configured from `config` (resolved and validated:
 /// [`RunConfig::resolve`]).
 pub fn method_by_name(name: &str, config: &RunConfig) -> Result<Box<dyn Method>, EvalError> {
+    method_with_answers(name, config, None)
+}
+
+/// [`method_by_name`] with the cached LLM answers `eval.inferred_graph = llm` reads
+/// (required then: without them the configuration is refused).
+pub fn method_with_answers(
+    name: &str,
+    config: &RunConfig,
+    llm: Option<Arc<LlmAnswers>>,
+) -> Result<Box<dyn Method>, EvalError> {
+    if config.eval.inferred_graph == GraphSource::Llm && llm.is_none() {
+        return Err(EvalError::Config(nlslam_config::ConfigError::OutOfRange {
+            key: "eval.inferred_graph".into(),
+            value: "llm".into(),
+            problem: "needs the cached LLM answers: `nlslam eval --llm-answers FILE` (written by `nlslam parse --llm`)".into(),
+        }));
+    }
+    let graph = GraphChoice {
+        source: config.eval.inferred_graph,
+        llm,
+    };
     match name {
-        "nlslam" => Ok(Box::new(NlSlam::new(config))),
-        "objectnav" => Ok(Box::new(ObjectNav::new(config))),
-        "planner" => Ok(Box::new(Planner::new(config))),
+        "nlslam" => Ok(Box::new(NlSlam {
+            graph,
+            ..NlSlam::new(config)
+        })),
+        "objectnav" => Ok(Box::new(ObjectNav {
+            graph,
+            ..ObjectNav::new(config)
+        })),
+        "planner" => Ok(Box::new(Planner {
+            graph,
+            ..Planner::new(config)
+        })),
         "oracle" => Ok(Box::new(Oracle::new(config))),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),

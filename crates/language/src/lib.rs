@@ -23,7 +23,10 @@ pub mod spec;
 
 pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};
 pub use factors::{FactorTable, R2Gaussian, Se2Gaussian};
-pub use llm::{LlmClientConfig, LlmError, import_llm_answer, render_prompt};
+pub use llm::{
+    LlmAnswers, LlmAnswersError, LlmClientConfig, LlmError, LlmLookup, import_llm_answer,
+    render_prompt,
+};
 pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
 pub use spec::{
     ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,

@@ -134,6 +134,17 @@ pub fn ask_llm(
     api_key: Option<&str>,
     instruction: &str,
 ) -> Result<InferredGraph, LlmError> {
+    import_llm_answer(&ask_llm_content(config, api_key, instruction)?)
+}
+
+/// The assistant's raw answer text for an instruction (feature `llm-http`): what
+/// `nlslam parse --llm` caches, valid or not, for [`LlmAnswers`].
+#[cfg(feature = "llm-http")]
+pub fn ask_llm_content(
+    config: &LlmClientConfig,
+    api_key: Option<&str>,
+    instruction: &str,
+) -> Result<String, LlmError> {
     let url = format!("{}/chat/completions", config.base_url.trim_end_matches('/'));
     let http = |reason: String| LlmError::Http {
         url: url.clone(),
@@ -166,8 +177,109 @@ pub fn ask_llm(
         let first: String = text.chars().take(200).collect();
         return Err(http(format!("HTTP {status}: {first}")));
     }
-    let content = chat_reply_content(&text).map_err(http)?;
-    import_llm_answer(&content)
+    chat_reply_content(&text).map_err(http)
+}
+
+/// Cached LLM answers, one per episode: a JSON Lines file of `{"id": EPISODE, "answer": TEXT}`
+/// (the assistant's text as it came, written by `nlslam parse --llm`). Each answer is imported
+/// once ([`import_llm_answer`]); an answer that is not a valid graph is kept as invalid, so the
+/// run falls back to the rule parser for that episode only.
+#[derive(Debug, Clone, Default)]
+pub struct LlmAnswers {
+    answers: std::collections::BTreeMap<String, Result<InferredGraph, String>>,
+}
+
+/// What the cache holds for an episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LlmLookup<'a> {
+    /// A valid graph.
+    Answer(&'a InferredGraph),
+    /// An answer that does not import (why).
+    Invalid(&'a str),
+    /// No answer for the episode.
+    Missing,
+}
+
+/// A malformed answers file (not a bad answer: those are [`LlmLookup::Invalid`]).
+#[derive(Debug, thiserror::Error)]
+pub enum LlmAnswersError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A line that is not an `{id, answer}` record, or a repeated id.
+    #[error("{origin}: line {line}: {reason}")]
+    Line {
+        /// File.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl LlmAnswers {
+    /// Read a JSON Lines file of `{id, answer}` records (blank lines skipped).
+    pub fn from_file(path: &std::path::Path) -> Result<Self, LlmAnswersError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LlmAnswersError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_jsonl_str(&text, &path.display().to_string())
+    }
+
+    /// Parse JSON Lines text; `origin` names it in errors.
+    pub fn from_jsonl_str(text: &str, origin: &str) -> Result<Self, LlmAnswersError> {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Record {
+            id: String,
+            answer: String,
+        }
+        let mut answers = std::collections::BTreeMap::new();
+        for (i, line) in text.lines().enumerate() {
+            let err = |reason: String| LlmAnswersError::Line {
+                origin: origin.to_string(),
+                line: i + 1,
+                reason,
+            };
+            if line.trim().is_empty() {
+                continue;
+            }
+            let r: Record = serde_json::from_str(line)
+                .map_err(|e| err(format!("not an {{\"id\", \"answer\"}} record: {e}")))?;
+            if answers.contains_key(&r.id) {
+                return Err(err(format!("duplicate id \"{}\"", r.id)));
+            }
+            let graph = import_llm_answer(&r.answer).map_err(|e| e.to_string());
+            answers.insert(r.id, graph);
+        }
+        Ok(LlmAnswers { answers })
+    }
+
+    /// The cached answer of episode `id`.
+    pub fn lookup(&self, id: &str) -> LlmLookup<'_> {
+        match self.answers.get(id) {
+            Some(Ok(g)) => LlmLookup::Answer(g),
+            Some(Err(e)) => LlmLookup::Invalid(e),
+            None => LlmLookup::Missing,
+        }
+    }
+
+    /// Number of records (valid or not).
+    pub fn len(&self) -> usize {
+        self.answers.len()
+    }
+
+    /// Whether there is no record.
+    pub fn is_empty(&self) -> bool {
+        self.answers.is_empty()
+    }
 }
 
 #[cfg(test)]
@@ -221,6 +333,26 @@ mod tests {
         let e = import_llm_answer("```json\n{\"waypoints\": [\"w0\"], \"landmarks\": 3}\n```")
             .unwrap_err();
         assert!(e.to_string().contains("landmarks"), "{e}");
+    }
+
+    #[test]
+    fn cached_answers_valid_invalid_missing_and_bad_files() {
+        let (_, json) = &prompt_examples()[0];
+        let text = format!(
+            "{}\n\n{}\n",
+            serde_json::json!({"id": "a", "answer": format!("```json\n{json}\n```")}),
+            serde_json::json!({"id": "b", "answer": "I cannot."})
+        );
+        let a = LlmAnswers::from_jsonl_str(&text, "answers.jsonl").unwrap();
+        assert_eq!(a.len(), 2);
+        assert!(matches!(a.lookup("a"), LlmLookup::Answer(g) if g.waypoints.len() == 4));
+        assert_eq!(a.lookup("b"), LlmLookup::Invalid("LLM answer: no JSON object found"));
+        assert_eq!(a.lookup("c"), LlmLookup::Missing);
+        let e = LlmAnswers::from_jsonl_str("{\"id\": \"a\"}\n", "f.jsonl").unwrap_err();
+        assert!(e.to_string().starts_with("f.jsonl: line 1: not an"), "{e}");
+        let dup = format!("{0}\n{0}\n", serde_json::json!({"id": "a", "answer": "x"}));
+        let e = LlmAnswers::from_jsonl_str(&dup, "f.jsonl").unwrap_err();
+        assert_eq!(e.to_string(), "f.jsonl: line 2: duplicate id \"a\"");
     }
 
     #[test]

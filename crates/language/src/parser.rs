@@ -608,7 +608,12 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
             continue;
         }
         // Merge a verbless, directionless segment into the previous clause ("…, the table and the lamp").
+        // "…, then past the other microwave": a step of its own (but "…, then at the clock,
+        // turn right" stays one with the next segment)
         let has_head = seg.first().is_some_and(|w| w == "then")
+            && seg
+                .get(1)
+                .is_some_and(|w| matches!(w.as_str(), "past" | "through" | "into" | "around"))
             || seg.iter().enumerate().any(|(i, w)| {
             verb_class(w).is_some()
                 || side_word(w).is_some()

@@ -125,7 +125,13 @@ impl PhraseTable {
                     p == w
                 }
             });
-            if !ok {
+            // "go to the left" is a turn, never an approach
+            let rest = &words[start + pat.len()..];
+            let side_follows = rest.first().is_some_and(|w| matches!(w.as_str(), "the" | "your"))
+                && rest
+                    .get(1)
+                    .is_some_and(|w| matches!(w.as_str(), "left" | "right"));
+            if !ok || *kind == PhraseKind::Approach && side_follows {
                 continue;
             }
             let last = pat.last().map(String::as_str).unwrap_or("");
@@ -175,6 +181,9 @@ mod tests {
         // not at a phrase: unchanged
         assert_eq!(rw("the chair by the door"), "the chair by the door");
         assert_eq!(rw("go straight"), "go straight");
+        // a side after an approach phrase: not an approach
+        assert_eq!(rw("go to the left"), "go to the left");
+        assert_eq!(rw("turn to the right"), "turn to the right");
     }
 
     #[test]

@@ -26,7 +26,10 @@ pub use episode_loop::{
     EpisodeOutcome, EpisodeSettings, InvalidEpisode, Rollout, elapsed_ns, roll_out, run_episode,
     run_with_agent,
 };
-pub use method::{EpisodeContext, GraphSource, Method, Privileged, SetupError, inferred_graph};
+pub use method::{
+    EpisodeContext, GraphSource, LlmGraphOrigin, Method, Privileged, SetupError, inferred_graph,
+    inferred_graph_llm,
+};
 pub use metrics::{
     EpisodeMetrics, MetricsConfig, MetricsError, Point, Trajectory, episode_metrics,
 };

@@ -135,6 +135,35 @@ pub enum GraphSource {
     Parsed,
     /// The episode's gold graph (an oracle parser, for ablations).
     Gold,
+    /// Cached answers of an LLM (`eval.llm_answers`, written by `nlslam parse --llm`), per
+    /// episode; an episode without a valid answer falls back to the rule parser
+    /// ([`inferred_graph_llm`]).
+    Llm,
+}
+
+/// Where an episode's graph came from under [`GraphSource::Llm`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LlmGraphOrigin {
+    /// The cached LLM answer.
+    Llm,
+    /// No answer for the episode: the rule parser.
+    RulesMissing,
+    /// The answer is not a valid graph (why): the rule parser.
+    RulesInvalid(String),
+}
+
+/// The graph of `ctx`'s episode from cached LLM answers, falling back to the rule parser when
+/// the answer is missing or invalid; says which it used.
+pub fn inferred_graph_llm(
+    ctx: &EpisodeContext<'_>,
+    answers: &nlslam_language::LlmAnswers,
+) -> Result<(InferredGraph, LlmGraphOrigin), SetupError> {
+    let origin = match answers.lookup(ctx.id) {
+        nlslam_language::LlmLookup::Answer(g) => return Ok((g.clone(), LlmGraphOrigin::Llm)),
+        nlslam_language::LlmLookup::Invalid(e) => LlmGraphOrigin::RulesInvalid(e.to_string()),
+        nlslam_language::LlmLookup::Missing => LlmGraphOrigin::RulesMissing,
+    };
+    Ok((inferred_graph(ctx, GraphSource::Parsed)?, origin))
 }
 
 /// The instruction's inferred graph, per `source`. A parse failure is the episode's
@@ -152,5 +181,9 @@ pub fn inferred_graph(
         GraphSource::Parsed => nlslam_language::parse(ctx.instruction)
             .map(|p| p.graph)
             .map_err(|e| SetupError::new(ctx, format!("instruction does not parse: {e}"))),
+        GraphSource::Llm => Err(SetupError::new(
+            ctx,
+            "eval.inferred_graph = llm needs the cached answers (eval.llm_answers)",
+        )),
     }
 }

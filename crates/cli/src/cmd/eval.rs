@@ -5,7 +5,7 @@ use nlslam_config::Override;
 use nlslam_eval::env::FileWorlds;
 use nlslam_eval::report::{metrics_table, world_cluster_table};
 use nlslam_eval::summary::profile_table;
-use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, method_by_name};
+use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, llm_graph_sources, method_with_answers};
 use std::path::PathBuf;
 
 /// Arguments of `nlslam eval`.
@@ -51,6 +51,11 @@ pub struct Args {
     /// either way; by default the run then fails, so that a dataset bug never lowers SR silently.
     #[arg(long)]
     pub allow_invalid: bool,
+    /// Cached LLM answers for `--set parser=llm` (JSON Lines `{id, answer}`, written by
+    /// `nlslam parse --llm`): an episode without a valid answer falls back to the rule parser,
+    /// with a warning; the run reports how many used which (`DIR/graph_sources.json`).
+    #[arg(long, value_name = "FILE")]
+    pub llm_answers: Option<PathBuf>,
 }
 
 /// Fail on invalid episodes unless they are allowed: one line per episode on stderr, then an
@@ -104,7 +109,19 @@ pub fn default_threads() -> usize {
 pub fn run(args: Args) -> anyhow::Result<()> {
     // The whole configuration is resolved and checked before anything is written.
     let config = RunConfig::resolve(args.config.as_deref(), &overrides(&args.set)?)?;
-    let method = method_by_name(&args.method, &config)?;
+    let answers = match &args.llm_answers {
+        Some(path) => {
+            if config.eval.inferred_graph != nlslam_rollout::GraphSource::Llm {
+                anyhow::bail!(
+                    "--llm-answers {} is read only with --set parser=llm (eval.inferred_graph = llm)",
+                    path.display()
+                );
+            }
+            Some(std::sync::Arc::new(nlslam_language::LlmAnswers::from_file(path)?))
+        }
+        None => None,
+    };
+    let method = method_with_answers(&args.method, &config, answers.clone())?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     if args.threads == Some(0) {
         anyhow::bail!("--threads must be at least 1");
@@ -150,6 +167,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.timings_dropped
         )?;
     }
+    if let Some(a) = &answers {
+        report_graph_sources(&args, a)?;
+    }
     let m = &report.metrics;
     let l = &m.step_latency_us;
     outln!(
@@ -187,4 +207,65 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out!("{profile}")?;
     }
     check_invalid(&report, args.allow_invalid, &args.out)
+}
+
+/// Under `parser = llm`: which episodes used the cached LLM answer and which fell back to the
+/// rule parser (a warning each, the first 10 on stderr), printed and written to
+/// `OUT/graph_sources.json`.
+fn report_graph_sources(args: &Args, answers: &nlslam_language::LlmAnswers) -> anyhow::Result<()> {
+    use nlslam_rollout::LlmGraphOrigin;
+    let episodes = nlslam_episodes::read_jsonl(&args.episodes)?;
+    let mut ids: Vec<&str> = episodes.iter().map(|e| e.id.as_str()).collect();
+    if let Some(n) = args.limit {
+        ids.truncate(n);
+    }
+    if let Some(s) = args.shard.as_deref().map(Shard::parse).transpose()? {
+        ids = ids
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % s.count == s.index)
+            .map(|(_, id)| id)
+            .collect();
+    }
+    let sources = llm_graph_sources(ids, answers);
+    let (mut llm, mut missing, mut invalid) = (0usize, Vec::new(), Vec::new());
+    for (id, o) in &sources {
+        match o {
+            LlmGraphOrigin::Llm => llm += 1,
+            LlmGraphOrigin::RulesMissing => missing.push(id.clone()),
+            LlmGraphOrigin::RulesInvalid(e) => invalid.push((id.clone(), e.clone())),
+        }
+    }
+    let mut shown = 0;
+    for id in &missing {
+        if shown < 10 {
+            eprintln!("nlslam: warning: episode {id}: no LLM answer, the rule parser's graph used");
+        }
+        shown += 1;
+    }
+    for (id, e) in &invalid {
+        if shown < 10 {
+            eprintln!("nlslam: warning: episode {id}: invalid LLM answer ({e}), the rule parser's graph used");
+        }
+        shown += 1;
+    }
+    if shown > 10 {
+        eprintln!("nlslam: ... and {} more episodes on the rule parser", shown - 10);
+    }
+    outln!(
+        "graphs: {llm} episodes from the cached LLM answers, {} from the rule parser ({} without an answer, {} with an invalid one)",
+        missing.len() + invalid.len(),
+        missing.len(),
+        invalid.len()
+    )?;
+    let json = serde_json::json!({
+        "llm_answers": args.llm_answers.as_ref().map(|p| p.display().to_string()),
+        "llm": llm,
+        "rules": missing.len() + invalid.len(),
+        "missing": missing,
+        "invalid": invalid.iter().map(|(id, e)| serde_json::json!({"id": id, "reason": e})).collect::<Vec<_>>(),
+    });
+    let path = args.out.join("graph_sources.json");
+    nlslam_world::model::write_atomic(&path, format!("{json:#}\n").as_bytes())?;
+    Ok(())
 }
