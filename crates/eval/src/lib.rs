@@ -29,7 +29,9 @@ pub mod text;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
 pub use error::EvalError;
-pub use method::{METHODS, method_by_name, method_with_text};
+pub use method::{
+    GraphChoice, METHODS, llm_graph_sources, method_by_name, method_with_answers, method_with_text,
+};
 pub use nlslam_encoder::{LoadedText, TextConfig};
 /// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
 pub use nlslam_rollout::world as env;
