@@ -1,18 +1,28 @@
 //! Spelling correction never turns an English word into another word (issue 14): every word of
 //! Debian's `wamerican` list is checked against `Lexicon::correct_typo`.
 //!
-//! The list is read from `$NLSLAM_WORDLIST` or `/usr/share/dict/american-english`
-//! (`apt-get install wamerican`; `.ci/run` installs it when missing). Without it the test fails:
-//! the guarantee is only as good as the list it is checked on.
+//! The list is read from `$NLSLAM_WORDLIST`, else `/usr/share/dict/american-english`
+//! (`apt-get install wamerican`), else `~/.cache/nlslam/wamerican/usr/share/dict/american-english`
+//! (where `tools/fetch-wordlist.sh`, the README's set-up step, unpacks the package without root).
+//! Without it the test fails: the guarantee is only as good as the list it is checked on.
 
 use nlslam_language::lexicon::Lexicon;
 
 fn word_list() -> String {
-    let path = std::env::var("NLSLAM_WORDLIST")
-        .unwrap_or_else(|_| "/usr/share/dict/american-english".to_string());
+    const SYSTEM: &str = "/usr/share/dict/american-english";
+    let cached = std::env::var("HOME")
+        .map(|h| format!("{h}/.cache/nlslam/wamerican{SYSTEM}"))
+        .unwrap_or_default();
+    let path = std::env::var("NLSLAM_WORDLIST").unwrap_or_else(|_| {
+        if std::path::Path::new(SYSTEM).exists() || cached.is_empty() {
+            SYSTEM.to_string()
+        } else {
+            cached
+        }
+    });
     std::fs::read_to_string(&path).unwrap_or_else(|e| {
         panic!(
-            "{path}: {e}: the wamerican word list is needed (apt-get install wamerican, or set NLSLAM_WORDLIST)"
+            "{path}: {e}: the wamerican word list is needed (tools/fetch-wordlist.sh, apt-get install wamerican, or set NLSLAM_WORDLIST)"
         )
     })
 }
