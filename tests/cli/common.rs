@@ -43,13 +43,21 @@ pub fn ok(out: Output) -> String {
     String::from_utf8(out.stdout).expect("utf-8 stdout")
 }
 
-/// Assert failure with exit code 2 and a one-line error; return stderr.
+/// Assert failure with exit code 2 and a one-line error; return stderr. The note naming the
+/// run's text encoder (`text encoder: ...`, or the warning that the compiled-in table stands in
+/// for a missing model), which `eval`/`benchmark` print once the model is loaded, is not part
+/// of the error and is not counted.
 pub fn bad_input(out: Output) -> String {
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2), "expected exit 2, stderr: {err}");
     assert!(!err.contains("panicked"), "panic: {err}");
+    let error_lines = err
+        .trim_end()
+        .lines()
+        .filter(|l| !l.starts_with("text encoder: ") && !l.starts_with("warning: no text encoder at "))
+        .count();
     assert_eq!(
-        err.trim_end().lines().count(),
+        error_lines,
         1,
         "expected one line: {err}"
     );

@@ -240,8 +240,8 @@ fn report_writes_a_table_and_a_plot() {
     // Every run states its map, localisation and source commit (issue 12: every table in
     // results/ says what it was made with).
     assert!(
-        md.contains("| map | localisation | source commit | config fingerprint |")
-            && md.contains("| true | true pose (true map) | `"),
+        md.contains("| map | localisation | text encoder | source commit | config fingerprint |")
+            && md.contains("| true | true pose (true map) | none | `"),
         "{md}"
     );
     let svg = read(&t.path().join("rep/metrics.svg"));
