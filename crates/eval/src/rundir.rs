@@ -51,7 +51,22 @@ impl RunLock {
             .truncate(false)
             .open(&path)
             .map_err(|e| EvalError::io(&path, e))?;
-        match file.try_lock() {
+        // A lock that names this very process is, but for a second run of it on one
+        // directory, the copy of our descriptor that a child being spawned by another thread
+        // (the runner's `git`) holds between its fork and its exec: wait that out (≤ 1 s).
+        let mut attempt = 0;
+        let locked = loop {
+            match file.try_lock() {
+                Err(std::fs::TryLockError::WouldBlock)
+                    if attempt < 50 && read_holder(&path) == holder_line().trim() =>
+                {
+                    attempt += 1;
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+                other => break other,
+            }
+        };
+        match locked {
             Ok(()) => {
                 // Say who holds it, for the error of a second process.
                 use std::io::Seek;
