@@ -60,7 +60,7 @@ fn stub(replies: Vec<(u16, String)>) -> (String, std::thread::JoinHandle<Vec<Str
 fn parse_llm_caches_answers_and_eval_falls_back_per_episode() {
     let t = tempfile::tempdir().unwrap();
     let eps = nlslam_eval::fixture::room_episodes(9.0, 7.0, 3, 11);
-    nlslam_episodes::write_jsonl(&t.path().join("eps.jsonl"), &eps).unwrap();
+    nlslam_episodes::write_jsonl(t.path().join("eps.jsonl"), &eps).unwrap();
     let (_, valid) = nlslam_language::llm::prompt_examples()[0].clone();
     let (url, server) = stub(vec![
         (200, format!("Here you are:\n```json\n{valid}\n```")),
@@ -133,7 +133,7 @@ fn parse_llm_caches_answers_and_eval_falls_back_per_episode() {
 fn parse_llm_fails_when_no_episode_gets_an_answer() {
     let t = tempfile::tempdir().unwrap();
     let eps = nlslam_eval::fixture::room_episodes(9.0, 7.0, 1, 11);
-    nlslam_episodes::write_jsonl(&t.path().join("eps.jsonl"), &eps).unwrap();
+    nlslam_episodes::write_jsonl(t.path().join("eps.jsonl"), &eps).unwrap();
     let (url, server) = stub(vec![(503, "{}".into())]);
     let o = nlslam(
         t.path(),

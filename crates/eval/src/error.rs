@@ -88,9 +88,16 @@ pub enum EvalError {
     /// The run's text encoder failed on the run's phrases.
     #[error("text encoder: {0}")]
     Text(String),
-    /// The run's text encoder could not be loaded (`text.encoder`, `text.model`).
+    /// The run's text encoder could not be loaded (`text.encoder`, `text.model`); boxed, so
+    /// that every `Result<_, EvalError>` stays small.
     #[error(transparent)]
-    Encoder(#[from] nlslam_encoder::EncoderError),
+    Encoder(Box<nlslam_encoder::EncoderError>),
+}
+
+impl From<nlslam_encoder::EncoderError> for EvalError {
+    fn from(e: nlslam_encoder::EncoderError) -> Self {
+        EvalError::Encoder(Box::new(e))
+    }
 }
 
 /// `: line N` for a line number, nothing for a whole-file problem (`line == 0`).
