@@ -32,6 +32,7 @@ pub mod prior;
 
 pub use common::{
     AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
+    TableSimilarity,
     TextSimilarity, ViewConfig, WordOverlap,
 };
 pub use explore::{ExplorationMap, Frontier, FrontierDistances};

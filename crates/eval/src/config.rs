@@ -17,7 +17,10 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
-    /// Where the inferred graph comes from: `parsed` (default) or `gold`.
+    /// Where the inferred graph comes from: `parsed` (default: the rule parser), `gold` (the
+    /// episode's gold graph, an oracle ablation) or `llm` (cached LLM answers given with
+    /// `nlslam eval --llm-answers FILE`, the rule parser for an episode without a valid one).
+    /// Alias `parser` (`--set parser=llm`).
     pub inferred_graph: GraphSource,
     /// Step limit of an episode (actions, the final `Stop` included). Default 500 (VLN-CE).
     pub max_steps: usize,
@@ -72,6 +75,10 @@ pub struct RunConfig {
     pub eval: EvalConfig,
     /// Baseline methods.
     pub baselines: BaselinesConfig,
+    /// The phrase vectors every method compares text with: `text.encoder = auto` (default:
+    /// the sentence encoder at `text.model` when it is there, else the compiled-in table, said
+    /// in a warning and recorded in `run.json`/`metrics.json`), `model`, or `table`.
+    pub text: nlslam_encoder::TextConfig,
 }
 
 /// Short names for frequently swept keys: `(alias, dotted path)`.
@@ -85,6 +92,7 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("range", "sim.range.mode"),
     ("pose_sensor", "sim.pose_sensor.mode"),
     ("graph", "eval.inferred_graph"),
+    ("parser", "eval.inferred_graph"),
     ("detector", "sim.detector.mode"),
     ("fov", "sim.detector.fov_deg"),
     ("max_range", "sim.detector.max_range_m"),
@@ -242,6 +250,13 @@ impl RunConfig {
         self.baselines.objectnav.validate().map_err(baseline)?;
         self.baselines.planner.validate().map_err(baseline)?;
         self.baselines.oracle.validate().map_err(baseline)?;
+        self.text.validate().map_err(|e| match e {
+            nlslam_encoder::EncoderError::Config { key, problem } => {
+                let value = leaf_value(self, &key);
+                range(key, value, problem)
+            }
+            other => range("text".into(), String::new(), other.to_string()),
+        })?;
         let e = &self.eval;
         if e.max_steps == 0 {
             return Err(range(

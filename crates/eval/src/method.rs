@@ -1,17 +1,62 @@
 //! The methods `--method NAME` runs, each behind the episode loop's [`Method`] trait
-//! (`nlslam-rollout`). A method is built once per run from the resolved [`RunConfig`] and keeps
-//! the sections it uses; [`method_by_name`] is the registry.
+//! (`nlslam-rollout`). A method is built once per run from the resolved [`RunConfig`] and the
+//! run's phrase vectors (the `text` section, loaded once: [`nlslam_encoder::TextConfig::load`])
+//! and keeps the sections it uses; [`method_with_text`] is the registry.
 
 use crate::config::RunConfig;
 use crate::error::EvalError;
 use nlslam_agent::{AgentConfig, Navigator, NavigatorConfig, NlSlamAgent};
 use nlslam_baselines::{
-    EmbeddingSimilarity, Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
+    Localization, TableSimilarity, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
     PlannerAgent, PlannerConfig, ViewConfig,
 };
-use nlslam_rollout::{EpisodeContext, GraphSource, Method, SetupError, inferred_graph};
+use nlslam_language::{InferredGraph, LlmAnswers, TextEmbeddings};
+use nlslam_rollout::{
+    EpisodeContext, GraphSource, Method, SetupError, inferred_graph, inferred_graph_llm,
+};
 use nlslam_sim::Agent;
 use std::sync::Arc;
+
+/// Where a method takes each episode's inferred graph from: `eval.inferred_graph`, and under
+/// `llm` the cached answers (an episode without a valid one falls back to the rule parser;
+/// `nlslam eval` reports how many did, from [`llm_graph_sources`]).
+#[derive(Clone)]
+pub struct GraphChoice {
+    /// `eval.inferred_graph`.
+    pub source: GraphSource,
+    /// The cached LLM answers (needed under [`GraphSource::Llm`]).
+    pub llm: Option<Arc<LlmAnswers>>,
+}
+
+impl GraphChoice {
+    fn graph(&self, ctx: &EpisodeContext<'_>) -> Result<InferredGraph, SetupError> {
+        match (self.source, &self.llm) {
+            (GraphSource::Llm, Some(a)) => inferred_graph_llm(ctx, a).map(|(g, _)| g),
+            (s, _) => inferred_graph(ctx, s),
+        }
+    }
+}
+
+/// Which graph source each episode of `episodes` gets under `eval.inferred_graph = llm`, in
+/// file order: `(id, origin)`; the same rule as the methods use (no instruction is parsed).
+pub fn llm_graph_sources<'e>(
+    episodes: impl IntoIterator<Item = &'e str>,
+    answers: &LlmAnswers,
+) -> Vec<(String, nlslam_rollout::LlmGraphOrigin)> {
+    use nlslam_language::LlmLookup;
+    use nlslam_rollout::LlmGraphOrigin;
+    episodes
+        .into_iter()
+        .map(|id| {
+            let o = match answers.lookup(id) {
+                LlmLookup::Answer(_) => LlmGraphOrigin::Llm,
+                LlmLookup::Invalid(e) => LlmGraphOrigin::RulesInvalid(e.to_string()),
+                LlmLookup::Missing => LlmGraphOrigin::RulesMissing,
+            };
+            (id.to_string(), o)
+        })
+        .collect()
+}
 
 /// The ground-truth upper bound: follows the reference path with the true pose
 /// ([`nlslam_baselines::OracleAgent`]).
@@ -60,24 +105,30 @@ impl Method for Oracle {
 /// ([`nlslam_agent::NlSlamAgent`]).
 pub struct NlSlam {
     agent: AgentConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
+    text: Arc<TextEmbeddings>,
 }
 
 impl NlSlam {
-    /// The method with `config`'s `agent` and `navigation` sections and `eval.inferred_graph`.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `agent` and `navigation` sections and `eval.inferred_graph`,
+    /// associating with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         NlSlam {
             agent: AgentConfig {
                 navigation: config.navigation.clone(),
                 ..config.agent.clone()
             },
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
+            text,
         }
     }
 
     /// The agent of one episode, as the concrete type (`nlslam run` reads its trace).
     pub fn build(&self, ctx: &EpisodeContext<'_>) -> Result<NlSlamAgent, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.agent.navigation.map)?;
         NlSlamAgent::new(
             self.agent.clone(),
@@ -87,6 +138,7 @@ impl NlSlam {
             ctx.run_seed,
             ctx.id,
         )
+        .map(|a| a.with_embeddings(self.text.clone()))
         .map_err(|e| SetupError::new(ctx, e))
     }
 }
@@ -99,10 +151,13 @@ impl Method for NlSlam {
     fn privileges(&self) -> bool {
         self.agent.navigator == nlslam_agent::NavigatorKind::Oracle
             || self.agent.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
         Ok(Box::new(self.build(ctx)?))
+    }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
     }
 }
 
@@ -111,17 +166,23 @@ pub struct ObjectNav {
     config: ObjectNavConfig,
     navigation: NavigatorConfig,
     view: ViewConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
+    text: Arc<TextEmbeddings>,
 }
 
 impl ObjectNav {
-    /// The method with `config`'s `baselines.objectnav`, `navigation` section and detector view.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `baselines.objectnav`, `navigation` section and detector view,
+    /// matching text with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         ObjectNav {
             config: config.baselines.objectnav.clone(),
             navigation: config.navigation.clone(),
             view: ViewConfig::from_detector(&config.sim.detector),
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
+            text,
         }
     }
 }
@@ -134,10 +195,10 @@ impl Method for ObjectNav {
     fn privileges(&self) -> bool {
         self.config.localization == Localization::TruePose
             || self.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = ObjectNavAgent::new(
@@ -148,10 +209,13 @@ impl Method for ObjectNav {
             grid,
             nav,
             self.view.clone(),
-            Arc::new(EmbeddingSimilarity),
+            Arc::new(TableSimilarity(self.text.clone())),
         )
         .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
+    }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
     }
 }
 
@@ -159,16 +223,22 @@ impl Method for ObjectNav {
 pub struct Planner {
     config: PlannerConfig,
     navigation: NavigatorConfig,
-    graph: GraphSource,
+    graph: GraphChoice,
+    text: Arc<TextEmbeddings>,
 }
 
 impl Planner {
-    /// The method with `config`'s `baselines.planner` and `navigation` sections.
-    pub fn new(config: &RunConfig) -> Self {
+    /// The method with `config`'s `baselines.planner` and `navigation` sections, matching text
+    /// with the phrase vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
         Planner {
             config: config.baselines.planner.clone(),
             navigation: config.navigation.clone(),
-            graph: config.eval.inferred_graph,
+            graph: GraphChoice {
+                source: config.eval.inferred_graph,
+                llm: None,
+            },
+            text,
         }
     }
 }
@@ -181,10 +251,10 @@ impl Method for Planner {
     fn privileges(&self) -> bool {
         self.config.localization == Localization::TruePose
             || self.navigation.map == nlslam_agent::MapSetting::Known
-            || self.graph == GraphSource::Gold
+            || self.graph.source == GraphSource::Gold
     }
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError> {
-        let graph = inferred_graph(ctx, self.graph)?;
+        let graph = self.graph.graph(ctx)?;
         let grid = ctx.planning_grid(self.navigation.map)?;
         let nav = Navigator::planner(&grid, self.navigation.clone());
         let agent = PlannerAgent::new(
@@ -194,10 +264,13 @@ impl Method for Planner {
             &graph,
             grid,
             nav,
-            Arc::new(EmbeddingSimilarity),
+            Arc::new(TableSimilarity(self.text.clone())),
         )
         .map_err(|e| SetupError::new(ctx, e))?;
         Ok(Box::new(agent))
+    }
+    fn text_embeddings(&self) -> Option<&TextEmbeddings> {
+        Some(&self.text)
     }
 }
 
@@ -205,12 +278,55 @@ impl Method for Planner {
 pub const METHODS: &[&str] = &["nlslam", "objectnav", "planner", "oracle"];
 
 /// The method called `name`, configured from `config` (resolved and validated:
-/// [`RunConfig::resolve`]).
+/// [`RunConfig::resolve`]), comparing text with the compiled-in table whatever `config.text`
+/// says (tests and tools that need no model; the CLI loads `config.text` and calls
+/// [`method_with_text`]).
 pub fn method_by_name(name: &str, config: &RunConfig) -> Result<Box<dyn Method>, EvalError> {
+    method_with_text(name, config, TextEmbeddings::builtin_shared())
+}
+
+/// The method called `name`, configured from `config`, comparing text with `text` (the run's
+/// phrase vectors: [`nlslam_encoder::TextConfig::load`] of `config.text`).
+pub fn method_with_text(
+    name: &str,
+    config: &RunConfig,
+    text: Arc<TextEmbeddings>,
+) -> Result<Box<dyn Method>, EvalError> {
+    method_with_answers(name, config, text, None)
+}
+
+/// [`method_with_text`] with the cached LLM answers `eval.inferred_graph = llm` reads
+/// (required then: without them the configuration is refused).
+pub fn method_with_answers(
+    name: &str,
+    config: &RunConfig,
+    text: Arc<TextEmbeddings>,
+    llm: Option<Arc<LlmAnswers>>,
+) -> Result<Box<dyn Method>, EvalError> {
+    if config.eval.inferred_graph == GraphSource::Llm && llm.is_none() {
+        return Err(EvalError::Config(nlslam_config::ConfigError::OutOfRange {
+            key: "eval.inferred_graph".into(),
+            value: "llm".into(),
+            problem: "needs the cached LLM answers: `nlslam eval --llm-answers FILE` (written by `nlslam parse --llm`)".into(),
+        }));
+    }
+    let graph = GraphChoice {
+        source: config.eval.inferred_graph,
+        llm,
+    };
     match name {
-        "nlslam" => Ok(Box::new(NlSlam::new(config))),
-        "objectnav" => Ok(Box::new(ObjectNav::new(config))),
-        "planner" => Ok(Box::new(Planner::new(config))),
+        "nlslam" => Ok(Box::new(NlSlam {
+            graph,
+            ..NlSlam::new(config, text)
+        })),
+        "objectnav" => Ok(Box::new(ObjectNav {
+            graph,
+            ..ObjectNav::new(config, text)
+        })),
+        "planner" => Ok(Box::new(Planner {
+            graph,
+            ..Planner::new(config, text)
+        })),
         "oracle" => Ok(Box::new(Oracle::new(config))),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),

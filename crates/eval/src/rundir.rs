@@ -51,7 +51,22 @@ impl RunLock {
             .truncate(false)
             .open(&path)
             .map_err(|e| EvalError::io(&path, e))?;
-        match file.try_lock() {
+        // A lock that names this very process is, but for a second run of it on one
+        // directory, the copy of our descriptor that a child being spawned by another thread
+        // (the runner's `git`) holds between its fork and its exec: wait that out (≤ 1 s).
+        let mut attempt = 0;
+        let locked = loop {
+            match file.try_lock() {
+                Err(std::fs::TryLockError::WouldBlock)
+                    if attempt < 50 && read_holder(&path) == holder_line().trim() =>
+                {
+                    attempt += 1;
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+                other => break other,
+            }
+        };
+        match locked {
             Ok(()) => {
                 // Say who holds it, for the error of a second process.
                 use std::io::Seek;
@@ -226,6 +241,11 @@ pub struct RunIdentity {
     pub config_fingerprint: String,
     /// The full configuration.
     pub config: RunConfig,
+    /// What made the phrase vectors the method compared text with (the compiled-in table, a
+    /// table file, or a model run by the binary, with its checksum); `None` for a method that
+    /// reads no text and for runs that predate this field.
+    #[serde(default)]
+    pub text_encoder: Option<nlslam_language::EncoderInfo>,
 }
 
 impl RunIdentity {
@@ -255,6 +275,16 @@ impl RunIdentity {
                     "config fingerprint",
                     self.config_fingerprint.clone(),
                     other.config_fingerprint.clone(),
+                )
+            })
+            .or_else(|| {
+                let enc = |e: &Option<nlslam_language::EncoderInfo>| {
+                    e.as_ref().map_or("none".to_string(), |e| e.summary())
+                };
+                f(
+                    "text encoder",
+                    enc(&self.text_encoder),
+                    enc(&other.text_encoder),
                 )
             })
     }

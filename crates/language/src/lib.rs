@@ -8,18 +8,27 @@
 //!   OpenAI-compatible chat-completions client.
 //! * [`embeddings`]: [`TextEmbeddings`], all-MiniLM-L6-v2 phrase vectors for data association.
 //! * [`lexicon`]: the parser's nouns and attributes.
+//! * [`phrases`]: how people say turns, passes, approaches and stops (mined from R2R / REVERIE).
+//! * [`grounding`]: instruction nouns → the detector's labels by text similarity.
 #![warn(missing_docs)]
 
 pub mod embeddings;
 pub mod factors;
+pub mod grounding;
 pub mod lexicon;
 pub mod llm;
 pub mod parser;
+pub mod phrases;
 pub mod spec;
 
-pub use embeddings::{PhraseVector, TextEmbeddings, VectorSource};
+pub use embeddings::{
+    EncoderInfo, EncoderStats, PhraseEncoder, PhraseVector, TextEmbeddings, VectorSource,
+};
 pub use factors::{FactorTable, R2Gaussian, Se2Gaussian};
-pub use llm::{LlmClientConfig, LlmError, import_llm_answer, render_prompt};
+pub use llm::{
+    LlmAnswers, LlmAnswersError, LlmClientConfig, LlmError, LlmLookup, import_llm_answer,
+    render_prompt,
+};
 pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
 pub use spec::{
     ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,

@@ -125,6 +125,12 @@ pub trait Method: Send + Sync {
     }
     /// The agent for one episode.
     fn agent<'a>(&self, ctx: &EpisodeContext<'a>) -> Result<Box<dyn Agent + 'a>, SetupError>;
+    /// The phrase vectors its agents compare instruction phrases and detections with, when it
+    /// compares text: the runner encodes a run's phrases with them up front and records what
+    /// made them ([`nlslam_language::EncoderInfo`]). Default: none (the method reads no text).
+    fn text_embeddings(&self) -> Option<&nlslam_language::TextEmbeddings> {
+        None
+    }
 }
 
 /// Where methods take the instruction's language-inferred graph from.
@@ -135,6 +141,35 @@ pub enum GraphSource {
     Parsed,
     /// The episode's gold graph (an oracle parser, for ablations).
     Gold,
+    /// Cached answers of an LLM (`eval.llm_answers`, written by `nlslam parse --llm`), per
+    /// episode; an episode without a valid answer falls back to the rule parser
+    /// ([`inferred_graph_llm`]).
+    Llm,
+}
+
+/// Where an episode's graph came from under [`GraphSource::Llm`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LlmGraphOrigin {
+    /// The cached LLM answer.
+    Llm,
+    /// No answer for the episode: the rule parser.
+    RulesMissing,
+    /// The answer is not a valid graph (why): the rule parser.
+    RulesInvalid(String),
+}
+
+/// The graph of `ctx`'s episode from cached LLM answers, falling back to the rule parser when
+/// the answer is missing or invalid; says which it used.
+pub fn inferred_graph_llm(
+    ctx: &EpisodeContext<'_>,
+    answers: &nlslam_language::LlmAnswers,
+) -> Result<(InferredGraph, LlmGraphOrigin), SetupError> {
+    let origin = match answers.lookup(ctx.id) {
+        nlslam_language::LlmLookup::Answer(g) => return Ok((g.clone(), LlmGraphOrigin::Llm)),
+        nlslam_language::LlmLookup::Invalid(e) => LlmGraphOrigin::RulesInvalid(e.to_string()),
+        nlslam_language::LlmLookup::Missing => LlmGraphOrigin::RulesMissing,
+    };
+    Ok((inferred_graph(ctx, GraphSource::Parsed)?, origin))
 }
 
 /// The instruction's inferred graph, per `source`. A parse failure is the episode's
@@ -152,5 +187,9 @@ pub fn inferred_graph(
         GraphSource::Parsed => nlslam_language::parse(ctx.instruction)
             .map(|p| p.graph)
             .map_err(|e| SetupError::new(ctx, format!("instruction does not parse: {e}"))),
+        GraphSource::Llm => Err(SetupError::new(
+            ctx,
+            "eval.inferred_graph = llm needs the cached answers (eval.llm_answers)",
+        )),
     }
 }
