@@ -54,12 +54,10 @@ pub fn bad_input(out: Output) -> String {
     let error_lines = err
         .trim_end()
         .lines()
-        .filter(|l| !l.starts_with("text encoder: ") && !l.starts_with("warning: no text encoder at "))
+        .filter(|l| {
+            !l.starts_with("text encoder: ") && !l.starts_with("warning: no text encoder at ")
+        })
         .count();
-    assert_eq!(
-        error_lines,
-        1,
-        "expected one line: {err}"
-    );
+    assert_eq!(error_lines, 1, "expected one line: {err}");
     err
 }

@@ -16,7 +16,9 @@ fn stub(replies: Vec<(u16, String)>) -> (String, std::thread::JoinHandle<Vec<Str
         let mut bodies = Vec::new();
         for (status, content) in replies {
             let (stream, _) = listener.accept().unwrap();
-            stream.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+            stream
+                .set_read_timeout(Some(Duration::from_secs(20)))
+                .unwrap();
             let mut reader = BufReader::new(stream.try_clone().unwrap());
             let mut line = String::new();
             reader.read_line(&mut line).unwrap();
@@ -70,8 +72,16 @@ fn parse_llm_caches_answers_and_eval_falls_back_per_episode() {
     let out = ok(nlslam(
         t.path(),
         &[
-            "parse", "--llm", "--episodes", "eps.jsonl", "--out", "answers.jsonl", "--base-url",
-            &url, "--model", "stub",
+            "parse",
+            "--llm",
+            "--episodes",
+            "eps.jsonl",
+            "--out",
+            "answers.jsonl",
+            "--base-url",
+            &url,
+            "--model",
+            "stub",
         ],
     ));
     let bodies = server.join().unwrap();
@@ -92,30 +102,55 @@ fn parse_llm_caches_answers_and_eval_falls_back_per_episode() {
     assert_eq!(lines[0]["id"], eps[0].id.as_str());
     assert_eq!(lines[1]["answer"], "Sorry, I cannot help with that.");
     let prompt = std::fs::read_to_string(t.path().join("answers.jsonl.prompt.txt")).unwrap();
-    assert!(prompt.contains("### SYSTEM") && prompt.contains("model stub"), "{prompt}");
+    assert!(
+        prompt.contains("### SYSTEM") && prompt.contains("model stub"),
+        "{prompt}"
+    );
 
     let run = |extra: &[&str]| {
         nlslam(
             t.path(),
             &[
-                &["eval", "--episodes", "eps.jsonl", "--method", "nlslam", "--threads", "1"][..],
+                &[
+                    "eval",
+                    "--episodes",
+                    "eps.jsonl",
+                    "--method",
+                    "nlslam",
+                    "--threads",
+                    "1",
+                ][..],
                 extra,
             ]
             .concat(),
         )
     };
-    let o = run(&["--set", "parser=llm", "--llm-answers", "answers.jsonl", "--out", "r"]);
+    let o = run(&[
+        "--set",
+        "parser=llm",
+        "--llm-answers",
+        "answers.jsonl",
+        "--out",
+        "r",
+    ]);
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     let stdout = ok(o);
     assert!(
         stdout.contains("graphs: 1 episodes from the cached LLM answers, 2 from the rule parser (1 without an answer, 1 with an invalid one)"),
         "{stdout}"
     );
-    assert!(err.contains(&format!("episode {}: no LLM answer", eps[2].id)), "{err}");
-    assert!(err.contains(&format!("episode {}: invalid LLM answer", eps[1].id)), "{err}");
-    let sources: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(t.path().join("r/graph_sources.json")).unwrap())
-            .unwrap();
+    assert!(
+        err.contains(&format!("episode {}: no LLM answer", eps[2].id)),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("episode {}: invalid LLM answer", eps[1].id)),
+        "{err}"
+    );
+    let sources: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(t.path().join("r/graph_sources.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(sources["llm"], 1);
     assert_eq!(sources["rules"], 2);
     assert_eq!(sources["missing"][0], eps[2].id.as_str());
@@ -125,7 +160,14 @@ fn parse_llm_caches_answers_and_eval_falls_back_per_episode() {
     bad_input(run(&["--llm-answers", "answers.jsonl", "--out", "r3"]));
     // a malformed answers file names its line
     std::fs::write(t.path().join("bad.jsonl"), "{\"id\": 1}\n").unwrap();
-    let e = bad_input(run(&["--set", "parser=llm", "--llm-answers", "bad.jsonl", "--out", "r4"]));
+    let e = bad_input(run(&[
+        "--set",
+        "parser=llm",
+        "--llm-answers",
+        "bad.jsonl",
+        "--out",
+        "r4",
+    ]));
     assert!(e.contains("bad.jsonl: line 1"), "{e}");
 }
 
@@ -137,7 +179,16 @@ fn parse_llm_fails_when_no_episode_gets_an_answer() {
     let (url, server) = stub(vec![(503, "{}".into())]);
     let o = nlslam(
         t.path(),
-        &["parse", "--llm", "--episodes", "eps.jsonl", "--out", "a.jsonl", "--base-url", &url],
+        &[
+            "parse",
+            "--llm",
+            "--episodes",
+            "eps.jsonl",
+            "--out",
+            "a.jsonl",
+            "--base-url",
+            &url,
+        ],
     );
     server.join().unwrap();
     assert!(!o.status.success());

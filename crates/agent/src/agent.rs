@@ -652,7 +652,9 @@ impl NlSlamAgent {
         let r = self.config.target.reachable_radius_m;
         if r > 0.0 {
             let t0 = Instant::now();
-            let reachable = self.navigator.reachable_approach_point(xy, [w.mean[0], w.mean[1]], r);
+            let reachable = self
+                .navigator
+                .reachable_approach_point(xy, [w.mean[0], w.mean[1]], r);
             self.clock.navigation_ns += ns_since(t0);
             if let Some(point) = reachable {
                 self.target = Some(TargetState {
@@ -776,8 +778,7 @@ impl Agent for NlSlamAgent {
         let sensing_part = self.clock.sensing_ns - sensing_before;
         let text_part = self.clock.text_ns - text_before;
         self.clock.sensing_ns += predicted_ns;
-        self.clock.association_ns +=
-            sense_ns.saturating_sub(sensing_part + text_part + solve_ns);
+        self.clock.association_ns += sense_ns.saturating_sub(sensing_part + text_part + solve_ns);
         let nav_before = self.clock.navigation_ns;
         let t_decide = Instant::now();
         let (action, _) = self.decide(obs);

@@ -32,8 +32,7 @@ pub mod prior;
 
 pub use common::{
     AttributeMatch, BaselineError, DeadReckoning, EmbeddingSimilarity, Localization, ObjectMemory,
-    TableSimilarity,
-    TextSimilarity, ViewConfig, WordOverlap,
+    TableSimilarity, TextSimilarity, ViewConfig, WordOverlap,
 };
 pub use explore::{ExplorationMap, Frontier, FrontierDistances};
 pub use objectnav::{ObjectNavAgent, ObjectNavConfig, ObjectNavStats};

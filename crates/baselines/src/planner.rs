@@ -457,21 +457,20 @@ impl PlannerAgent {
                             self.next_step();
                             continue;
                         }
-                        let goal = if let Some((_, g)) =
-                            self.approach_override.filter(|&(o, _)| o == k)
-                        {
-                            Some(g)
-                        } else if self.navigator.sensed_map().is_some() {
-                            self.navigator
-                                .approach_point(obj, self.config.approach_radius_m)
-                        } else {
-                            nearest_navigable_point(
-                                self.space(),
-                                obj,
-                                self.config.approach_radius_m,
-                            )
-                        }
-                        .unwrap_or(obj);
+                        let goal =
+                            if let Some((_, g)) = self.approach_override.filter(|&(o, _)| o == k) {
+                                Some(g)
+                            } else if self.navigator.sensed_map().is_some() {
+                                self.navigator
+                                    .approach_point(obj, self.config.approach_radius_m)
+                            } else {
+                                nearest_navigable_point(
+                                    self.space(),
+                                    obj,
+                                    self.config.approach_radius_m,
+                                )
+                            }
+                            .unwrap_or(obj);
                         self.last_nav_goal = Some(goal);
                         match self.navigator.step(pose, goal, self.collided) {
                             NavDecision::Act(a) if a != Action::Stop => return a,

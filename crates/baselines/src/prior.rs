@@ -185,7 +185,8 @@ impl CooccurrencePrior {
         let mut p = 0.0;
         for (k, &rooms) in &self.rooms_of_kind {
             let p_kind = (f64::from(c.get(k).copied().unwrap_or(0)) + a) / (c_total + a * kinds);
-            let p_t = (f64::from(t.get(k).copied().unwrap_or(0)) + a) / (f64::from(rooms) + 2.0 * a);
+            let p_t =
+                (f64::from(t.get(k).copied().unwrap_or(0)) + a) / (f64::from(rooms) + 2.0 * a);
             p += p_kind * p_t;
         }
         Some(p)
@@ -232,7 +233,11 @@ mod tests {
         let p = CooccurrencePrior::train();
         assert_eq!(p.source.split, "train");
         assert!(p.source.worlds.len() >= 10, "{:?}", p.source.worlds);
-        assert!(p.knows("bed") && p.knows("toilet"), "{:?}", p.categories().collect::<Vec<_>>());
+        assert!(
+            p.knows("bed") && p.knows("toilet"),
+            "{:?}",
+            p.categories().collect::<Vec<_>>()
+        );
         let bed = p.same_room("bed", "nightstand").unwrap_or(0.0);
         let toilet = p.same_room("toilet", "nightstand").unwrap_or(1.0);
         assert!(bed > toilet, "bed {bed} vs toilet {toilet}");

@@ -106,7 +106,10 @@ impl BertEncoder {
             batch: batch.max(1),
             info: EncoderInfo {
                 kind: "model".into(),
-                name: format!("{name} (BERT, mean pooling, candle CPU f32) at {}", dir.display()),
+                name: format!(
+                    "{name} (BERT, mean pooling, candle CPU f32) at {}",
+                    dir.display()
+                ),
                 checksum: files.checksum(),
             },
         })

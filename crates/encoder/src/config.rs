@@ -116,7 +116,11 @@ impl TextConfig {
 
 /// A model folder or a table file at `path`; `default_model` demands the default model's
 /// digests.
-fn load_path(path: &Path, default_model: bool, batch: usize) -> Result<TextEmbeddings, EncoderError> {
+fn load_path(
+    path: &Path,
+    default_model: bool,
+    batch: usize,
+) -> Result<TextEmbeddings, EncoderError> {
     if path.is_file() {
         return TextEmbeddings::from_file(path).map_err(|e| EncoderError::Format {
             path: path.to_path_buf(),

@@ -18,14 +18,22 @@ fn without_the_model_auto_uses_the_table_and_says_so_and_model_refuses() {
     assert!(l.warning.unwrap().contains("/nonexistent/nlslam-model"));
     let e = config(EncoderChoice::Model, missing).load().unwrap_err();
     assert!(matches!(e, EncoderError::Missing { .. }), "{e}");
-    assert!(e.to_string().starts_with("text.model: /nonexistent/nlslam-model"));
+    assert!(
+        e.to_string()
+            .starts_with("text.model: /nonexistent/nlslam-model")
+    );
     let l = config(EncoderChoice::Table, missing).load().unwrap();
     assert!(l.warning.is_none() && !l.embeddings.has_encoder());
     let bad = TextConfig {
         batch: 0,
         ..TextConfig::default()
     };
-    assert!(bad.load().unwrap_err().to_string().starts_with("text.batch"));
+    assert!(
+        bad.load()
+            .unwrap_err()
+            .to_string()
+            .starts_with("text.batch")
+    );
 }
 
 #[test]

@@ -46,6 +46,9 @@ fn what_the_encoder_says_about_words_outside_the_table() {
     assert!(s("houseplant", "plant") > s("houseplant", "bathtub"));
     assert!(s("tv monitor", "television") > s("tv monitor", "bathtub"));
     assert!(s("chest of drawers", "dresser") > s("chest of drawers", "toilet"));
-    assert_eq!(t.embed("garbage can").source, nlslam_language::VectorSource::Encoded);
+    assert_eq!(
+        t.embed("garbage can").source,
+        nlslam_language::VectorSource::Encoded
+    );
     assert!(t.info().checksum.starts_with("sha256:"));
 }

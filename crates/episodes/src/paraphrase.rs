@@ -140,7 +140,9 @@ pub fn paraphrase(text: &str, gold: &mut InferredGraph, p: f64, rng: &mut Rng) -
                     None => (seg, ""),
                 };
                 if let Some((turn, place)) = body.split_once(" at the ")
-                    && [" left", " right", " around"].iter().any(|d| turn.ends_with(d))
+                    && [" left", " right", " around"]
+                        .iter()
+                        .any(|d| turn.ends_with(d))
                     && !place.contains(" and ")
                     && !place.contains(" then ")
                     && rng.random::<f64>() < p
@@ -171,10 +173,7 @@ pub fn paraphrase(text: &str, gold: &mut InferredGraph, p: f64, rng: &mut Rng) -
     if rng.random::<f64>() < p / 4.0 {
         return t.trim_end_matches('.').to_string();
     }
-    t.split(". ")
-        .map(capitalise)
-        .collect::<Vec<_>>()
-        .join(". ")
+    t.split(". ").map(capitalise).collect::<Vec<_>>().join(". ")
 }
 
 fn capitalise(s: &str) -> String {
@@ -209,7 +208,8 @@ mod tests {
 
     #[test]
     fn zero_probability_changes_nothing_but_keeps_the_text() {
-        let text = "Turn left at the gray refrigerator. Walk past the sofa, then stop at the television.";
+        let text =
+            "Turn left at the gray refrigerator. Walk past the sofa, then stop at the television.";
         let mut g = gold();
         let before = g.clone();
         let mut rng = Stream::new(1, "p", Purpose::EpisodeGen);
@@ -219,7 +219,8 @@ mod tests {
 
     #[test]
     fn full_probability_rewords_and_keeps_the_graph_structure() {
-        let text = "Turn left at the gray refrigerator. Walk past the sofa, then stop at the television.";
+        let text =
+            "Turn left at the gray refrigerator. Walk past the sofa, then stop at the television.";
         let mut seen_fridge = false;
         for seed in 0..20 {
             let mut g = gold();
@@ -227,14 +228,21 @@ mod tests {
             let mut rng = Stream::new(seed, "p", Purpose::EpisodeGen);
             let out = paraphrase(text, &mut g, 1.0, &mut rng);
             assert_ne!(out.to_lowercase(), text.to_lowercase());
-            assert!(!out.contains("refrigerator") && !out.contains("sofa"), "{out}");
+            assert!(
+                !out.contains("refrigerator") && !out.contains("sofa"),
+                "{out}"
+            );
             seen_fridge |= out.contains("fridge");
             // same structure and categories; phrases follow the text
             assert_eq!(g.transitions, before.transitions);
             assert_eq!(g.relations, before.relations);
             for (a, b) in g.landmarks.iter().zip(&before.landmarks) {
                 assert_eq!(a.category, b.category);
-                assert!(out.to_lowercase().contains(&a.phrase), "{out} / {}", a.phrase);
+                assert!(
+                    out.to_lowercase().contains(&a.phrase),
+                    "{out} / {}",
+                    a.phrase
+                );
             }
         }
         assert!(seen_fridge);

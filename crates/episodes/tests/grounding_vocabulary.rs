@@ -8,5 +8,8 @@ fn grounding_labels_are_the_world_categories() {
         .iter()
         .map(|c| c.name.clone())
         .collect();
-    assert_eq!(nlslam_language::grounding::default_labels(), world.as_slice());
+    assert_eq!(
+        nlslam_language::grounding::default_labels(),
+        world.as_slice()
+    );
 }

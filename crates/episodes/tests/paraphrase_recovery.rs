@@ -133,8 +133,9 @@ fn recovery<'a>(
 /// The episodes of one half with their paraphrases, in oc2d order.
 fn half(name: &str) -> Vec<(Episode, String)> {
     let eps = read_jsonl(root().join("instructions/oc2d.jsonl")).unwrap();
-    let text = std::fs::read_to_string(root().join(format!("instructions/paraphrase/{name}.jsonl")))
-        .unwrap();
+    let text =
+        std::fs::read_to_string(root().join(format!("instructions/paraphrase/{name}.jsonl")))
+            .unwrap();
     let mut para: HashMap<String, String> = HashMap::new();
     for line in text.lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -169,16 +170,32 @@ fn halves_follow_the_committed_rule() {
 #[test]
 fn parser_recovery_on_dev_paraphrases() {
     let h = half("dev");
-    recovery(h.iter().map(|(e, _)| (e, e.instruction.as_str())), "dev templated", 5);
-    recovery(h.iter().map(|(e, p)| (e, p.as_str())), "dev paraphrased", 40);
+    recovery(
+        h.iter().map(|(e, _)| (e, e.instruction.as_str())),
+        "dev templated",
+        5,
+    );
+    recovery(
+        h.iter().map(|(e, p)| (e, p.as_str())),
+        "dev paraphrased",
+        40,
+    );
 }
 
 /// The held-out half: rates only (no misses printed, so that it is not developed on).
 #[test]
 fn parser_recovery_on_held_out_paraphrases() {
     let h = half("heldout");
-    let templated = recovery(h.iter().map(|(e, _)| (e, e.instruction.as_str())), "held-out templated", 0);
-    let paraphrased = recovery(h.iter().map(|(e, p)| (e, p.as_str())), "held-out paraphrased", 0);
+    let templated = recovery(
+        h.iter().map(|(e, _)| (e, e.instruction.as_str())),
+        "held-out templated",
+        0,
+    );
+    let paraphrased = recovery(
+        h.iter().map(|(e, p)| (e, p.as_str())),
+        "held-out paraphrased",
+        0,
+    );
     assert_eq!(templated.parse_errors + paraphrased.parse_errors, 0);
 }
 
@@ -211,8 +228,16 @@ fn generator_paraphrase_mode_rewords_and_the_parser_still_reads_it() {
         assert_eq!(cats(a), cats(b));
     }
     assert!(changed >= 150, "only {changed} of 200 reworded");
-    let t = recovery(plain.iter().map(|e| (e, e.instruction.as_str())), "generator templated", 0);
-    let p = recovery(para.iter().map(|e| (e, e.instruction.as_str())), "generator paraphrased", 10);
+    let t = recovery(
+        plain.iter().map(|e| (e, e.instruction.as_str())),
+        "generator templated",
+        0,
+    );
+    let p = recovery(
+        para.iter().map(|e| (e, e.instruction.as_str())),
+        "generator paraphrased",
+        10,
+    );
     assert_eq!(t.parse_errors + p.parse_errors, 0);
     assert!(p.recall() >= 0.85, "{}", p.line());
 }

@@ -7,8 +7,8 @@ use crate::config::RunConfig;
 use crate::error::EvalError;
 use nlslam_agent::{AgentConfig, Navigator, NavigatorConfig, NlSlamAgent};
 use nlslam_baselines::{
-    Localization, TableSimilarity, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig,
-    PlannerAgent, PlannerConfig, ViewConfig,
+    Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig, PlannerAgent,
+    PlannerConfig, TableSimilarity, ViewConfig,
 };
 use nlslam_language::{InferredGraph, LlmAnswers, TextEmbeddings};
 use nlslam_rollout::{

@@ -382,7 +382,11 @@ pub fn write_report_with_worlds(
             m.config.localisation(&m.method),
             m.text_encoder.as_ref().map_or_else(
                 || "none".to_string(),
-                |e| format!("{} `{}`", e.kind, e.checksum.chars().take(23).collect::<String>())
+                |e| format!(
+                    "{} `{}`",
+                    e.kind,
+                    e.checksum.chars().take(23).collect::<String>()
+                )
             ),
             m.source_commit.as_deref().unwrap_or("unknown"),
             crate::config::RunConfig::fingerprint(&m.config)

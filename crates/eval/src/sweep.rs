@@ -275,8 +275,10 @@ pub fn run_sweep(
     // Each cell's method carries that cell's (validated) configuration, and the phrase vectors
     // of its `text` section (loaded once per distinct section; a cell without its model falls
     // back to the compiled-in table, as `run.json`/`metrics.json` then record).
-    let mut texts: Vec<(nlslam_encoder::TextConfig, Arc<nlslam_language::TextEmbeddings>)> =
-        Vec::new();
+    let mut texts: Vec<(
+        nlslam_encoder::TextConfig,
+        Arc<nlslam_language::TextEmbeddings>,
+    )> = Vec::new();
     let mut methods = Vec::with_capacity(configs.len());
     for c in &configs {
         let text = match texts.iter().find(|(t, _)| *t == c.text) {

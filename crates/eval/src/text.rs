@@ -78,7 +78,10 @@ pub fn run_phrases(
             let label = detector.labels.label(&c.name);
             out.insert(label.to_string());
             for a in c.colours.iter().chain(&c.materials).chain(&c.sizes) {
-                out.insert(TextEmbeddings::detection_phrase(label, std::slice::from_ref(a)));
+                out.insert(TextEmbeddings::detection_phrase(
+                    label,
+                    std::slice::from_ref(a),
+                ));
             }
         }
     }

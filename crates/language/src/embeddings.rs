@@ -44,8 +44,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 pub const DEFAULT_EMBEDDINGS: &[u8] = include_bytes!("../data/text_embeddings.bin");
 
 /// [`EncoderInfo::name`] of the compiled-in table.
-pub const BUILTIN_NAME: &str =
-    "all-MiniLM-L6-v2 (compiled-in table of 1411 phrases, Python reference; composed/trigram fallback)";
+pub const BUILTIN_NAME: &str = "all-MiniLM-L6-v2 (compiled-in table of 1411 phrases, Python reference; composed/trigram fallback)";
 
 const MAGIC: &[u8; 8] = b"NLSLAMEM";
 /// Dimension of the trigram fallback space.
@@ -246,9 +245,11 @@ impl TextEmbeddings {
 
     /// The encoder's counters (all zero for a plain table).
     pub fn encoder_stats(&self) -> EncoderStats {
-        self.encoder.as_ref().map_or_else(EncoderStats::default, |c| {
-            *c.stats.lock().unwrap_or_else(|p| p.into_inner())
-        })
+        self.encoder
+            .as_ref()
+            .map_or_else(EncoderStats::default, |c| {
+                *c.stats.lock().unwrap_or_else(|p| p.into_inner())
+            })
     }
 
     /// Encode every phrase of `phrases` that is not cached yet, `batch` phrases per encoder
@@ -302,7 +303,11 @@ impl TextEmbeddings {
             .get(p)
         {
             let v = v.clone();
-            cache.stats.lock().unwrap_or_else(|p| p.into_inner()).cache_hits += 1;
+            cache
+                .stats
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .cache_hits += 1;
             return Some(v);
         }
         // Encoded outside the lock: two threads may encode the same phrase at once; both get
@@ -821,7 +826,11 @@ mod tests {
         let t = TextEmbeddings::from_encoder(Box::new(Trigrams(Default::default())));
         assert!(t.has_encoder());
         assert_eq!(t.info().kind, "model");
-        assert_eq!(t.precompute(["Blue Chair", "chair", "blue chair"], 1).unwrap(), 2);
+        assert_eq!(
+            t.precompute(["Blue Chair", "chair", "blue chair"], 1)
+                .unwrap(),
+            2
+        );
         assert_eq!(t.precompute(["chair"], 8).unwrap(), 0);
         let v = t.embed("blue  chair");
         assert_eq!(v.source, VectorSource::Encoded);
@@ -848,6 +857,9 @@ mod tests {
         assert_eq!(b.kind, "builtin-table");
         assert!(b.checksum.starts_with("fnv1a:"));
         assert!(b.summary().contains("all-MiniLM-L6-v2"));
-        assert_eq!(TextEmbeddings::builtin().encoder_stats(), EncoderStats::default());
+        assert_eq!(
+            TextEmbeddings::builtin().encoder_stats(),
+            EncoderStats::default()
+        );
     }
 }

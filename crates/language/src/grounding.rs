@@ -138,9 +138,7 @@ pub fn ground(noun: &str, cfg: &GroundingConfig, emb: &TextEmbeddings) -> Ground
         if let Some(g) = nearest(head, labels, cfg, emb, true) {
             return g;
         }
-        let mut same = labels
-            .iter()
-            .filter(|l| l.rsplit(' ').next() == Some(head));
+        let mut same = labels.iter().filter(|l| l.rsplit(' ').next() == Some(head));
         if let (Some(l), None) = (same.next(), same.next()) {
             return Grounding::SameHead { label: l.clone() };
         }

@@ -346,7 +346,10 @@ mod tests {
         let a = LlmAnswers::from_jsonl_str(&text, "answers.jsonl").unwrap();
         assert_eq!(a.len(), 2);
         assert!(matches!(a.lookup("a"), LlmLookup::Answer(g) if g.waypoints.len() == 4));
-        assert_eq!(a.lookup("b"), LlmLookup::Invalid("LLM answer: no JSON object found"));
+        assert_eq!(
+            a.lookup("b"),
+            LlmLookup::Invalid("LLM answer: no JSON object found")
+        );
         assert_eq!(a.lookup("c"), LlmLookup::Missing);
         let e = LlmAnswers::from_jsonl_str("{\"id\": \"a\"}\n", "f.jsonl").unwrap_err();
         assert!(e.to_string().starts_with("f.jsonl: line 1: not an"), "{e}");

@@ -615,11 +615,11 @@ fn split_sentence(segments: &[Vec<String>]) -> Vec<RawClause> {
                 .get(1)
                 .is_some_and(|w| matches!(w.as_str(), "past" | "through" | "into" | "around"))
             || seg.iter().enumerate().any(|(i, w)| {
-            verb_class(w).is_some()
-                || side_word(w).is_some()
-                || is_subordinator_at(seg, i)
-                || matches!(w.as_str(), "straight" | "forward" | "ahead")
-        });
+                verb_class(w).is_some()
+                    || side_word(w).is_some()
+                    || is_subordinator_at(seg, i)
+                    || matches!(w.as_str(), "straight" | "forward" | "ahead")
+            });
         let mut current: Vec<String> = Vec::new();
         if !has_head && let Some(prev) = out.last_mut() {
             prev.words.push("and".into());

@@ -127,7 +127,9 @@ impl PhraseTable {
             });
             // "go to the left" is a turn, never an approach
             let rest = &words[start + pat.len()..];
-            let side_follows = rest.first().is_some_and(|w| matches!(w.as_str(), "the" | "your"))
+            let side_follows = rest
+                .first()
+                .is_some_and(|w| matches!(w.as_str(), "the" | "your"))
                 && rest
                     .get(1)
                     .is_some_and(|w| matches!(w.as_str(), "left" | "right"));
@@ -167,7 +169,11 @@ mod tests {
         let t = PhraseTable::builtin();
         assert!(t.entries.len() >= 30);
         assert!(t.stop_verbs.iter().any(|v| v == "stop"));
-        let take = t.entries.iter().find(|p| p.words == "take a {dir}").unwrap();
+        let take = t
+            .entries
+            .iter()
+            .find(|p| p.words == "take a {dir}")
+            .unwrap();
         assert!(take.count >= 10 && take.kind == PhraseKind::Turn);
     }
 
@@ -188,8 +194,18 @@ mod tests {
 
     #[test]
     fn bad_tables_are_errors() {
-        assert!(PhraseTable::from_toml_str("stop_verbs = []\n[[phrase]]\nwords = \"go {dir}\"\nkind = \"pass\"\ncount = 1\n").is_err());
-        assert!(PhraseTable::from_toml_str("stop_verbs = []\n[[phrase]]\nwords = \"go\"\nkind = \"jump\"\ncount = 1\n").is_err());
+        assert!(
+            PhraseTable::from_toml_str(
+                "stop_verbs = []\n[[phrase]]\nwords = \"go {dir}\"\nkind = \"pass\"\ncount = 1\n"
+            )
+            .is_err()
+        );
+        assert!(
+            PhraseTable::from_toml_str(
+                "stop_verbs = []\n[[phrase]]\nwords = \"go\"\nkind = \"jump\"\ncount = 1\n"
+            )
+            .is_err()
+        );
         assert!(PhraseTable::from_toml_str("stop_verbs = []\nextra = 1\nphrase = []\n").is_err());
     }
 }

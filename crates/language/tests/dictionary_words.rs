@@ -53,7 +53,10 @@ fn no_word_of_wamerican_is_corrected_into_another_word() {
             bad.push(format!("{w} -> {fixed}"));
         }
     }
-    assert!(checked > 90_000, "only {checked} words: not the wamerican list?");
+    assert!(
+        checked > 90_000,
+        "only {checked} words: not the wamerican list?"
+    );
     assert!(
         bad.is_empty(),
         "{} English words would be corrected (regenerate crates/language/data/dictionary_words.txt with tools/dictionary_words.py): {:?}",

@@ -714,20 +714,29 @@ mod tests {
         let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
         let (robot, object) = ([0.25, 0.25], [1.0, 0.85]);
         let near = nav.approach_point(object, 0.5).unwrap();
-        assert!(near[1] > 0.9, "the nearest approach point is in the pocket: {near:?}");
+        assert!(
+            near[1] > 0.9,
+            "the nearest approach point is in the pocket: {near:?}"
+        );
         assert_eq!(
             nav.step([robot[0], robot[1], 0.0], near, false),
             NavDecision::Unreachable
         );
         let alt = nav.reachable_approach_point(robot, object, 0.5).unwrap();
-        assert!((alt[0] - 0.95).abs() < 1e-9 && (alt[1] - 0.65).abs() < 1e-9, "{alt:?}");
+        assert!(
+            (alt[0] - 0.95).abs() < 1e-9 && (alt[1] - 0.65).abs() < 1e-9,
+            "{alt:?}"
+        );
         assert!(matches!(
             nav.step([robot[0], robot[1], 0.0], alt, false),
             NavDecision::Act(_)
         ));
         // Nothing reachable within the radius: none.
         assert_eq!(nav.reachable_approach_point(robot, [1.0, 0.95], 0.2), None);
-        assert_eq!(nav.reachable_approach_point(robot, [f64::NAN, 0.0], 0.5), None);
+        assert_eq!(
+            nav.reachable_approach_point(robot, [f64::NAN, 0.0], 0.5),
+            None
+        );
     }
 
     #[test]

@@ -47,9 +47,7 @@ impl LabelSet {
     pub fn label<'a>(&self, category: &'a str) -> &'a str {
         match self {
             LabelSet::World => category,
-            LabelSet::Hm3d => hm3d_labels()
-                .get(category)
-                .map_or(category, String::as_str),
+            LabelSet::Hm3d => hm3d_labels().get(category).map_or(category, String::as_str),
         }
     }
 
@@ -76,7 +74,11 @@ mod tests {
         for c in &vocab.categories {
             assert!(t.contains_key(&c.name), "{} has no HM3D label", c.name);
         }
-        assert_eq!(t.len(), vocab.categories.len(), "labels for unknown categories");
+        assert_eq!(
+            t.len(),
+            vocab.categories.len(),
+            "labels for unknown categories"
+        );
         assert_eq!(LabelSet::Hm3d.label("sofa"), "couch");
         assert_eq!(LabelSet::Hm3d.label("television"), "tv_monitor");
         assert_eq!(LabelSet::Hm3d.label("my own thing"), "my own thing");

@@ -145,7 +145,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     path.display()
                 );
             }
-            Some(std::sync::Arc::new(nlslam_language::LlmAnswers::from_file(path)?))
+            Some(std::sync::Arc::new(nlslam_language::LlmAnswers::from_file(
+                path,
+            )?))
         }
         None => None,
     };
@@ -282,12 +284,17 @@ fn report_graph_sources(args: &Args, answers: &nlslam_language::LlmAnswers) -> a
     }
     for (id, e) in &invalid {
         if shown < 10 {
-            eprintln!("nlslam: warning: episode {id}: invalid LLM answer ({e}), the rule parser's graph used");
+            eprintln!(
+                "nlslam: warning: episode {id}: invalid LLM answer ({e}), the rule parser's graph used"
+            );
         }
         shown += 1;
     }
     if shown > 10 {
-        eprintln!("nlslam: ... and {} more episodes on the rule parser", shown - 10);
+        eprintln!(
+            "nlslam: ... and {} more episodes on the rule parser",
+            shown - 10
+        );
     }
     outln!(
         "graphs: {llm} episodes from the cached LLM answers, {} from the rule parser ({} without an answer, {} with an invalid one)",

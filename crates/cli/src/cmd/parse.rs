@@ -192,7 +192,9 @@ fn ask_llm_for_episodes(args: &Args) -> anyhow::Result<()> {
         temperature: args.temperature,
         timeout_s: args.timeout_s,
     };
-    let key = std::env::var(&args.api_key_env).ok().filter(|k| !k.is_empty());
+    let key = std::env::var(&args.api_key_env)
+        .ok()
+        .filter(|k| !k.is_empty());
     let eps = nlslam_episodes::read_jsonl(episodes)?;
     let mut lines = String::new();
     let (mut ok, mut failed) = (0usize, 0usize);
@@ -212,7 +214,11 @@ fn ask_llm_for_episodes(args: &Args) -> anyhow::Result<()> {
         }
     }
     if ok == 0 && !eps.is_empty() {
-        bail!("{}: no episode got an answer from {}", episodes.display(), config.base_url);
+        bail!(
+            "{}: no episode got an answer from {}",
+            episodes.display(),
+            config.base_url
+        );
     }
     write_atomically(out, &lines)?;
     let (system, user) = nlslam_language::render_prompt("{{instruction}}");

@@ -29,7 +29,8 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let episodes = nlslam_episodes::read_jsonl(&args.episodes).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let episodes =
+        nlslam_episodes::read_jsonl(&args.episodes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let dir = args
         .worlds
         .clone()
