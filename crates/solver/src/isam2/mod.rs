@@ -585,8 +585,6 @@ impl BayesTree {
         constrained: &[u32],
         st: u64,
     ) -> Result<Vec<u32>, SolverError> {
-        use faer::sparse::SymbolicSparseColMatRef;
-        use faer::sparse::linalg::amd;
         let n = rvars.len();
         for (i, &v) in rvars.iter().enumerate() {
             self.pos[v as usize] = i as u32;
@@ -624,19 +622,7 @@ impl BayesTree {
             row.extend(a.iter().map(|&x| x as usize));
             col.push(row.len());
         }
-        let mut fwd = vec![0usize; n];
-        let mut inv = vec![0usize; n];
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col, None, &row);
-        let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, row.len()))
-            .map_err(|e| SolverError::LinearAlgebra(format!("{e:?}")))?;
-        amd::order(
-            &mut fwd,
-            &mut inv,
-            sym,
-            amd::Control::default(),
-            MemStack::new(&mut mem),
-        )
-        .map_err(|e| SolverError::LinearAlgebra(format!("{e:?}")))?;
+        let (fwd, _) = crate::system::amd_order(n, &col, &row)?;
         for &v in rvars {
             self.pos[v as usize] = NONE;
         }

@@ -194,28 +194,38 @@ pub(super) struct Layout {
     pub scalar_var: Vec<u32>,
 }
 
+/// AMD ordering of the symmetric pattern `(col, row)` (CSC, `n` columns): the elimination
+/// order `fwd` (elimination index → column) and its inverse `inv`. Both empty when `n = 0`.
+/// The one AMD call of the crate: the batch layout and iSAM2's re-elimination use it.
+pub(crate) fn amd_order(
+    n: usize,
+    col: &[usize],
+    row: &[usize],
+) -> Result<(Vec<usize>, Vec<usize>), SolverError> {
+    let mut fwd = vec![0usize; n];
+    let mut inv = vec![0usize; n];
+    if n > 0 {
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, col, None, row);
+        let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, row.len())).map_err(la)?;
+        amd::order(
+            &mut fwd,
+            &mut inv,
+            sym,
+            amd::Control::default(),
+            MemStack::new(&mut mem),
+        )
+        .map_err(la)?;
+    }
+    Ok((fwd, inv))
+}
+
 impl Layout {
     /// Orders the variables of `t` by AMD on their block pattern and lays out `H`; returns the
     /// layout and the elimination index of each variable (by first-appearance id).
     pub fn new(t: &Touched) -> Result<(Layout, Vec<usize>), SolverError> {
         let nv = t.keys0.len();
         let (bcol, brow) = block_adjacency(nv, &t.fv0);
-        // AMD on the block pattern
-        let mut fwd = vec![0usize; nv];
-        let mut inv = vec![0usize; nv];
-        if nv > 0 {
-            let sym = SymbolicSparseColMatRef::new_checked(nv, nv, &bcol, None, &brow);
-            let mut mem =
-                MemBuffer::try_new(amd::order_scratch::<usize>(nv, brow.len())).map_err(la)?;
-            amd::order(
-                &mut fwd,
-                &mut inv,
-                sym,
-                amd::Control::default(),
-                MemStack::new(&mut mem),
-            )
-            .map_err(la)?;
-        }
+        let (fwd, inv) = amd_order(nv, &bcol, &brow)?;
         let layout = Self::with_order(t, &bcol, &brow, &fwd, &inv)?;
         Ok((layout, inv))
     }

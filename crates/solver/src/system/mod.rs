@@ -17,7 +17,7 @@ mod layout;
 mod pose_fast_path;
 mod supernodal;
 
-pub(crate) use layout::NONE;
+pub(crate) use layout::{NONE, amd_order};
 
 use crate::error::SolverError;
 use crate::factor::Factor;
