@@ -439,6 +439,41 @@ mod tests {
         Pose2::new(r.random_range(-5.0..5.0), r.random_range(-5.0..5.0), th)
     }
 
+    /// A chain of `poses` random poses with a prior on the first, odometry between neighbours
+    /// and up to `closures` random loop closures (self-pairs skipped), all with noise `s3`;
+    /// the values hold the random initial poses. Draws in that order from `rng`.
+    fn random_pose_graph(
+        rng: &mut nlslam_seed::Rng,
+        poses: usize,
+        closures: usize,
+        s3: Gaussian,
+    ) -> (Values, FactorGraph) {
+        let mut values = Values::new();
+        let mut g = FactorGraph::new();
+        for i in 0..poses {
+            values
+                .insert_pose(Key::pose(i as u64), pose(rng, false))
+                .unwrap();
+        }
+        g.add(Factor::prior_pose2(Key::pose(0), pose(rng, false), s3))
+            .unwrap();
+        for i in 1..poses {
+            let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
+            g.add(Factor::between_pose2(a, b, pose(rng, false), s3))
+                .unwrap();
+        }
+        for _ in 0..closures {
+            let a = rng.random_range(0..poses as u64);
+            let b = rng.random_range(0..poses as u64);
+            if a != b {
+                let m = pose(rng, false);
+                g.add(Factor::between_pose2(Key::pose(a), Key::pose(b), m, s3))
+                    .unwrap();
+            }
+        }
+        (values, g)
+    }
+
     /// `new_checked` reports the same typed errors as `FactorGraph::check` then
     /// `check_anchored`, and its state is the values' variables in elimination order.
     #[test]
@@ -511,32 +546,10 @@ mod tests {
         let s3 = Gaussian::from_sigmas(&[0.1, 0.2, 0.05]).unwrap();
         let s2 = Gaussian::from_sigmas(&[0.1, 0.3]).unwrap();
         for (poses, closures) in [(30usize, 3usize), (80, 120)] {
-            let mut values = Values::new();
-            let mut g = FactorGraph::new();
-            for i in 0..poses {
-                values
-                    .insert_pose(Key::pose(i as u64), pose(&mut rng, false))
-                    .unwrap();
-            }
+            let (mut values, mut g) = random_pose_graph(&mut rng, poses, closures, s3);
             values
                 .insert_point(Key::landmark(0), Point2::new(1.0, 2.0))
                 .unwrap();
-            g.add(Factor::prior_pose2(Key::pose(0), pose(&mut rng, false), s3))
-                .unwrap();
-            for i in 1..poses {
-                let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
-                g.add(Factor::between_pose2(a, b, pose(&mut rng, false), s3))
-                    .unwrap();
-            }
-            for _ in 0..closures {
-                let a = rng.random_range(0..poses as u64);
-                let b = rng.random_range(0..poses as u64);
-                if a != b {
-                    let m = pose(&mut rng, false);
-                    g.add(Factor::between_pose2(Key::pose(a), Key::pose(b), m, s3))
-                        .unwrap();
-                }
-            }
             for i in [3u64, 7, 20] {
                 g.add(Factor::pose_point(
                     Key::pose(i),
@@ -594,29 +607,7 @@ mod tests {
         let mut rng = Stream::new(3, "solver-system-supernodal", Purpose::Other("test"));
         let s3 = Gaussian::from_sigmas(&[0.1, 0.2, 0.05]).unwrap();
         for (poses, closures) in [(40usize, 5usize), (60, 400), (150, 60)] {
-            let mut values = Values::new();
-            let mut g = FactorGraph::new();
-            for i in 0..poses {
-                values
-                    .insert_pose(Key::pose(i as u64), pose(&mut rng, false))
-                    .unwrap();
-            }
-            g.add(Factor::prior_pose2(Key::pose(0), pose(&mut rng, false), s3))
-                .unwrap();
-            for i in 1..poses {
-                let (a, b) = (Key::pose(i as u64 - 1), Key::pose(i as u64));
-                g.add(Factor::between_pose2(a, b, pose(&mut rng, false), s3))
-                    .unwrap();
-            }
-            for _ in 0..closures {
-                let a = rng.random_range(0..poses as u64);
-                let b = rng.random_range(0..poses as u64);
-                if a != b {
-                    let m = pose(&mut rng, false);
-                    g.add(Factor::between_pose2(Key::pose(a), Key::pose(b), m, s3))
-                        .unwrap();
-                }
-            }
+            let (values, g) = random_pose_graph(&mut rng, poses, closures, s3);
             let (mut sys, state) = LinearSystem::new_checked(g.factors(), &values).unwrap();
             sys.linearize(g.factors(), &state);
             let n = sys.n;
