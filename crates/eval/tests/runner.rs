@@ -35,19 +35,8 @@ fn run(req: &RunRequest) -> Result<nlslam_eval::RunReport, EvalError> {
     evaluate(req, &cfg, m.as_ref(), &RoomWorlds::default(), &|_, _| {})
 }
 
-/// The committed smoke episodes and the worlds they name.
-fn smoke_set() -> (PathBuf, nlslam_eval::env::FileWorlds) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let worlds = nlslam_eval::env::FileWorlds {
-        dir: root.join("worlds"),
-        grid: nlslam_world::GridConfig::default(),
-    };
-    (root.join("instructions/smoke.jsonl"), worlds)
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap()
-}
+mod common;
+use common::{read, smoke_set};
 
 #[test]
 fn oracle_succeeds_everywhere_and_threads_agree() {

@@ -5,20 +5,9 @@
 //! locally the test skips with a printed reason.
 
 use nlslam_eval::{Run, RunConfig, RunRequest, TextConfig, evaluate_together, method_with_text};
-use std::path::{Path, PathBuf};
 
-fn smoke_set() -> (PathBuf, nlslam_eval::env::FileWorlds) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let worlds = nlslam_eval::env::FileWorlds {
-        dir: root.join("worlds"),
-        grid: nlslam_world::GridConfig::default(),
-    };
-    (root.join("instructions/smoke.jsonl"), worlds)
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap()
-}
+mod common;
+use common::{read, smoke_set};
 
 #[test]
 fn encoder_runs_are_byte_identical_across_threads_and_say_which_encoder() {
