@@ -97,12 +97,12 @@ fn a_second_run_on_one_directory_is_refused_naming_the_holder() {
     let t = tempfile::tempdir().unwrap();
     let eps = episodes(t.path(), 40);
     ok(nlslam(t.path(), &eval_args(&eps, "nlslam", "reference")));
-    // One thread, so that the first run is still going when the second starts.
-    let mut first_args = eval_args(&eps, "nlslam", "r");
-    first_args[8] = "1";
+    // The first run is stopped (SIGSTOP) as soon as it owns the directory and continued
+    // (SIGCONT) after the second has tried: it holds the lock whatever the machine's speed (a
+    // warm vector cache makes these 40 episodes take well under a second).
     let mut first = Command::new(bin())
         .current_dir(t.path())
-        .args(first_args)
+        .args(eval_args(&eps, "nlslam", "r"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -115,9 +115,18 @@ fn a_second_run_on_one_directory_is_refused_naming_the_holder() {
             t0.elapsed() < Duration::from_secs(60),
             "first run never took the lock"
         );
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(1));
     }
+    let signal = |sig: &str| {
+        let ok = Command::new("kill")
+            .args([sig, &first.id().to_string()])
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "kill {sig} {}", first.id());
+    };
+    signal("-STOP");
     let second = nlslam(t.path(), &eval_args(&eps, "nlslam", "r"));
+    signal("-CONT");
     let status = first.wait().unwrap();
     assert!(status.success(), "the first run failed");
     // The second was refused at once, naming the first.

@@ -57,6 +57,11 @@ impl BertEncoder {
     pub fn load(dir: &Path, batch: usize) -> Result<Self, EncoderError> {
         let files = ModelFiles::read(dir)?;
         files.verify()?;
+        Self::from_files(&files, dir, batch)
+    }
+
+    /// [`BertEncoder::load`] from files already read and checked (`dir` names them).
+    pub fn from_files(files: &ModelFiles, dir: &Path, batch: usize) -> Result<Self, EncoderError> {
         let config: Config = serde_json::from_slice(files.bytes("config.json"))
             .map_err(|e| EncoderError::format(dir.join("config.json"), e.to_string()))?;
         let pooling: PoolingConfig = serde_json::from_slice(files.bytes("1_Pooling/config.json"))

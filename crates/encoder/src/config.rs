@@ -1,6 +1,7 @@
 //! The run's `text` section: which encoder makes the phrase vectors, and where it is.
 
 use crate::bert::{BertEncoder, DEFAULT_BATCH};
+use crate::cache::CachedEncoder;
 use crate::checksum::ModelFiles;
 use crate::error::EncoderError;
 use nlslam_language::TextEmbeddings;
@@ -11,6 +12,9 @@ use std::sync::Arc;
 /// The default `text.model`: the folder `tools/fetch-model.sh` fills (`~/` is the home
 /// directory, `$HOME`).
 pub const DEFAULT_MODEL: &str = "~/.cache/nlslam/models/all-minilm-l6-v2-0.1.2";
+
+/// The default `text.cache_dir`.
+pub const DEFAULT_CACHE_DIR: &str = "~/.cache/nlslam/vectors";
 
 /// Which encoder makes the phrase vectors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -40,6 +44,10 @@ pub struct TextConfig {
     pub model: String,
     /// Phrases per forward pass of the model (at least 1). Default 64.
     pub batch: usize,
+    /// Folder of the on-disk vector cache ([`crate::cache`]): the vectors a model computed in
+    /// earlier runs, checked against the model at load and never changing a result. Empty: no
+    /// cache. Default [`DEFAULT_CACHE_DIR`]. Unused for table files and the compiled-in table.
+    pub cache_dir: String,
 }
 
 impl Default for TextConfig {
@@ -48,6 +56,7 @@ impl Default for TextConfig {
             encoder: EncoderChoice::Auto,
             model: DEFAULT_MODEL.into(),
             batch: DEFAULT_BATCH,
+            cache_dir: DEFAULT_CACHE_DIR.into(),
         }
     }
 }
@@ -107,19 +116,26 @@ impl TextConfig {
                 )),
             });
         }
+        let cache = (!self.cache_dir.trim().is_empty()).then(|| expand_home(&self.cache_dir));
         Ok(LoadedText {
-            embeddings: Arc::new(load_path(&path, self.model == DEFAULT_MODEL, self.batch)?),
+            embeddings: Arc::new(load_path(
+                &path,
+                self.model == DEFAULT_MODEL,
+                self.batch,
+                cache.as_deref(),
+            )?),
             warning: None,
         })
     }
 }
 
 /// A model folder or a table file at `path`; `default_model` demands the default model's
-/// digests.
+/// digests; a model runs behind the vector cache in `cache` when there is one.
 fn load_path(
     path: &Path,
     default_model: bool,
     batch: usize,
+    cache: Option<&Path>,
 ) -> Result<TextEmbeddings, EncoderError> {
     if path.is_file() {
         return TextEmbeddings::from_file(path).map_err(|e| EncoderError::Format {
@@ -127,11 +143,17 @@ fn load_path(
             reason: e.to_string(),
         });
     }
+    let files = ModelFiles::read(path)?;
+    files.verify()?;
     if default_model {
-        ModelFiles::read(path)?.verify_minilm()?;
+        files.verify_minilm()?;
     }
-    let encoder = BertEncoder::load(path, batch)?;
-    Ok(TextEmbeddings::from_encoder(Box::new(encoder)))
+    let encoder = BertEncoder::from_files(&files, path, batch)?;
+    drop(files);
+    Ok(match cache {
+        Some(dir) => TextEmbeddings::from_encoder(Box::new(CachedEncoder::new(encoder, dir))),
+        None => TextEmbeddings::from_encoder(Box::new(encoder)),
+    })
 }
 
 /// `~/x` → `$HOME/x` (unchanged when `HOME` is unset or the path has no `~/`).

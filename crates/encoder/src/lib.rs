@@ -8,15 +8,20 @@
 //!   `text.model`, `text.batch`) and [`TextConfig::load`], which yields the run's
 //!   [`TextEmbeddings`](nlslam_language::TextEmbeddings).
 //! * [`checksum`]: which files are hashed and how.
+//! * [`cache`]: the on-disk vector cache (`text.cache_dir`), checked against the model.
 #![warn(missing_docs)]
 
 pub mod bert;
+pub mod cache;
 pub mod checksum;
 pub mod config;
 pub mod error;
 
 pub use bert::{BertEncoder, DEFAULT_BATCH};
-pub use config::{DEFAULT_MODEL, EncoderChoice, LoadedText, TextConfig, expand_home};
+pub use cache::CachedEncoder;
+pub use config::{
+    DEFAULT_CACHE_DIR, DEFAULT_MODEL, EncoderChoice, LoadedText, TextConfig, expand_home,
+};
 pub use error::EncoderError;
 
 /// The model folder the tests use: `$NLSLAM_MODEL_DIR`, else [`DEFAULT_MODEL`] expanded. With

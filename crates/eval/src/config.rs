@@ -79,6 +79,10 @@ pub struct RunConfig {
     /// the sentence encoder at `text.model` when it is there, else the compiled-in table, said
     /// in a warning and recorded in `run.json`/`metrics.json`), `model`, or `table`.
     pub text: nlslam_encoder::TextConfig,
+    /// The rule parser every method reads its instruction with (`eval.inferred_graph =
+    /// parsed`): `language.grounding.*` grounds landmark nouns to the detector's label set
+    /// (`sim.detector.labels`) by the cosine of the run's `text` vectors.
+    pub language: nlslam_language::ParserConfig,
 }
 
 /// Short names for frequently swept keys: `(alias, dotted path)`.
@@ -256,6 +260,11 @@ impl RunConfig {
                 range(key, value, problem)
             }
             other => range("text".into(), String::new(), other.to_string()),
+        })?;
+        self.language.validate().map_err(|(key, problem)| {
+            let key = format!("language.{key}");
+            let value = leaf_value(self, &key);
+            range(key, value, problem)
         })?;
         let e = &self.eval;
         if e.max_steps == 0 {

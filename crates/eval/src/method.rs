@@ -10,7 +10,7 @@ use nlslam_baselines::{
     Localization, ObjectNavAgent, ObjectNavConfig, OracleAgent, OracleConfig, PlannerAgent,
     PlannerConfig, TableSimilarity, ViewConfig,
 };
-use nlslam_language::{InferredGraph, LlmAnswers, TextEmbeddings};
+use nlslam_language::{InferredGraph, LlmAnswers, Parser, TextEmbeddings};
 use nlslam_rollout::{
     EpisodeContext, GraphSource, Method, SetupError, inferred_graph, inferred_graph_llm,
 };
@@ -26,15 +26,45 @@ pub struct GraphChoice {
     pub source: GraphSource,
     /// The cached LLM answers (needed under [`GraphSource::Llm`]).
     pub llm: Option<Arc<LlmAnswers>>,
+    /// The rule parser (the run's `language` section, detector label set and phrase vectors).
+    pub parser: Arc<Parser>,
 }
 
 impl GraphChoice {
-    fn graph(&self, ctx: &EpisodeContext<'_>) -> Result<InferredGraph, SetupError> {
-        match (self.source, &self.llm) {
-            (GraphSource::Llm, Some(a)) => inferred_graph_llm(ctx, a).map(|(g, _)| g),
-            (s, _) => inferred_graph(ctx, s),
+    /// `config`'s graph source, without LLM answers, parsing with the vectors `text`.
+    pub fn new(config: &RunConfig, text: Arc<TextEmbeddings>) -> Self {
+        GraphChoice {
+            source: config.eval.inferred_graph,
+            llm: None,
+            parser: Arc::new(run_parser(config, text)),
         }
     }
+
+    fn graph(&self, ctx: &EpisodeContext<'_>) -> Result<InferredGraph, SetupError> {
+        match (self.source, &self.llm) {
+            (GraphSource::Llm, Some(a)) => inferred_graph_llm(ctx, a, &self.parser).map(|(g, _)| g),
+            (s, _) => inferred_graph(ctx, s, &self.parser),
+        }
+    }
+}
+
+/// The labels the run's detector reports (`sim.detector.labels` over the world vocabulary,
+/// in the vocabulary's order, each once): what the parser grounds instruction nouns to.
+pub fn detector_vocabulary(config: &RunConfig) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for c in nlslam_language::grounding::default_labels() {
+        let l = config.sim.detector.labels.label(c);
+        if !out.iter().any(|o| o == l) {
+            out.push(l.to_string());
+        }
+    }
+    out
+}
+
+/// The run's rule parser: the `language` section, grounding to [`detector_vocabulary`] by the
+/// vectors `text` (the ones association compares).
+pub fn run_parser(config: &RunConfig, text: Arc<TextEmbeddings>) -> Parser {
+    Parser::new(config.language.clone(), detector_vocabulary(config), text)
 }
 
 /// Which graph source each episode of `episodes` gets under `eval.inferred_graph = llm`, in
@@ -118,10 +148,7 @@ impl NlSlam {
                 navigation: config.navigation.clone(),
                 ..config.agent.clone()
             },
-            graph: GraphChoice {
-                source: config.eval.inferred_graph,
-                llm: None,
-            },
+            graph: GraphChoice::new(config, text.clone()),
             text,
         }
     }
@@ -178,10 +205,7 @@ impl ObjectNav {
             config: config.baselines.objectnav.clone(),
             navigation: config.navigation.clone(),
             view: ViewConfig::from_detector(&config.sim.detector),
-            graph: GraphChoice {
-                source: config.eval.inferred_graph,
-                llm: None,
-            },
+            graph: GraphChoice::new(config, text.clone()),
             text,
         }
     }
@@ -234,10 +258,7 @@ impl Planner {
         Planner {
             config: config.baselines.planner.clone(),
             navigation: config.navigation.clone(),
-            graph: GraphChoice {
-                source: config.eval.inferred_graph,
-                llm: None,
-            },
+            graph: GraphChoice::new(config, text.clone()),
             text,
         }
     }
@@ -311,8 +332,8 @@ pub fn method_with_answers(
         }));
     }
     let graph = GraphChoice {
-        source: config.eval.inferred_graph,
         llm,
+        ..GraphChoice::new(config, text.clone())
     };
     match name {
         "nlslam" => Ok(Box::new(NlSlam {

@@ -630,9 +630,14 @@ fn encode_up_front(
             })
             .map(|&(q, i)| &prepared[q].episodes[i])
             .collect();
-        let phrases = crate::text::run_phrases(&episodes, world_of, &run.config.sim.detector);
+        let failed = |e: String| EvalError::Text(format!("{}: {e}", text.info().summary()));
+        // the parser's grounding first (labels and nouns), then what the methods compare
+        let grounding = crate::text::grounding_phrases(&episodes, run.config);
+        text.precompute(&grounding, run.config.text.batch)
+            .map_err(failed)?;
+        let phrases = crate::text::run_phrases(&episodes, world_of, run.config, text);
         text.precompute(&phrases, run.config.text.batch)
-            .map_err(|e| EvalError::Text(format!("{}: {e}", text.info().summary())))?;
+            .map_err(failed)?;
     }
     Ok(())
 }

@@ -214,6 +214,8 @@ pub struct SweepReport {
     pub skipped: usize,
     /// The files written.
     pub outputs: Vec<PathBuf>,
+    /// One line per model-backed `text` section: what its vector cache read and wrote.
+    pub text_notes: Vec<String>,
 }
 
 fn cell_config(
@@ -324,6 +326,11 @@ pub fn run_sweep(
             cell: format!("{n} cells"),
             source,
         })?;
+    // what the models computed goes to their vector caches (`text.cache_dir`)
+    let text_notes: Vec<String> = texts
+        .iter()
+        .filter_map(|(_, text)| text.flush_encoder())
+        .collect();
     for (cell, report) in all.iter().zip(&reports) {
         let name = cell.name();
         if report.ran == 0 {
@@ -370,6 +377,7 @@ pub fn run_sweep(
         ran,
         skipped,
         outputs,
+        text_notes,
     })
 }
 

@@ -15,10 +15,10 @@
 //! use, inside the episode, and counted in the `text` stage of the profile; either way each
 //! phrase is encoded once per run and its vector does not depend on when.
 
+use crate::config::RunConfig;
 use nlslam_episodes::Episode;
 use nlslam_language::{LandmarkSpec, TextEmbeddings};
 use nlslam_rollout::EnvWorld;
-use nlslam_sim::DetectorConfig;
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
@@ -42,16 +42,45 @@ fn landmark_phrases(landmarks: &[LandmarkSpec], out: &mut BTreeSet<String>) {
     }
 }
 
-/// The phrases `episodes` will compare (see the module docs), sorted and unique.
+/// The phrases the parser's grounding compares for `episodes`: the detector's labels and each
+/// landmark noun as written (the instructions parsed with grounding off), sorted and unique.
+/// Encoded before [`run_phrases`], which parses with grounding on.
+pub fn grounding_phrases(episodes: &[&Episode], config: &RunConfig) -> BTreeSet<String> {
+    let labels = crate::method::detector_vocabulary(config);
+    let mut out: BTreeSet<String> =
+        nlslam_language::grounding::effective_labels(&config.language.grounding, &labels)
+            .iter()
+            .map(|l| l.replace('_', " "))
+            .collect();
+    if !config.language.grounding.enabled {
+        return out;
+    }
+    let mut ungrounded = config.language.clone();
+    ungrounded.grounding.enabled = false;
+    for e in episodes {
+        if let Ok(p) = nlslam_language::parse_with(&e.instruction, &ungrounded) {
+            out.extend(p.graph.landmarks.iter().map(|l| l.category.clone()));
+        }
+    }
+    out
+}
+
+/// The phrases `episodes` will compare (see the module docs), sorted and unique; instructions
+/// are read by `config`'s parser with the vectors `text` ([`crate::method::run_parser`]).
 pub fn run_phrases(
     episodes: &[&Episode],
     worlds: &BTreeMap<String, Arc<dyn EnvWorld>>,
-    detector: &DetectorConfig,
+    config: &RunConfig,
+    text: &TextEmbeddings,
 ) -> BTreeSet<String> {
+    let detector = &config.sim.detector;
+    let labels = crate::method::detector_vocabulary(config);
     let mut out = BTreeSet::new();
     let mut seen_worlds = BTreeSet::new();
     for e in episodes {
-        if let Ok(p) = nlslam_language::parse(&e.instruction) {
+        if let Ok(p) =
+            nlslam_language::parse_grounded(&e.instruction, &config.language, &labels, text)
+        {
             landmark_phrases(&p.graph.landmarks, &mut out);
         }
         landmark_phrases(&e.gold.landmarks, &mut out);

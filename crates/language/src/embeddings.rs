@@ -116,6 +116,11 @@ pub trait PhraseEncoder: Send + Sync {
     fn info(&self) -> EncoderInfo;
     /// Unit vectors of `phrases` (normalised lower-case text), one per phrase, in order.
     fn encode(&self, phrases: &[String]) -> Result<Vec<Vec<f32>>, String>;
+    /// Persist what it computed (an on-disk cache) and say so in one line for the run's log;
+    /// `None` when there is nothing to persist. Never fails a run: problems are in the line.
+    fn flush(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Counters of an encoder-backed table (what the stage profile reports).
@@ -241,6 +246,11 @@ impl TextEmbeddings {
     /// Whether the vectors come from a sentence encoder run by this process.
     pub fn has_encoder(&self) -> bool {
         self.encoder.is_some()
+    }
+
+    /// [`PhraseEncoder::flush`] of the encoder behind this table (`None` for a plain table).
+    pub fn flush_encoder(&self) -> Option<String> {
+        self.encoder.as_ref().and_then(|c| c.encoder.flush())
     }
 
     /// The encoder's counters (all zero for a plain table).

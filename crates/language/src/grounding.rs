@@ -93,6 +93,11 @@ pub enum Grounding {
         /// Whether it went through the head word (the whole noun had no encoder vector).
         via_head: bool,
     },
+    /// The noun is a label the detector writes with underscores ("tv monitor" → `tv_monitor`).
+    Written {
+        /// The label.
+        label: String,
+    },
     /// The only label with the same head word ("garbage can" → "trash can").
     SameHead {
         /// The label.
@@ -109,36 +114,62 @@ impl Grounding {
     /// The category to use for `noun`.
     pub fn category<'a>(&'a self, noun: &'a str) -> &'a str {
         match self {
-            Grounding::Nearest { label, .. } | Grounding::SameHead { label } => label,
+            Grounding::Nearest { label, .. }
+            | Grounding::SameHead { label }
+            | Grounding::Written { label } => label,
             Grounding::Label | Grounding::Kept { .. } => noun,
         }
     }
 }
 
-/// Ground `noun` (lower case, singular) to `labels` (empty: [`default_labels`]).
-pub fn ground(noun: &str, cfg: &GroundingConfig, emb: &TextEmbeddings) -> Grounding {
-    let labels: &[String] = if cfg.labels.is_empty() {
-        default_labels()
+/// The labels `cfg` grounds to: its own list when it has one, else `detector` (the run's
+/// detector label set; [`default_labels`] where there is no run).
+pub fn effective_labels<'a>(cfg: &'a GroundingConfig, detector: &'a [String]) -> &'a [String] {
+    if cfg.labels.is_empty() {
+        detector
     } else {
         &cfg.labels
-    };
+    }
+}
+
+/// A label as words: `tv_monitor` → `tv monitor` (detector label sets write multi-word
+/// labels with underscores; nouns come from text).
+fn words(label: &str) -> std::borrow::Cow<'_, str> {
+    if label.contains('_') {
+        label.replace('_', " ").into()
+    } else {
+        label.into()
+    }
+}
+
+/// Ground `noun` (lower case, singular) to `labels` (as the detector writes them: the
+/// grounded category is the label itself, `tv_monitor`, compared with the noun as words).
+pub fn ground(
+    noun: &str,
+    cfg: &GroundingConfig,
+    labels: &[String],
+    emb: &TextEmbeddings,
+) -> Grounding {
     if labels.iter().any(|l| l == noun) {
         return Grounding::Label;
+    }
+    if let Some(l) = labels.iter().find(|l| words(l) == noun) {
+        return Grounding::Written { label: l.clone() };
     }
     if let Some(g) = nearest(noun, labels, cfg, emb, false) {
         return g;
     }
     // no encoder vector for the whole noun: its head word
     if let Some((_, head)) = noun.rsplit_once(' ') {
-        if labels.iter().any(|l| l == head) {
-            return Grounding::SameHead {
-                label: head.to_string(),
-            };
+        if let Some(l) = labels.iter().find(|l| words(l) == head) {
+            return Grounding::SameHead { label: l.clone() };
         }
         if let Some(g) = nearest(head, labels, cfg, emb, true) {
             return g;
         }
-        let mut same = labels.iter().filter(|l| l.rsplit(' ').next() == Some(head));
+        let mut same = labels
+            .iter()
+            .filter(|l| words(l).rsplit(' ').next() == Some(head));
         if let (Some(l), None) = (same.next(), same.next()) {
             return Grounding::SameHead { label: l.clone() };
         }
@@ -159,7 +190,7 @@ fn ranked<'l>(
     }
     let (mut best, mut second): (Option<(&str, f64)>, f64) = (None, f64::NEG_INFINITY);
     for l in labels {
-        let s = emb.similarity(word, l);
+        let s = emb.similarity(word, &words(l));
         match best {
             Some((_, b)) if s <= b => second = second.max(s),
             _ => {
@@ -204,7 +235,12 @@ mod tests {
     use super::*;
 
     fn g(noun: &str) -> Grounding {
-        ground(noun, &GroundingConfig::default(), TextEmbeddings::builtin())
+        ground(
+            noun,
+            &GroundingConfig::default(),
+            default_labels(),
+            TextEmbeddings::builtin(),
+        )
     }
 
     fn category(noun: &str) -> String {
@@ -262,7 +298,12 @@ mod tests {
             ..Default::default()
         };
         assert!(matches!(
-            ground("couch", &strict, TextEmbeddings::builtin()),
+            ground(
+                "couch",
+                &strict,
+                default_labels(),
+                TextEmbeddings::builtin()
+            ),
             Grounding::Kept { .. }
         ));
         let labels = GroundingConfig {
@@ -270,9 +311,38 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            ground("sofa", &labels, TextEmbeddings::builtin()).category("sofa"),
+            ground(
+                "sofa",
+                &labels,
+                effective_labels(&labels, default_labels()),
+                TextEmbeddings::builtin()
+            )
+            .category("sofa"),
             "couch"
         );
         assert_eq!(default_labels().len(), 55);
+    }
+
+    #[test]
+    fn labels_written_with_underscores_are_compared_as_words() {
+        // an HM3D-style label set: the category is the label as the detector writes it
+        let labels: Vec<String> = ["tv_monitor", "chest_of_drawers", "couch", "trash can"]
+            .map(String::from)
+            .to_vec();
+        let cfg = GroundingConfig::default();
+        let emb = TextEmbeddings::builtin();
+        assert_eq!(
+            ground("tv monitor", &cfg, &labels, emb),
+            Grounding::Written {
+                label: "tv_monitor".into()
+            }
+        );
+        assert_eq!(ground("couch", &cfg, &labels, emb), Grounding::Label);
+        assert_eq!(ground("sofa", &cfg, &labels, emb).category("sofa"), "couch");
+        // the head-word fallback sees `chest_of_drawers` as words too
+        assert_eq!(
+            ground("oak drawers", &cfg, &labels, emb).category("oak drawers"),
+            "chest_of_drawers"
+        );
     }
 }

@@ -29,7 +29,9 @@ pub use llm::{
     LlmAnswers, LlmAnswersError, LlmClientConfig, LlmError, LlmLookup, import_llm_answer,
     render_prompt,
 };
-pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
+pub use parser::{
+    ParseError, ParseOutput, Parser, ParserConfig, parse, parse_grounded, parse_with,
+};
 pub use spec::{
     ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,
 };

@@ -23,10 +23,11 @@
 //!    adds a `go_to` waypoint; "turn right at the sofa" is a waypoint at the sofa, then the turn.
 
 use crate::embeddings::TextEmbeddings;
-use crate::grounding::{Grounding, GroundingConfig, ground};
+use crate::grounding::{Grounding, GroundingConfig, default_labels, effective_labels, ground};
 use crate::lexicon::{Lexicon, NounKind};
 use crate::spec::{ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, Transition};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Parser settings (all overridable with `--set parser.KEY=VALUE` where the CLI runs the parser).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,6 +61,36 @@ impl Default for ParserConfig {
     }
 }
 
+impl ParserConfig {
+    /// Check the settings: `Err((key, problem))` with the key relative to the parser section
+    /// (`grounding.min_similarity`).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if self.max_input_bytes == 0 {
+            return Err(("max_input_bytes".into(), "must be at least 1".into()));
+        }
+        let g = &self.grounding;
+        if !(g.min_similarity.is_finite() && (-1.0..=1.0).contains(&g.min_similarity)) {
+            return Err((
+                "grounding.min_similarity".into(),
+                "must be a cosine in [-1, 1]".into(),
+            ));
+        }
+        if !(g.min_margin.is_finite() && (0.0..=2.0).contains(&g.min_margin)) {
+            return Err((
+                "grounding.min_margin".into(),
+                "must be a cosine difference in [0, 2]".into(),
+            ));
+        }
+        if let Some(l) = g.labels.iter().find(|l| l.trim().is_empty()) {
+            return Err((
+                "grounding.labels".into(),
+                format!("has an empty label {l:?}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The parser's result: the graph and what it could not read cleanly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParseOutput {
@@ -87,7 +118,8 @@ pub enum ParseError {
     },
 }
 
-/// Parse an instruction with the default [`ParserConfig`].
+/// Parse an instruction with the default [`ParserConfig`], grounding nouns to the compiled-in
+/// world vocabulary with the compiled-in phrase table ([`Parser::default`]).
 ///
 /// ```
 /// # use nlslam_language::{parse, ActionKind, RelationKind};
@@ -102,8 +134,79 @@ pub fn parse(text: &str) -> Result<ParseOutput, ParseError> {
     parse_with(text, &ParserConfig::default())
 }
 
-/// Parse an instruction with explicit settings.
+/// Parse an instruction with explicit settings (grounding as [`parse`] does).
 pub fn parse_with(text: &str, config: &ParserConfig) -> Result<ParseOutput, ParseError> {
+    parse_grounded(text, config, default_labels(), TextEmbeddings::builtin())
+}
+
+/// The rule parser as a run uses it: its settings, the detector's label set the landmark nouns
+/// are grounded to, and the run's sentence encoder (the same vectors association compares).
+/// Built once per run; [`Parser::parse`] is deterministic and thread-safe.
+#[derive(Debug, Clone)]
+pub struct Parser {
+    config: ParserConfig,
+    labels: Vec<String>,
+    embeddings: Arc<TextEmbeddings>,
+}
+
+impl Default for Parser {
+    /// The default settings, the compiled-in world vocabulary and the compiled-in table: what
+    /// [`parse`] does.
+    fn default() -> Self {
+        Parser::new(
+            ParserConfig::default(),
+            default_labels().to_vec(),
+            TextEmbeddings::builtin_shared(),
+        )
+    }
+}
+
+impl Parser {
+    /// A parser with `config`, grounding nouns to `detector_labels` (unless
+    /// `config.grounding.labels` names its own list) by the vectors of `embeddings`.
+    pub fn new(
+        config: ParserConfig,
+        detector_labels: Vec<String>,
+        embeddings: Arc<TextEmbeddings>,
+    ) -> Self {
+        let labels = effective_labels(&config.grounding, &detector_labels).to_vec();
+        Parser {
+            config,
+            labels,
+            embeddings,
+        }
+    }
+
+    /// Its settings.
+    pub fn config(&self) -> &ParserConfig {
+        &self.config
+    }
+
+    /// The labels landmark nouns are grounded to.
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    /// The vectors grounding compares.
+    pub fn embeddings(&self) -> &TextEmbeddings {
+        &self.embeddings
+    }
+
+    /// Parse `text`.
+    pub fn parse(&self, text: &str) -> Result<ParseOutput, ParseError> {
+        parse_grounded(text, &self.config, &self.labels, &self.embeddings)
+    }
+}
+
+/// Parse with explicit settings, grounding landmark nouns to `labels` by the vectors of `emb`
+/// (`config.grounding.labels`, when not empty, replaces `labels`).
+pub fn parse_grounded(
+    text: &str,
+    config: &ParserConfig,
+    labels: &[String],
+    emb: &TextEmbeddings,
+) -> Result<ParseOutput, ParseError> {
+    let labels = effective_labels(&config.grounding, labels);
     if text.len() > config.max_input_bytes {
         return Err(ParseError::TooLong {
             bytes: text.len(),
@@ -115,7 +218,7 @@ pub fn parse_with(text: &str, config: &ParserConfig) -> Result<ParseOutput, Pars
         return Err(ParseError::Empty);
     }
     let lex = Lexicon::builtin();
-    let mut b = Builder::new(config);
+    let mut b = Builder::new(config, labels, emb);
     for sentence in &sentences {
         let mut clauses = split_sentence(sentence);
         for c in &mut clauses {
@@ -1284,15 +1387,19 @@ fn reorder_conditions(clauses: &mut [Clause]) {
 
 struct Builder<'a> {
     cfg: &'a ParserConfig,
+    labels: &'a [String],
+    emb: &'a TextEmbeddings,
     graph: InferredGraph,
     warnings: Vec<String>,
     last_landmark: Option<String>,
 }
 
 impl<'a> Builder<'a> {
-    fn new(cfg: &'a ParserConfig) -> Self {
+    fn new(cfg: &'a ParserConfig, labels: &'a [String], emb: &'a TextEmbeddings) -> Self {
         Self {
             cfg,
+            labels,
+            emb,
             graph: InferredGraph {
                 waypoints: vec!["w0".into()],
                 ..Default::default()
@@ -1392,9 +1499,9 @@ impl<'a> Builder<'a> {
         if !self.cfg.grounding.enabled {
             return noun.to_string();
         }
-        let g = ground(noun, &self.cfg.grounding, TextEmbeddings::builtin());
+        let g = ground(noun, &self.cfg.grounding, self.labels, self.emb);
         match &g {
-            Grounding::Label => {}
+            Grounding::Label | Grounding::Written { .. } => {}
             Grounding::Nearest {
                 label,
                 similarity,

@@ -163,20 +163,23 @@ pub enum LlmGraphOrigin {
 pub fn inferred_graph_llm(
     ctx: &EpisodeContext<'_>,
     answers: &nlslam_language::LlmAnswers,
+    parser: &nlslam_language::Parser,
 ) -> Result<(InferredGraph, LlmGraphOrigin), SetupError> {
     let origin = match answers.lookup(ctx.id) {
         nlslam_language::LlmLookup::Answer(g) => return Ok((g.clone(), LlmGraphOrigin::Llm)),
         nlslam_language::LlmLookup::Invalid(e) => LlmGraphOrigin::RulesInvalid(e.to_string()),
         nlslam_language::LlmLookup::Missing => LlmGraphOrigin::RulesMissing,
     };
-    Ok((inferred_graph(ctx, GraphSource::Parsed)?, origin))
+    Ok((inferred_graph(ctx, GraphSource::Parsed, parser)?, origin))
 }
 
-/// The instruction's inferred graph, per `source`. A parse failure is the episode's
-/// [`SetupError`].
+/// The instruction's inferred graph, per `source`; `parser` reads the instruction under
+/// [`GraphSource::Parsed`] (the run's settings, detector label set and sentence encoder). A
+/// parse failure is the episode's [`SetupError`].
 pub fn inferred_graph(
     ctx: &EpisodeContext<'_>,
     source: GraphSource,
+    parser: &nlslam_language::Parser,
 ) -> Result<InferredGraph, SetupError> {
     match source {
         GraphSource::Gold => Ok(ctx
@@ -184,7 +187,8 @@ pub fn inferred_graph(
             .episode
             .gold
             .clone()),
-        GraphSource::Parsed => nlslam_language::parse(ctx.instruction)
+        GraphSource::Parsed => parser
+            .parse(ctx.instruction)
             .map(|p| p.graph)
             .map_err(|e| SetupError::new(ctx, format!("instruction does not parse: {e}"))),
         GraphSource::Llm => Err(SetupError::new(

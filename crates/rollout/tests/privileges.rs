@@ -2,6 +2,7 @@
 //! the context of any other method carries no [`Privileged`] part, and the episode loop never
 //! hands its agent the [`Truth`].
 
+use nlslam_language::Parser;
 use nlslam_rollout::fixture::{RoomWorlds, room_episodes};
 use nlslam_rollout::{
     EpisodeContext, EpisodeSettings, GraphSource, Method, MetricsConfig, SetupError, WorldSource,
@@ -100,7 +101,7 @@ fn the_gold_graph_and_the_known_map_need_privileges() {
     let world = RoomWorlds::default().load(&ep.world).unwrap();
     let robot = EpisodeContext::new(ep, world.as_ref(), 1, false);
     assert!(robot.privileged().is_none());
-    let e = inferred_graph(&robot, GraphSource::Gold).unwrap_err();
+    let e = inferred_graph(&robot, GraphSource::Gold, &Parser::default()).unwrap_err();
     assert!(e.message.contains("ground truth"), "{e}");
     let e = robot
         .planning_grid(nlslam_nav::MapSetting::Known)
@@ -114,5 +115,8 @@ fn the_gold_graph_and_the_known_map_need_privileges() {
     let (w, h) = frame.dims();
     assert!((0..w).all(|i| (0..h).all(|j| !frame.is_navigable((i, j)))));
     let oracle = EpisodeContext::new(ep, world.as_ref(), 1, true);
-    assert_eq!(inferred_graph(&oracle, GraphSource::Gold).unwrap(), ep.gold);
+    assert_eq!(
+        inferred_graph(&oracle, GraphSource::Gold, &Parser::default()).unwrap(),
+        ep.gold
+    );
 }

@@ -113,18 +113,22 @@ pub fn load_text(
     Ok(loaded.embeddings)
 }
 
-/// One stderr line on what the run's encoder did (nothing for a plain table).
+/// One stderr line on what the run's encoder did (nothing for a plain table), and the vector
+/// cache written with what it says (`text.cache_dir`).
 pub fn report_text(text: &nlslam_language::TextEmbeddings) {
     if text.has_encoder() {
         let s = text.encoder_stats();
         eprintln!(
-            "text encoder: {} phrases encoded up front, {} on first use, {} cached lookups, {} failures, {:.2} s in the encoder",
+            "text encoder: {} phrases prepared up front, {} met later, {} lookups answered from memory, {} failures, {:.2} s in the encoder (with the vector cache below)",
             s.precomputed,
             s.lazily_encoded,
             s.cache_hits,
             s.errors,
             s.encode_ns as f64 * 1e-9
         );
+    }
+    if let Some(line) = text.flush_encoder() {
+        eprintln!("text encoder: {line}");
     }
 }
 

@@ -86,7 +86,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // The runner's world: the same scene, grids, landmarks and geodesic metric as `eval`.
     let world = FileWorld::load(&episode.world, &world_path, &config.eval.grid)?;
 
-    let method = NlSlam::new(&config, super::eval::load_text(&config)?);
+    let text = super::eval::load_text(&config)?;
+    let method = NlSlam::new(&config, text.clone());
     // A trace records the true pose beside the estimate, so a traced run hands the agent the
     // truth; only the oracle navigator acts on it (the planner navigator never reads it).
     let privileged = method.privileges() || args.trace.is_some();
@@ -106,6 +107,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.seed,
         privileged,
     )?;
+    if let Some(line) = text.flush_encoder() {
+        eprintln!("text encoder: {line}");
+    }
     let m = &outcome.metrics;
     let path = outcome.rollout.path.clone();
     let called_stop = outcome.rollout.called_stop;

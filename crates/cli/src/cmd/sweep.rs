@@ -92,6 +92,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let _ = std::io::stderr().flush();
     })
     .with_context(|| format!("sweep {}", args.episodes.display()))?;
+    for line in &report.text_notes {
+        eprintln!("text encoder: {line}");
+    }
     outln!(
         "{}: {} cells ({} run now, {} already complete)",
         args.out.display(),
