@@ -797,6 +797,13 @@ impl Agent for NlSlamAgent {
         action
     }
 
+    /// The SLAM estimate of the current pose (the latest keyframe's estimate ⊕ the odometry
+    /// since), the pose the trace records as `estimated_pose`.
+    fn estimated_pose(&self) -> Option<[f64; 3]> {
+        let p = self.estimator.current_pose();
+        Some([p.x, p.y, p.theta])
+    }
+
     fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
         let c = self.clock;
         let e = self.estimator.solve_times().since(&self.setup_solve);

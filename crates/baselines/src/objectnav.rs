@@ -221,6 +221,8 @@ pub struct ObjectNavAgent {
     current: usize,
     skipped: usize,
     dead_reckoning: DeadReckoning,
+    /// The pose the last step acted on (per `localization`), for [`Agent::estimated_pose`].
+    acted_pose: Option<[f64; 3]>,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     map: ExplorationMap,
@@ -305,6 +307,7 @@ impl ObjectNavAgent {
             current: 0,
             skipped: 0,
             dead_reckoning: DeadReckoning::new(s),
+            acted_pose: None,
             banned_objects: Vec::new(),
             map,
             known_space,
@@ -603,6 +606,10 @@ impl Agent for ObjectNavAgent {
         action
     }
 
+    fn estimated_pose(&self) -> Option<[f64; 3]> {
+        self.acted_pose
+    }
+
     fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
         let c = self.clock;
         let parts = [
@@ -627,6 +634,7 @@ impl ObjectNavAgent {
             .config
             .localization
             .pose(&mut self.dead_reckoning, observation, self.truth);
+        self.acted_pose = Some(pose);
         if self.scanning && observation.odometry.dtheta_rad.is_finite() {
             self.scanned_rad += observation.odometry.dtheta_rad.abs();
         }

@@ -203,6 +203,11 @@ impl Agent for OracleAgent {
             None => Action::Stop,
         }
     }
+
+    /// The oracle's pose is the truth it was handed.
+    fn estimated_pose(&self) -> Option<[f64; 3]> {
+        self.truth
+    }
 }
 
 #[cfg(test)]

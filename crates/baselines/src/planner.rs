@@ -234,6 +234,8 @@ pub struct PlannerAgent {
     current: usize,
     phase: Phase,
     dead_reckoning: DeadReckoning,
+    /// The pose the last step acted on (per `localization`), for [`Agent::estimated_pose`].
+    acted_pose: Option<[f64; 3]>,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     /// Where to stand for remembered object `.0` when its nearest approach point proved cut off
@@ -279,6 +281,7 @@ impl PlannerAgent {
             current: 0,
             phase: Phase::Start,
             dead_reckoning: DeadReckoning::new(s),
+            acted_pose: None,
             banned_objects: Vec::new(),
             approach_override: None,
             grid,
@@ -568,6 +571,7 @@ impl Agent for PlannerAgent {
             .config
             .localization
             .pose(&mut self.dead_reckoning, observation, self.truth);
+        self.acted_pose = Some(pose);
         for d in &observation.detections {
             self.memory.add(pose, d);
         }
@@ -576,5 +580,10 @@ impl Agent for PlannerAgent {
         let t = observation.odometry.dtheta_rad;
         let turned = if t.is_finite() { t } else { 0.0 };
         self.decide(pose, turned, observation.collided)
+    }
+
+    /// The pose the last step acted on: dead reckoning by default (`localization`).
+    fn estimated_pose(&self) -> Option<[f64; 3]> {
+        self.acted_pose
     }
 }

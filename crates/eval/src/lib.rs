@@ -26,6 +26,7 @@ pub mod runner;
 pub mod summary;
 pub mod sweep;
 pub mod text;
+pub mod tum;
 
 pub use config::{ALIASES, EvalConfig, RunConfig};
 pub use error::EvalError;

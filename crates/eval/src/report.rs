@@ -29,6 +29,43 @@ fn cell(m: &MetricsFile, key: &str) -> String {
     }
 }
 
+/// The per-episode CSV `nlslam report` writes beside its README.md.
+pub const CSV_FILE: &str = "episodes.csv";
+
+/// Its header: the run, then VLN-CE's metric names (habitat-lab's measures:
+/// `distance_to_goal` is the geodesic navigation error in metres, `path_length` the Euclidean
+/// trajectory length in metres, `success` / `oracle_success` 0 or 1 at the run's success
+/// distance, `steps_taken` the actions issued, the final stop included).
+pub const CSV_HEADER: &str = "run,method,seed,episode,distance_to_goal,success,spl,ndtw,sdtw,path_length,oracle_success,steps_taken";
+
+/// One CSV row of `rec` (nothing for an invalid episode, which no metric counts).
+fn csv_row(out: &mut String, run: &str, method: &str, seed: u64, rec: &crate::EpisodeRecord) {
+    if rec.invalid_reason.is_some() {
+        return;
+    }
+    let quote = |s: &str| {
+        if s.contains([',', '"', '\n']) {
+            format!("\"{}\"", s.replace('"', "\"\""))
+        } else {
+            s.to_string()
+        }
+    };
+    out.push_str(&format!(
+        "{},{},{seed},{},{},{},{},{},{},{},{},{}\n",
+        quote(run),
+        quote(method),
+        quote(&rec.id),
+        rec.ne,
+        u8::from(rec.success),
+        rec.spl,
+        rec.ndtw,
+        rec.sdtw,
+        rec.tl,
+        u8::from(rec.oracle_success),
+        rec.steps
+    ));
+}
+
 /// A markdown table, one row per run: means with their bootstrap intervals, and the OSR − SR
 /// gap.
 pub fn metrics_table(runs: &[(String, MetricsFile)]) -> String {
@@ -418,6 +455,23 @@ pub fn write_report_with_worlds(
         table.push_str(&section);
     }
     md.push_str(&timing_section(&named));
+    md.push_str(&format!(
+        "\nPer-episode metrics of every run, with VLN-CE's names as columns: [`{CSV_FILE}`]({CSV_FILE}).\n"
+    ));
+    let mut csv = String::from(CSV_HEADER);
+    csv.push('\n');
+    for (d, m) in &runs {
+        for l in crate::rundir::read_records(d)? {
+            csv_row(
+                &mut csv,
+                &d.display().to_string(),
+                &m.method,
+                m.seed,
+                &l.value,
+            );
+        }
+    }
+    crate::rundir::write_atomic(&out.join(CSV_FILE), csv.as_bytes())?;
     crate::rundir::write_atomic(&out.join("README.md"), md.as_bytes())?;
     let svg = plot_methods(&named).map_err(|message| crate::EvalError::Malformed {
         path: out.join("metrics.svg"),

@@ -38,6 +38,9 @@ pub struct EpisodeOutput {
     pub record: EpisodeRecord,
     /// The `timings.jsonl` line.
     pub timing: TimingRecord,
+    /// The loop's output (`None` for an invalid episode): the TUM trajectories are written
+    /// from it when the request asks for them.
+    pub rollout: Option<nlslam_rollout::Rollout>,
 }
 
 /// Run episode number `index` of its file with `method`, through the one episode loop
@@ -85,10 +88,14 @@ pub fn run_episode(
                 index,
                 id: episode.id.clone(),
                 episode_ns: elapsed_ns(t0),
-                step_ns: out.rollout.step_ns,
+                step_ns: out.rollout.step_ns.clone(),
                 stages_ns,
             };
-            EpisodeOutput { record, timing }
+            EpisodeOutput {
+                record,
+                timing,
+                rollout: Some(out.rollout),
+            }
         }
         Err(InvalidEpisode { reason, .. }) => EpisodeOutput {
             record: EpisodeRecord::invalid(index, episode, &reason),
@@ -99,6 +106,7 @@ pub fn run_episode(
                 step_ns: Vec::new(),
                 stages_ns: vec![("setup".to_string(), elapsed_ns(t0))],
             },
+            rollout: None,
         },
     }
 }
@@ -122,6 +130,9 @@ pub struct RunRequest {
     pub limit: Option<usize>,
     /// Rewrite a damaged directory to its valid records before resuming (`--repair`).
     pub repair: bool,
+    /// Write each episode's true and estimated trajectories (TUM format, [`crate::tum`]) into
+    /// this folder (`--tum DIR`).
+    pub tum: Option<PathBuf>,
 }
 
 /// `metrics.json`.
@@ -416,6 +427,9 @@ pub fn evaluate_together(
                 }
             })?;
             p.episode_ns.fetch_add(out.timing.episode_ns, Relaxed);
+            if let (Some(dir), Some(rollout)) = (&runs[r].request.tum, &out.rollout) {
+                crate::tum::write_tum(dir, &ep.id, rollout)?;
+            }
             appenders[r]
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())

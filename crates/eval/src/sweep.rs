@@ -307,6 +307,7 @@ pub fn run_sweep(
             shard: None,
             limit: req.limit,
             repair: false,
+            tum: None,
         })
         .collect();
     let runs: Vec<Run<'_>> = requests

@@ -26,6 +26,7 @@ fn request(eps: &Path, out: &Path, threads: usize) -> RunRequest {
         shard: None,
         limit: None,
         repair: false,
+        tum: None,
     }
 }
 

@@ -41,6 +41,7 @@ fn encoder_runs_are_byte_identical_across_threads_and_say_which_encoder() {
                 shard: None,
                 limit: Some(6),
                 repair: false,
+                tum: None,
             })
             .collect();
         let built: Vec<_> = methods

@@ -23,8 +23,8 @@ pub mod metrics;
 pub mod world;
 
 pub use episode_loop::{
-    EpisodeOutcome, EpisodeSettings, InvalidEpisode, Rollout, elapsed_ns, roll_out, run_episode,
-    run_with_agent,
+    EpisodeOutcome, EpisodeRunner, EpisodeSettings, InvalidEpisode, LoopState, Rollout, ate_rmse_m,
+    elapsed_ns, roll_out, run_episode, run_with_agent,
 };
 pub use method::{
     EpisodeContext, GraphSource, LlmGraphOrigin, Method, Privileged, SetupError, inferred_graph,

@@ -114,4 +114,12 @@ pub trait Agent {
     fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {
         Vec::new()
     }
+
+    /// The agent's own estimate of its pose `T_world_robot` `[x_m, y_m, theta_rad]` after the
+    /// latest [`Agent::act`] (the pose of the observation it was given): a SLAM estimate, dead
+    /// reckoning, or the truth for an oracle. The episode loop records it after every `act`
+    /// for trajectory files (TUM) and the absolute trajectory error. Default: none.
+    fn estimated_pose(&self) -> Option<[f64; 3]> {
+        None
+    }
 }

@@ -152,6 +152,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             shard: None,
             limit: (args.limit > 0).then_some(args.limit),
             repair: false,
+            tum: None,
         })
         .collect();
     let together: Vec<Run<'_>> = requests

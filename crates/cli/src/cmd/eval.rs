@@ -46,6 +46,11 @@ pub struct Args {
     /// conflicting duplicates and records of other episode files), then resume the run.
     #[arg(long)]
     pub repair: bool,
+    /// Also write each episode's true and estimated trajectories in TUM format
+    /// (`DIR/<id>.true.tum`, `DIR/<id>.est.tum`: `timestamp x y z qx qy qz qw`, one line per
+    /// step, timestamp = step × 1 s) for evo and other SLAM tools.
+    #[arg(long, value_name = "DIR")]
+    pub tum: Option<PathBuf>,
     /// Exit 0 even when some episodes are invalid (their start, goal or reference path cannot
     /// be run as written). They are recorded as `invalid_episode` and left out of the metrics
     /// either way; by default the run then fails, so that a dataset bug never lowers SR silently.
@@ -173,6 +178,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         shard,
         limit: args.limit,
         repair: args.repair,
+        tum: args.tum.clone(),
     };
     let worlds = FileWorlds {
         dir: args

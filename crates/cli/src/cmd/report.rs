@@ -9,7 +9,8 @@ pub struct Args {
     /// Run directories (outputs of `nlslam eval` or `nlslam merge`).
     #[arg(required = true)]
     pub runs: Vec<PathBuf>,
-    /// Output folder: gets README.md (table, runs, command) and metrics.svg.
+    /// Output folder: gets README.md (table, runs, command), metrics.svg and episodes.csv (one
+    /// row per episode and run, VLN-CE metric names as columns).
     #[arg(long)]
     pub out: PathBuf,
     /// The episode file the runs ran: adds world-cluster bootstrap intervals and paired
@@ -27,6 +28,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let table =
         write_report_with_worlds(&args.runs, &args.out, &command, args.episodes.as_deref())?;
     out!("{table}")?;
-    outln!("{}: README.md, metrics.svg", args.out.display())?;
+    outln!(
+        "{}: README.md, metrics.svg, episodes.csv",
+        args.out.display()
+    )?;
     Ok(())
 }

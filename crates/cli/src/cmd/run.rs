@@ -40,6 +40,11 @@ pub struct Args {
     /// the same as `--set graph=gold`).
     #[arg(long)]
     pub gold: bool,
+    /// Write the true and the estimated (SLAM) trajectories in TUM format into this folder
+    /// (`<id>.true.tum`, `<id>.est.tum`: `timestamp x y z qx qy qz qw`, one line per step,
+    /// timestamp = step × 1 s), for `evo_ape tum DIR/<id>.true.tum DIR/<id>.est.tum`.
+    #[arg(long, value_name = "DIR")]
+    pub tum: Option<PathBuf>,
 }
 
 fn split_episode(spec: &str) -> anyhow::Result<(PathBuf, String)> {
@@ -128,6 +133,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         write_atomic(out, text.as_bytes())?;
     }
 
+    if let Some(dir) = &args.tum {
+        let (t, e) = nlslam_eval::tum::write_tum(dir, &episode.id, &outcome.rollout)?;
+        eprintln!("trajectories: {} {}", t.display(), e.display());
+    }
+
     let mut lat = agent.latencies_us().to_vec();
     lat.sort_by(f64::total_cmp);
     let stats = agent.stats();
@@ -162,6 +172,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         lat.iter().sum::<f64>() / lat.len().max(1) as f64,
         lat.len()
     )?;
+    if let Some(ate) = outcome.rollout.ate_rmse_m() {
+        writeln!(
+            out,
+            "ATE (RMSE of the SLAM position estimate, no alignment): {ate:.9} m over {} poses",
+            outcome.rollout.estimate_pairs().len()
+        )?;
+    }
     let stages = agent.stage_times_ns();
     let total_ns: u64 = stages.iter().map(|(_, ns)| ns).sum();
     if total_ns > 0 {
