@@ -4,6 +4,7 @@ mod benchmark;
 mod common;
 mod eval;
 mod generate;
+mod interop;
 mod llm;
 mod parse;
 mod pipe;
