@@ -510,7 +510,12 @@ impl ActiveSet {
         }
         let factors: Vec<Factor> = members.iter().map(|&i| base[i]).collect();
         let sys = LinearSystem::new(&factors, initial)?;
-        let var_map = sys.keys.iter().map(|k| full.index[k]).collect();
+        let var_map = sys
+            .layout
+            .keys
+            .iter()
+            .map(|k| full.layout.index[k])
+            .collect();
         self.sub = Some(SubSystem {
             members,
             sys,
@@ -583,14 +588,19 @@ fn recheck(
     let mut rounds = 0;
     let mut inner_iterations = 0;
     let mut cost;
-    let mut full_to_sub = vec![NONE; full.keys.len()];
+    let mut full_to_sub = vec![NONE; full.layout.keys.len()];
     loop {
         rounds += 1;
         let members: Vec<usize> = (0..n).filter(|&i| inliers[i]).collect();
         let factors: Vec<Factor> = members.iter().map(|&i| base[i]).collect();
         let mut sys = LinearSystem::new(&factors, initial)?;
         full_to_sub.fill(NONE);
-        let var_map: Vec<usize> = sys.keys.iter().map(|k| full.index[k]).collect();
+        let var_map: Vec<usize> = sys
+            .layout
+            .keys
+            .iter()
+            .map(|k| full.layout.index[k])
+            .collect();
         for (j, &v) in var_map.iter().enumerate() {
             full_to_sub[v] = j as u32;
         }
@@ -614,7 +624,7 @@ fn recheck(
             if known[i] {
                 continue;
             }
-            let fv = full.fvars[i];
+            let fv = full.layout.fvars[i];
             let sv = [
                 full_to_sub[fv[0] as usize],
                 if fv[1] == NONE {

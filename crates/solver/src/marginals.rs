@@ -30,6 +30,7 @@ impl Marginals {
     pub fn marginal_covariance(&self, key: Key) -> Result<DMatrix<f64>, SolverError> {
         let v = *self
             .sys
+            .layout
             .index
             .get(&key)
             .ok_or(SolverError::UnknownKey(key))?;
@@ -44,7 +45,14 @@ impl Marginals {
     pub fn joint_covariance(&self, keys: &[Key]) -> Result<DMatrix<f64>, SolverError> {
         let mut vars = Vec::with_capacity(keys.len());
         for k in keys {
-            vars.push(*self.sys.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
+            vars.push(
+                *self
+                    .sys
+                    .layout
+                    .index
+                    .get(k)
+                    .ok_or(SolverError::UnknownKey(*k))?,
+            );
         }
         self.sys.covariance(&vars)
     }
@@ -54,7 +62,7 @@ impl Marginals {
         let mut out = Vec::with_capacity(keys.len());
         let mut o = 0;
         for k in keys {
-            let d = self.sys.dims[self.sys.index[k]];
+            let d = self.sys.layout.dims[self.sys.layout.index[k]];
             out.push(joint.view((o, o), (d, d)).into_owned());
             o += d;
         }

@@ -220,7 +220,7 @@ fn marginals_on(
 ) -> Result<Vec<DMatrix<f64>>, SolverError> {
     let mut vars = Vec::with_capacity(keys.len());
     for k in keys {
-        vars.push(*sys.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
+        vars.push(*sys.layout.index.get(k).ok_or(SolverError::UnknownKey(*k))?);
     }
     sys.linearize(graph.factors(), state);
     sys.factorize(0.0, false, 0.0, 0.0)?;
@@ -228,7 +228,7 @@ fn marginals_on(
     let mut out = Vec::with_capacity(vars.len());
     let mut o = 0;
     for &v in &vars {
-        let d = sys.dims[v];
+        let d = sys.layout.dims[v];
         out.push(joint.view((o, o), (d, d)).into_owned());
         o += d;
     }

@@ -167,7 +167,7 @@ fn block_adjacency(nv: usize, fv0: &[[u32; 2]]) -> (Vec<usize>, Vec<usize>) {
 }
 
 /// The layout of `H` for one graph structure, variables in elimination order.
-pub(super) struct Layout {
+pub(crate) struct Layout {
     /// Keys in elimination order.
     pub keys: Vec<Key>,
     /// Tangent dimension of each variable (3 for SE(2), 2 for R²).
@@ -222,7 +222,7 @@ pub(crate) fn amd_order(
 impl Layout {
     /// Orders the variables of `t` by AMD on their block pattern and lays out `H`; returns the
     /// layout and the elimination index of each variable (by first-appearance id).
-    pub fn new(t: &Touched) -> Result<(Layout, Vec<usize>), SolverError> {
+    pub(super) fn new(t: &Touched) -> Result<(Layout, Vec<usize>), SolverError> {
         let nv = t.keys0.len();
         let (bcol, brow) = block_adjacency(nv, &t.fv0);
         let (fwd, inv) = amd_order(nv, &bcol, &brow)?;

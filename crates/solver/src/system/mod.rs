@@ -28,37 +28,17 @@ use faer::sparse::linalg::cholesky::{
     SymbolicCholesky, SymbolicCholeskyRaw, supernodal::SupernodalLltRef,
 };
 use faer::{Conj, MatMut, Par};
-use layout::{BlockBase, Layout, Touched, add_diag, add_off, check_anchored, touched};
+use layout::{Layout, Touched, add_diag, add_off, check_anchored, touched};
 use nalgebra::{DMatrix, Matrix3};
 use pose_fast_path::{heading_cs, measurement_cs, pose_linearization, pose_residual};
-use std::collections::BTreeMap;
 use supernodal::{Damping, Supernodes, symbolic_cholesky};
 
 /// A factor graph's normal equations in a fixed layout, with the last numeric factorisation.
 pub(crate) struct LinearSystem {
-    /// Keys in elimination order.
-    pub keys: Vec<Key>,
-    /// Tangent dimension of each variable.
-    pub dims: Vec<usize>,
-    /// First scalar column of each variable; `offsets[nv] = n`.
-    pub offsets: Vec<usize>,
-    /// Elimination index of each key.
-    pub index: BTreeMap<Key, usize>,
-    /// Scalar dimension.
-    pub n: usize,
-    /// Per factor: variable indices (second = NONE for unary).
-    pub fvars: Vec<[u32; 2]>,
-    /// Per factor: block ids of (diag a, diag b, off-diagonal).
-    fslots: Vec<[u32; 3]>,
+    /// Variables, ordering, the CSC pattern of `H` and the factors' block addresses.
+    pub layout: Layout,
     /// Per factor: `(cos, sin)` of the measured heading (SE(2) measurements; `(1, 0)` otherwise).
     fcs: Vec<[f64; 2]>,
-    blocks: Vec<BlockBase>,
-    /// Per value of the `Values` the system was built from (key order): the variable's index in
-    /// elimination order, or NONE when no factor touches it (see [`LinearSystem::values_from`]).
-    value_var: Vec<u32>,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
-    scalar_var: Vec<u32>,
     symbolic: SymbolicCholesky<usize>,
     /// Our numeric factorisation's view of faer's supernodal structure.
     sn: Supernodes,
@@ -104,39 +84,15 @@ impl LinearSystem {
         t: &Touched,
     ) -> Result<(LinearSystem, Vec<usize>), SolverError> {
         let (layout, inv) = Layout::new(t)?;
-        let Layout {
-            keys,
-            dims,
-            offsets,
-            index,
-            n,
-            fvars,
-            fslots,
-            blocks,
-            value_var,
-            col_ptr,
-            row_idx,
-            scalar_var,
-        } = layout;
-        let symbolic = symbolic_cholesky(n, &col_ptr, &row_idx)?;
+        let n = layout.n;
+        let symbolic = symbolic_cholesky(n, &layout.col_ptr, &layout.row_idx)?;
         let lv = symbolic.len_val();
-        let sn = Supernodes::new(&symbolic, n, &col_ptr, &row_idx)?;
-        let nnz = row_idx.len();
+        let sn = Supernodes::new(&symbolic, n, &layout.col_ptr, &layout.row_idx)?;
+        let nnz = layout.row_idx.len();
         Ok((
             LinearSystem {
-                keys,
-                dims,
-                offsets,
-                index,
-                n,
-                fvars,
-                fslots,
+                layout,
                 fcs: factors.iter().map(measurement_cs).collect(),
-                blocks,
-                value_var,
-                col_ptr,
-                row_idx,
-                scalar_var,
                 symbolic,
                 sn,
                 h: vec![0.0; nnz],
@@ -150,17 +106,17 @@ impl LinearSystem {
     /// `values` (the very `Values` the system was built from) with the variables the factors
     /// touch replaced by `state`: one ordered pass, no per-key map updates.
     pub fn values_from(&self, values: &Values, state: &[Variable]) -> Values {
-        debug_assert_eq!(values.len(), self.value_var.len());
+        debug_assert_eq!(values.len(), self.layout.value_var.len());
         Values::from_sorted_pairs(
             values
                 .iter()
-                .zip(&self.value_var)
+                .zip(&self.layout.value_var)
                 .map(|((k, v), &e)| (k, if e == NONE { *v } else { state[e as usize] })),
         )
     }
 
     fn vars<'a>(&self, state: &'a [Variable], fi: usize) -> (&'a Variable, &'a Variable) {
-        let v = self.fvars[fi];
+        let v = self.layout.fvars[fi];
         let a = &state[v[0] as usize];
         let b = if v[1] == NONE {
             a
@@ -175,7 +131,7 @@ impl LinearSystem {
         let cs = heading_cs(state);
         let mut e = 0.0;
         for (fi, f) in factors.iter().enumerate() {
-            let v = self.fvars[fi];
+            let v = self.layout.fvars[fi];
             e += match pose_residual(f, self.fcs[fi], state, &cs, v) {
                 Some(r) => {
                     let w = f.noise.sqrt_information() * r.xi;
@@ -197,7 +153,7 @@ impl LinearSystem {
             .iter()
             .enumerate()
             .map(|(fi, f)| {
-                let v = self.fvars[fi];
+                let v = self.layout.fvars[fi];
                 match pose_residual(f, self.fcs[fi], state, &cs, v) {
                     Some(r) => {
                         let w = f.noise.sqrt_information() * r.xi;
@@ -220,7 +176,7 @@ impl LinearSystem {
         let cs = heading_cs(state);
         let mut err = 0.0;
         for (fi, f) in factors.iter().enumerate() {
-            let v = self.fvars[fi];
+            let v = self.layout.fvars[fi];
             let a = v[0] as usize;
             let (lin, e) = match pose_linearization(f, self.fcs[fi], state, &cs, v) {
                 Some(x) => x,
@@ -230,36 +186,36 @@ impl LinearSystem {
                 }
             };
             err += e;
-            let slots = self.fslots[fi];
+            let slots = self.layout.fslots[fi];
             let ja = &lin.j[0];
-            let da = self.dims[a];
+            let da = self.layout.dims[a];
             add_diag(
                 &mut self.h,
-                &self.blocks[slots[0] as usize],
+                &self.layout.blocks[slots[0] as usize],
                 &ja.tr_mul(ja),
                 da,
             );
             let ga = ja.tr_mul(&lin.r);
-            let oa = self.offsets[a];
+            let oa = self.layout.offsets[a];
             for p in 0..da {
                 self.g[oa + p] += ga[p];
             }
             if v[1] != NONE {
                 let b = v[1] as usize;
                 let jb = &lin.j[1];
-                let db = self.dims[b];
+                let db = self.layout.dims[b];
                 add_diag(
                     &mut self.h,
-                    &self.blocks[slots[1] as usize],
+                    &self.layout.blocks[slots[1] as usize],
                     &jb.tr_mul(jb),
                     db,
                 );
                 let gb = jb.tr_mul(&lin.r);
-                let ob = self.offsets[b];
+                let ob = self.layout.offsets[b];
                 for p in 0..db {
                     self.g[ob + p] += gb[p];
                 }
-                let base = &self.blocks[slots[2] as usize];
+                let base = &self.layout.blocks[slots[2] as usize];
                 if a > b {
                     // rows a, columns b: Ja^T Jb
                     add_off(&mut self.h, base, &ja.tr_mul(jb), da, db);
@@ -273,10 +229,10 @@ impl LinearSystem {
 
     fn pivot_key(&self, index: usize) -> Key {
         let i = match self.symbolic.perm() {
-            Some(p) => p.arrays().0[index.min(self.n - 1)],
+            Some(p) => p.arrays().0[index.min(self.layout.n - 1)],
             None => index,
         };
-        self.keys[self.scalar_var[i.min(self.n - 1)] as usize]
+        self.layout.keys[self.layout.scalar_var[i.min(self.layout.n - 1)] as usize]
     }
 
     /// Factorises `H + λ D` where `D` is the identity (`diagonal = false`) or `diag(H)` clamped to
@@ -288,7 +244,7 @@ impl LinearSystem {
         min_diag: f64,
         max_diag: f64,
     ) -> Result<(), SolverError> {
-        if self.n == 0 {
+        if self.layout.n == 0 {
             return Ok(());
         }
         let damp = if lambda > 0.0 {
@@ -312,7 +268,7 @@ impl LinearSystem {
     /// Solves `(H + λD) δ = −g` with the last factorisation; returns δ.
     pub fn solve(&mut self) -> Vec<f64> {
         let mut x: Vec<f64> = self.g.iter().map(|v| -v).collect();
-        if self.n == 0 {
+        if self.layout.n == 0 {
             return x;
         }
         self.sn.solve_in_place(&self.l_vals, &mut x);
@@ -322,14 +278,14 @@ impl LinearSystem {
     /// `δᵀ H δ` with the undamped `H`.
     pub fn quad(&self, d: &[f64]) -> f64 {
         let mut s = 0.0;
-        for j in 0..self.n {
+        for j in 0..self.layout.n {
             let dj = d[j];
-            let (lo, hi) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let (lo, hi) = (self.layout.col_ptr[j], self.layout.col_ptr[j + 1]);
             // first entry is the diagonal
             s += self.h[lo] * dj * dj;
             let mut acc = 0.0;
             for p in lo + 1..hi {
-                acc += self.h[p] * d[self.row_idx[p]];
+                acc += self.h[p] * d[self.layout.row_idx[p]];
             }
             s += 2.0 * dj * acc;
         }
@@ -341,7 +297,9 @@ impl LinearSystem {
         state
             .iter()
             .enumerate()
-            .map(|(i, v)| v.retract(&d[self.offsets[i]..self.offsets[i] + self.dims[i]]))
+            .map(|(i, v)| {
+                v.retract(&d[self.layout.offsets[i]..self.layout.offsets[i] + self.layout.dims[i]])
+            })
             .collect()
     }
 
@@ -350,10 +308,10 @@ impl LinearSystem {
     pub fn covariance(&self, vars: &[usize]) -> Result<DMatrix<f64>, SolverError> {
         let cols: Vec<usize> = vars
             .iter()
-            .flat_map(|&v| self.offsets[v]..self.offsets[v] + self.dims[v])
+            .flat_map(|&v| self.layout.offsets[v]..self.layout.offsets[v] + self.layout.dims[v])
             .collect();
         let k = cols.len();
-        let n = self.n;
+        let n = self.layout.n;
         let mut y = vec![0.0f64; n * k];
         let inv_perm = self.symbolic.perm().map(|p| p.arrays().1);
         for (j, &c) in cols.iter().enumerate() {
@@ -388,7 +346,7 @@ impl LinearSystem {
     /// paths from the factor's variables to the root (see `Supernodes::path_gram`): far cheaper
     /// than a full solve on large graphs.
     pub fn leverage_of(&mut self, vars: [u32; 2], j: &[Matrix3<f64>; 2], d: usize) -> Matrix3<f64> {
-        let n = self.n;
+        let n = self.layout.n;
         if n == 0 {
             return Matrix3::zeros();
         }
@@ -402,7 +360,7 @@ impl LinearSystem {
                 continue;
             }
             let v = v as usize;
-            let (o, dv) = (self.offsets[v], self.dims[v]);
+            let (o, dv) = (self.layout.offsets[v], self.layout.dims[v]);
             for c in 0..dv {
                 let row = inv.map_or(o + c, |p| p[o + c]);
                 for q in 0..d {
@@ -522,8 +480,12 @@ mod tests {
             let got = LinearSystem::new_checked(g.factors(), &values);
             match (want, got) {
                 (Ok(()), Ok((sys, state))) => {
-                    let gathered: Vec<Variable> =
-                        sys.keys.iter().map(|k| *values.get(*k).unwrap()).collect();
+                    let gathered: Vec<Variable> = sys
+                        .layout
+                        .keys
+                        .iter()
+                        .map(|k| *values.get(*k).unwrap())
+                        .collect();
                     assert_eq!(state, gathered, "case {ci}");
                     let back = sys.values_from(&values, &state);
                     assert_eq!(back, values, "case {ci}");
@@ -563,28 +525,28 @@ mod tests {
             sys.linearize(g.factors(), &state);
             sys.factorize(0.0, false, 0.0, 0.0).unwrap();
             for (fi, f) in g.factors().iter().enumerate() {
-                let v = sys.fvars[fi];
+                let v = sys.layout.fvars[fi];
                 let (a, b) = (v[0] as usize, v[1]);
                 let vb = if b == NONE { a } else { b as usize };
                 let (lin, _) = f.linearize_whitened(&state[a], &state[vb]);
                 let d = f.measurement.dim();
-                let got = sys.leverage_of(sys.fvars[fi], &lin.j, d);
+                let got = sys.leverage_of(sys.layout.fvars[fi], &lin.j, d);
                 let vars: Vec<usize> = if b == NONE {
                     vec![a]
                 } else {
                     vec![a, b as usize]
                 };
                 let cov = sys.covariance(&vars).unwrap();
-                let cols: usize = vars.iter().map(|&x| sys.dims[x]).sum();
+                let cols: usize = vars.iter().map(|&x| sys.layout.dims[x]).sum();
                 let mut j = DMatrix::<f64>::zeros(d, cols);
                 let mut o = 0;
                 for (slot, &x) in vars.iter().enumerate() {
                     for r in 0..d {
-                        for c in 0..sys.dims[x] {
+                        for c in 0..sys.layout.dims[x] {
                             j[(r, o + c)] = lin.j[slot][(r, c)];
                         }
                     }
-                    o += sys.dims[x];
+                    o += sys.layout.dims[x];
                 }
                 let want = &j * cov * j.transpose();
                 for r in 0..3 {
@@ -610,11 +572,11 @@ mod tests {
             let (values, g) = random_pose_graph(&mut rng, poses, closures, s3);
             let (mut sys, state) = LinearSystem::new_checked(g.factors(), &values).unwrap();
             sys.linearize(g.factors(), &state);
-            let n = sys.n;
+            let n = sys.layout.n;
             let mut dense = DMatrix::<f64>::zeros(n, n);
             for j in 0..n {
-                for p in sys.col_ptr[j]..sys.col_ptr[j + 1] {
-                    let i = sys.row_idx[p];
+                for p in sys.layout.col_ptr[j]..sys.layout.col_ptr[j + 1] {
+                    let i = sys.layout.row_idx[p];
                     dense[(i, j)] = sys.h[p];
                     dense[(j, i)] = sys.h[p];
                 }
