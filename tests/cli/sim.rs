@@ -33,7 +33,7 @@ fn write_world(dir: &Path) -> String {
         attributes: vec!["red".into()],
         position,
         yaw_rad: 0.0,
-        size,
+        size_m: size,
         room: "living".into(),
         blocking: true,
     };

@@ -3,11 +3,9 @@
 //! detections (odometry composition + policy + navigator only) as the in-run baseline.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nlslam_agent::{AgentConfig, AssociationMode, NavGrid, NlSlamAgent};
-use nlslam_sim::{
-    Aabb, Agent, BoxScene, DetectorMode, Landmark, Observation, SimConfig, Simulator,
-};
-use nlslam_world::Vocabulary;
+use nlslam_agent::{AgentConfig, AssociationMode, NlSlamAgent, PlanningGrid};
+use nlslam_sim::{Aabb, Agent, BoxScene, DetectorMode, Observation, SimConfig, Simulator};
+use nlslam_world::{Vocabulary, WorldObject};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -20,17 +18,16 @@ fn setup(association: AssociationMode) -> (NlSlamAgent, Observation) {
         (3, "plant", vec![], [1.0, 7.0]),
     ] {
         scene.objects.push((id, Aabb::centred(c, [0.5, 0.5]), true));
-        lms.push(Landmark {
-            id,
-            category: cat.into(),
+        lms.push(WorldObject {
             attributes: attrs.into_iter().map(String::from).collect(),
-            position: c,
+            ..WorldObject::point(id, cat, c)
         });
     }
     let mut sc = SimConfig::default();
     sc.detector.mode = DetectorMode::Noisy;
     let grid =
-        NavGrid::from_geometry(&scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m).unwrap();
+        PlanningGrid::from_geometry(&scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m)
+            .unwrap();
     let spec =
         nlslam_language::parse("go forward to the red chair. turn left. stop at the blue sofa.")
             .unwrap()

@@ -20,10 +20,10 @@ use crate::trace::{
     AssociationRecord, AssociationTarget, LandmarkEstimate, StepTrace, Trace, WaypointEstimate,
 };
 use nalgebra::Matrix2;
-use nlslam_language::InferredGraph;
 use nlslam_language::embeddings::TextEmbeddings;
+use nlslam_language::{InferredGraph, ValidGraph};
 use nlslam_nav::MapSetting;
-use nlslam_nav::{NavDecision, NavGrid, Navigator};
+use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_sim::{Action, Agent, Detection, Observation};
 use nlslam_solver::{Key, RobustKernel};
@@ -99,7 +99,7 @@ pub struct NlSlamAgent {
     /// (the oracle navigator's method declares privileges; `nlslam run --trace` records it).
     truth: Option<[f64; 3]>,
     config: AgentConfig,
-    spec: InferredGraph,
+    spec: ValidGraph,
     embeddings: Arc<TextEmbeddings>,
     estimator: Estimator,
     navigator: Navigator,
@@ -131,11 +131,16 @@ impl NlSlamAgent {
         config: AgentConfig,
         spec: InferredGraph,
         start: [f64; 3],
-        grid: &NavGrid,
+        grid: &PlanningGrid,
         run_seed: u64,
         episode_id: &str,
     ) -> Result<NlSlamAgent, AgentError> {
         config.validate()?;
+        // The one check of the graph (`InferredGraph::validate`'s rules); the estimator reads
+        // the indexed form and does not check again.
+        let spec = spec
+            .into_valid()
+            .map_err(|e| EstimatorError::Graph(e.to_string()))?;
         let estimator = Estimator::new(&spec, &config.factor_table, start, &config)?;
         let setup_solve = estimator.solve_times();
         // The oracle navigator (true pose) plans on the true map with `map = known`, on the
@@ -181,7 +186,7 @@ impl NlSlamAgent {
     /// Record a per-step [`Trace`] from now on.
     pub fn with_trace(mut self) -> NlSlamAgent {
         self.trace = Some(Trace {
-            inferred_graph: self.spec.clone(),
+            inferred_graph: self.spec.graph().clone(),
             steps: Vec::new(),
         });
         self

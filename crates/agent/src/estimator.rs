@@ -31,8 +31,8 @@
 
 use crate::config::{AgentConfig, Estimation, OdometryNoise};
 use nalgebra::{DMatrix, Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+use nlslam_language::ValidGraph;
 use nlslam_language::factors::FactorTable;
-use nlslam_language::{InferredGraph, RelationKind};
 use nlslam_sim::Odometry;
 use nlslam_solver::{
     Factor, FactorGraph, GaussNewton, GaussNewtonParams, Gaussian, IncrementalParams,
@@ -195,7 +195,7 @@ impl Estimator {
     /// Builds the language-inferred graph tied to `start` (`[x_m, y_m, θ_rad]`, world frame),
     /// initialises every variable by composing factor means, and computes the first marginals.
     pub fn new(
-        spec: &InferredGraph,
+        spec: &ValidGraph,
         table: &FactorTable,
         start: [f64; 3],
         config: &AgentConfig,
@@ -207,49 +207,17 @@ impl Estimator {
         if n == 0 {
             return Err(EstimatorError::Graph("no waypoints".into()));
         }
-        let wp_index: BTreeMap<&str, usize> = spec
-            .waypoints
-            .iter()
-            .enumerate()
-            .map(|(i, w)| (w.as_str(), i))
-            .collect();
-        if wp_index.len() != n {
-            return Err(EstimatorError::Graph("duplicate waypoint id".into()));
-        }
-        let lm_index: BTreeMap<&str, usize> = spec
-            .landmarks
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (l.id.as_str(), i))
-            .collect();
-        if lm_index.len() != spec.landmarks.len() {
-            return Err(EstimatorError::Graph("duplicate landmark id".into()));
-        }
         // `graph`/`values`: the language-inferred part (w, l, transitions, relations); the
         // start prior and the tie of w0 to x0 are added per mode below.
         let mut graph = FactorGraph::new();
         let mut values = Values::new();
         let x0 = pose_of(start);
         values.insert_pose(Key::waypoint(0), x0)?;
-        // Transitions: incoming transition of each waypoint (the first one listed wins).
+        // Transitions: the incoming transition of each waypoint (a valid graph has at most one,
+        // from the waypoint before it).
         let mut incoming: Vec<Option<(usize, nlslam_language::ActionKind)>> = vec![None; n];
-        for t in &spec.transitions {
-            let (Some(&a), Some(&b)) = (wp_index.get(t.from.as_str()), wp_index.get(t.to.as_str()))
-            else {
-                return Err(EstimatorError::Graph(format!(
-                    "transition {} -> {} names an unknown waypoint",
-                    t.from, t.to
-                )));
-            };
-            if a >= b {
-                return Err(EstimatorError::Graph(format!(
-                    "transition {} -> {} goes backwards",
-                    t.from, t.to
-                )));
-            }
-            if incoming[b].is_none() {
-                incoming[b] = Some((a, t.action));
-            }
+        for t in spec.indexed_transitions() {
+            incoming[t.to] = Some((t.from, t.action));
         }
         let mut wp_init = vec![x0; n];
         for (b, inc) in incoming.iter().enumerate().skip(1) {
@@ -269,30 +237,12 @@ impl Estimator {
         }
         // Relations.
         let mut landmark_vars = vec![false; spec.landmarks.len()];
-        for r in &spec.relations {
-            let Some(&w) = wp_index.get(r.waypoint.as_str()) else {
-                return Err(EstimatorError::Graph(format!(
-                    "relation names unknown waypoint {}",
-                    r.waypoint
-                )));
-            };
-            let Some(&l) = lm_index.get(r.landmark.as_str()) else {
-                return Err(EstimatorError::Graph(format!(
-                    "relation names unknown landmark {}",
-                    r.landmark
-                )));
-            };
+        for r in spec.indexed_relations() {
+            let w = r.waypoint;
             let g = table.relation(r.relation);
-            let mut pairs = vec![(l, g.mean())];
-            if r.relation == RelationKind::Between {
-                if let Some(o) = &r.other {
-                    let Some(&lo) = lm_index.get(o.as_str()) else {
-                        return Err(EstimatorError::Graph(format!(
-                            "relation names unknown landmark {o}"
-                        )));
-                    };
-                    pairs.push((lo, g.mirrored_mean()));
-                }
+            let mut pairs = vec![(r.landmark, g.mean())];
+            if let Some(lo) = r.other {
+                pairs.push((lo, g.mirrored_mean()));
             }
             for (l, mean) in pairs {
                 let off = Point2::new(mean[0], mean[1]);
@@ -769,7 +719,9 @@ mod tests {
     fn run(estimation: Estimation) -> (Estimator, Pose2) {
         let spec = nlslam_language::parse("go forward to the chair and stop.")
             .unwrap()
-            .graph;
+            .graph
+            .into_valid()
+            .unwrap();
         let config = AgentConfig {
             estimation,
             ..Default::default()

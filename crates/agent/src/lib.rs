@@ -21,7 +21,8 @@ pub use config::{
 };
 pub use estimator::{Estimator, EstimatorError};
 pub use nlslam_nav::{
-    Cell, DistanceField, MapSetting, NavDecision, NavError, NavGrid, Navigator, NavigatorConfig,
+    Cell, DistanceField, MapSetting, NavDecision, NavError, Navigator, NavigatorConfig,
+    PlanningGrid,
 };
 pub use policy::{TargetSource, WaypointBelief, select_waypoint, selection_score, uncertainty};
 pub use trace::{StepTrace, TRACE_FORMAT, Trace, TraceFile};

@@ -13,7 +13,7 @@
 
 use crate::config::{TargetConfig, Uncertainty};
 use nalgebra::{Matrix2, Vector2};
-use nlslam_nav::NavGrid;
+use nlslam_nav::PlanningGrid;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -112,7 +112,7 @@ pub enum TargetSource {
 pub fn sample_target<R: rand::Rng + ?Sized>(
     rng: &mut R,
     w: &WaypointBelief,
-    grid: &NavGrid,
+    grid: &PlanningGrid,
     config: &TargetConfig,
     snap_radius_m: f64,
 ) -> ([f64; 2], TargetSource) {
@@ -202,7 +202,7 @@ mod tests {
         );
     }
 
-    fn open_grid_with_block() -> NavGrid {
+    fn open_grid_with_block() -> PlanningGrid {
         // 10 m × 10 m at 0.1 m; a blocked square [4, 6)² in the middle.
         let (w, h) = (100, 100);
         let mut nav = vec![true; w * h];
@@ -211,7 +211,7 @@ mod tests {
                 nav[j * w + i] = false;
             }
         }
-        NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
+        PlanningGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
     }
 
     #[test]

@@ -1,18 +1,18 @@
 //! Closed-loop episodes in small hand-built worlds with fixed seeds.
 
-use nlslam_agent::{AgentConfig, AssociationMode, Estimation, NavGrid, NlSlamAgent};
+use nlslam_agent::{AgentConfig, AssociationMode, Estimation, NlSlamAgent, PlanningGrid};
 use nlslam_rollout::roll_out;
-use nlslam_sim::{Aabb, BoxScene, DetectorMode, Landmark, SimConfig, Simulator};
-use nlslam_world::Vocabulary;
+use nlslam_sim::{Aabb, BoxScene, DetectorMode, SimConfig, Simulator};
+use nlslam_world::{Vocabulary, WorldObject};
 
 struct World {
     scene: BoxScene,
-    landmarks: Vec<Landmark>,
+    landmarks: Vec<WorldObject>,
 }
 
 fn object(
     scene: &mut BoxScene,
-    lms: &mut Vec<Landmark>,
+    lms: &mut Vec<WorldObject>,
     id: u32,
     cat: &str,
     attrs: &[&str],
@@ -22,11 +22,9 @@ fn object(
     scene
         .objects
         .push((id, Aabb::centred(c, [0.5, 0.5]), blocking));
-    lms.push(Landmark {
-        id,
-        category: cat.into(),
+    lms.push(WorldObject {
         attributes: attrs.iter().map(|s| s.to_string()).collect(),
-        position: c,
+        ..WorldObject::point(id, cat, c)
     });
 }
 
@@ -47,7 +45,8 @@ fn run(
 ) -> ([f64; 2], bool, usize, NlSlamAgent) {
     let sc = sim_config(mode);
     let grid =
-        NavGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m).unwrap();
+        PlanningGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m)
+            .unwrap();
     let spec = nlslam_language::parse(instruction).unwrap().graph;
     let mut agent = NlSlamAgent::new(config, spec, start, &grid, seed, "ep").unwrap();
     let iso = nalgebra::Isometry2::new(nalgebra::Vector2::new(start[0], start[1]), start[2]);
@@ -185,7 +184,8 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
     let w = distinct_world();
     let sc = sim_config(DetectorMode::Noisy);
     let grid =
-        NavGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m).unwrap();
+        PlanningGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m)
+            .unwrap();
     let text = "go forward to the red chair. turn left. stop at the blue sofa.";
     let spec = nlslam_language::parse(text).unwrap().graph;
     let start = [1.0, 2.0, 0.0];
@@ -250,11 +250,9 @@ fn a_waypoint_inside_a_large_table_is_reached_beside_it() {
         .push((1, Aabb::centred(table, [1.6, 1.2]), true));
     let w = World {
         scene,
-        landmarks: vec![Landmark {
-            id: 1,
-            category: "table".into(),
+        landmarks: vec![WorldObject {
             attributes: vec!["wooden".into()],
-            position: table,
+            ..WorldObject::point(1, "table", table)
         }],
     };
     let text = "go forward to the wooden table and stop.";

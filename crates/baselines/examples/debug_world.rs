@@ -13,7 +13,7 @@
 use nlslam_baselines::objectnav::{ObjectNavAgent, ObjectNavConfig};
 use nlslam_baselines::{EmbeddingSimilarity, Localization, ViewConfig};
 use nlslam_episodes::Episode;
-use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
+use nlslam_nav::{Navigator, NavigatorConfig, PlanningGrid};
 use nlslam_sim::{Action, Agent, DetectorMode, SimConfig, Simulator};
 use nlslam_world::{GridConfig, NavigableGrid, Scene, World};
 use std::sync::Arc;
@@ -49,7 +49,7 @@ fn debug_objectnav_on_a_world_episode(spec: &str) {
     let world = World::load(format!("{root}{}", ep.world)).unwrap();
     let scene = Scene::new(&world);
     let nav = NavigableGrid::from_world(&world, &GridConfig::default()).unwrap();
-    let grid = Arc::new(NavGrid::from_navigable(&nav).unwrap());
+    let grid = Arc::new(PlanningGrid::from_navigable(&nav).unwrap());
     let mut sim_cfg = SimConfig::default();
     if std::env::var("ORACLE_DET").is_ok() {
         sim_cfg.detector.mode = DetectorMode::Oracle;
@@ -249,7 +249,7 @@ fn planner_goal_statistics(spec: &str) {
     let mut worlds: std::collections::BTreeMap<String, FileWorld> = Default::default();
     struct Counting<'a> {
         agent: &'a mut PlannerAgent,
-        world: &'a NavGrid,
+        world: &'a PlanningGrid,
         steps: usize,
         goal_steps: usize,
         goal_blocked: usize,

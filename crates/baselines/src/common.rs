@@ -1,8 +1,8 @@
 //! Pieces both baselines share: dead reckoning, the object memory, the view footprint, the
-//! text-similarity adapter, and helpers on the agent crate's [`NavGrid`].
+//! text-similarity adapter, and helpers on the agent crate's [`PlanningGrid`].
 
 use nlslam_geometry::wrap_angle;
-use nlslam_nav::NavGrid;
+use nlslam_nav::PlanningGrid;
 use nlslam_sim::{Detection, DetectorConfig, Observation, Odometry};
 use serde::{Deserialize, Serialize};
 
@@ -303,7 +303,11 @@ impl ViewConfig {
 }
 
 /// The navigable cell centre nearest to `p` within `max_radius_m`, if any.
-pub fn nearest_navigable_point(grid: &NavGrid, p: [f64; 2], max_radius_m: f64) -> Option<[f64; 2]> {
+pub fn nearest_navigable_point(
+    grid: &PlanningGrid,
+    p: [f64; 2],
+    max_radius_m: f64,
+) -> Option<[f64; 2]> {
     if grid.is_navigable_point(p) {
         return Some(p);
     }

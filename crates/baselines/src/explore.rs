@@ -1,6 +1,6 @@
 //! The map an exploring robot builds: which cells it has seen, a VLFM-style value map,
 //! frontiers and geodesic distances to them. The map holds no free space of its own: every call
-//! that needs navigability takes the grid it is built over ([`NavGrid`], the known grid or the
+//! that needs navigability takes the grid it is built over ([`PlanningGrid`], the known grid or the
 //! navigator's sensed planning grid) by reference, so a caller that shares the navigator's grid
 //! never keeps it alive across the navigator's next map update (which would copy the grid).
 //!
@@ -22,7 +22,7 @@
 //! `c_old ← (c_old² + c²)/(c_old + c)`.
 
 use crate::common::ViewConfig;
-use nlslam_nav::{Cell, DistanceField, NavGrid, SensedMap};
+use nlslam_nav::{Cell, DistanceField, PlanningGrid, SensedMap};
 use std::f64::consts::PI;
 
 /// A frontier: a connected group of seen free cells that border unseen free cells.
@@ -38,7 +38,7 @@ pub struct Frontier {
     pub value: f64,
 }
 
-/// Seen cells and the value map over the cells of a [`NavGrid`] (same origin, cell size and
+/// Seen cells and the value map over the cells of a [`PlanningGrid`] (same origin, cell size and
 /// dimensions; the grid itself is passed to the calls that need it).
 #[derive(Debug, Clone)]
 pub struct ExplorationMap {
@@ -157,7 +157,7 @@ const NEIGHBOURS_8: [(i64, i64); 8] = [
 
 impl ExplorationMap {
     /// Nothing seen yet, over the cells of `space` (its origin, cell size and dimensions).
-    pub fn new(space: &NavGrid) -> Self {
+    pub fn new(space: &PlanningGrid) -> Self {
         let (width, height) = space.dims();
         let n = width * height;
         ExplorationMap {
@@ -174,7 +174,7 @@ impl ExplorationMap {
     }
 
     /// Whether `space` has this map's cells (same origin, cell size and dimensions).
-    pub fn fits(&self, space: &NavGrid) -> bool {
+    pub fn fits(&self, space: &PlanningGrid) -> bool {
         space.dims() == (self.width, self.height)
             && space.origin_m() == self.origin_m
             && space.resolution_m() == self.resolution_m
@@ -217,7 +217,7 @@ impl ExplorationMap {
     /// not finite or lies outside the map).
     pub fn observe(
         &mut self,
-        space: &NavGrid,
+        space: &PlanningGrid,
         pose: [f64; 3],
         view: &ViewConfig,
         score: f64,
@@ -315,7 +315,7 @@ impl ExplorationMap {
 
     /// The frontier cells over `space`: seen navigable cells with a navigable unseen
     /// 4-neighbour (row-major mask).
-    fn frontier_mask(&self, space: &NavGrid) -> Vec<bool> {
+    fn frontier_mask(&self, space: &PlanningGrid) -> Vec<bool> {
         let (w, h) = (self.width, self.height);
         let open = |i: usize, j: usize| space.is_navigable((i, j)) && !self.seen[j * w + i];
         let mut mask = vec![false; w * h];
@@ -337,7 +337,7 @@ impl ExplorationMap {
     /// Frontier groups (8-connected) of at least `min_cells` cells over the free space `space`,
     /// in row-major order of their first cell (deterministic); none when `space` does not have
     /// this map's cells.
-    pub fn frontiers(&self, space: &NavGrid, min_cells: usize) -> Vec<Frontier> {
+    pub fn frontiers(&self, space: &PlanningGrid, min_cells: usize) -> Vec<Frontier> {
         if !self.fits(space) {
             return Vec::new();
         }
@@ -419,7 +419,7 @@ impl FrontierDistances {
     /// those of a complete search, at the cost of the area within the winner's reach.
     pub fn for_ranking(
         &mut self,
-        space: &NavGrid,
+        space: &PlanningGrid,
         from_m: [f64; 2],
         snap_radius_m: f64,
         targets: &[Cell],
@@ -484,7 +484,7 @@ mod tests {
     use super::*;
 
     /// A 10 m × 4 m corridor at 0.1 m, walls on the border, a wall across x = 5 m with a door.
-    fn corridor() -> NavGrid {
+    fn corridor() -> PlanningGrid {
         let (w, h) = (100, 40);
         let mut free = vec![true; w * h];
         for j in 0..h {
@@ -496,12 +496,12 @@ mod tests {
                 }
             }
         }
-        NavGrid::new([0.0, 0.0], 0.1, w, h, free).unwrap()
+        PlanningGrid::new([0.0, 0.0], 0.1, w, h, free).unwrap()
     }
 
     /// An open 12 m × 12 m square at 0.1 m (no obstacle).
-    fn open() -> NavGrid {
-        NavGrid::new([-6.0, -6.0], 0.1, 120, 120, vec![true; 120 * 120]).unwrap()
+    fn open() -> PlanningGrid {
+        PlanningGrid::new([-6.0, -6.0], 0.1, 120, 120, vec![true; 120 * 120]).unwrap()
     }
 
     fn view(range_m: f64, fov_deg: f64) -> ViewConfig {
@@ -509,7 +509,7 @@ mod tests {
     }
 
     /// Bearing (rad, off the heading) and distance (m) of a cell centre from a pose.
-    fn bearing(space: &NavGrid, pose: [f64; 3], c: Cell) -> (f64, f64) {
+    fn bearing(space: &PlanningGrid, pose: [f64; 3], c: Cell) -> (f64, f64) {
         let m = space.center(c);
         let (dx, dy) = (m[0] - pose[0], m[1] - pose[1]);
         let b = nlslam_geometry::wrap_angle(dy.atan2(dx) - pose[2]);

@@ -16,7 +16,7 @@
 //! estimated world frame ([`common::ObjectMemory`]) and a text-similarity adapter
 //! ([`common::TextSimilarity`]). They navigate with the agent crate's geodesic
 //! [`nlslam_nav::Navigator`] from the dead-reckoned pose, on the known navigable grid
-//! ([`nlslam_nav::NavGrid`], the world's occupancy inflated by the robot radius).
+//! ([`nlslam_nav::PlanningGrid`], the world's occupancy inflated by the robot radius).
 //!
 //! Frames and units: every position is in the world frame in metres, headings in radians
 //! counter-clockwise from the world x axis. "Estimated" poses are dead-reckoned from the start

@@ -22,7 +22,7 @@ use crate::common::{
 use crate::explore::{ExplorationMap, FrontierDistances};
 use crate::prior::CooccurrencePrior;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
-use nlslam_nav::{NavDecision, NavGrid, Navigator};
+use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -228,7 +228,7 @@ pub struct ObjectNavAgent {
     /// navigator plans on the known map; `None` on the sensed map, whose planning grid the map is
     /// built over (passed by reference on each call, never held, so the navigator's map updates
     /// do not copy it).
-    known_space: Option<Arc<NavGrid>>,
+    known_space: Option<Arc<PlanningGrid>>,
     distances: FrontierDistances,
     stats: ObjectNavStats,
     clock: StageClock,
@@ -260,7 +260,7 @@ impl ObjectNavAgent {
         episode_id: &str,
         start: [f64; 3],
         graph: &InferredGraph,
-        grid: Arc<NavGrid>,
+        grid: Arc<PlanningGrid>,
         navigator: Navigator,
         view: ViewConfig,
         similarity: Arc<dyn TextSimilarity>,
@@ -352,7 +352,7 @@ impl ObjectNavAgent {
     }
     /// The free space the exploration map is built over: the navigator's sensed planning grid,
     /// or the known grid coarsened to `exploration_resolution_m`.
-    pub fn exploration_grid(&self) -> &NavGrid {
+    pub fn exploration_grid(&self) -> &PlanningGrid {
         exploration_space(self.known_space.as_deref(), &self.navigator)
     }
     /// Counters of the exploration work so far.
@@ -554,7 +554,10 @@ impl ObjectNavAgent {
 
 /// The free space the exploration map is built over: the known grid when there is one, else the
 /// navigator's (sensed) planning grid.
-fn exploration_space<'a>(known: Option<&'a NavGrid>, navigator: &'a Navigator) -> &'a NavGrid {
+fn exploration_space<'a>(
+    known: Option<&'a PlanningGrid>,
+    navigator: &'a Navigator,
+) -> &'a PlanningGrid {
     known.unwrap_or_else(|| navigator.grid())
 }
 

@@ -18,7 +18,7 @@ use crate::common::{
     TextSimilarity, match_text, nearest_navigable_point,
 };
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
-use nlslam_nav::{NavDecision, NavGrid, Navigator};
+use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -239,7 +239,7 @@ pub struct PlannerAgent {
     /// Where to stand for remembered object `.0` when its nearest approach point proved cut off
     /// from the robot (see [`Navigator::reachable_approach_point`]).
     approach_override: Option<(usize, [f64; 2])>,
-    grid: Arc<NavGrid>,
+    grid: Arc<PlanningGrid>,
     navigator: Navigator,
     collided: bool,
     similarity: SimilarityMemo,
@@ -258,7 +258,7 @@ impl PlannerAgent {
         episode_id: &str,
         start: [f64; 3],
         graph: &InferredGraph,
-        grid: Arc<NavGrid>,
+        grid: Arc<PlanningGrid>,
         navigator: Navigator,
         similarity: Arc<dyn TextSimilarity>,
     ) -> Result<Self, BaselineError> {
@@ -322,7 +322,7 @@ impl PlannerAgent {
 
     /// The grid the robot reasons on at run time: the navigator's sensed map when it plans on
     /// one, else the known navigable grid.
-    fn space(&self) -> &NavGrid {
+    fn space(&self) -> &PlanningGrid {
         if self.navigator.sensed_map().is_some() {
             self.navigator.grid()
         } else {

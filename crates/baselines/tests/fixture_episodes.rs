@@ -26,7 +26,7 @@ fn objectnav_with(f: &Fixture, size: [f64; 2], config: ObjectNavConfig) -> Objec
 
 fn objectnav_on(
     f: &Fixture,
-    grid: std::sync::Arc<nlslam_nav::NavGrid>,
+    grid: std::sync::Arc<nlslam_nav::PlanningGrid>,
     nav: nlslam_nav::Navigator,
     config: ObjectNavConfig,
 ) -> ObjectNavAgent {
@@ -56,7 +56,7 @@ fn planner_known(f: &Fixture, size: [f64; 2]) -> PlannerAgent {
 
 fn planner_on(
     f: &Fixture,
-    grid: std::sync::Arc<nlslam_nav::NavGrid>,
+    grid: std::sync::Arc<nlslam_nav::PlanningGrid>,
     nav: nlslam_nav::Navigator,
 ) -> PlannerAgent {
     PlannerAgent::new(

@@ -20,7 +20,7 @@
 
 use crate::episode::Episode;
 use crate::manoeuvre::{EventKind, SegmentConfig, segment};
-use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld};
 use crate::reference::{Reference, ReferenceConfig, refer};
 use crate::render::{Clause, Companion, Forward, Step, render_with};
 use crate::route::{
@@ -30,6 +30,7 @@ use nlslam_geometry::wrap_angle;
 use nlslam_language::{ActionKind, RelationKind};
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_world::Vocabulary;
+use nlslam_world::WorldObject;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -39,7 +40,7 @@ use std::f64::consts::PI;
 /// probabilities in `[0, 1]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct GeneratorConfig {
+pub struct EpisodeGeneratorConfig {
     /// Shortest accepted geodesic route, metres (default 5.0).
     pub min_path_m: f64,
     /// Longest accepted geodesic route, metres (default 12.0; the paper's OC-VLN averages 7.3 m).
@@ -155,9 +156,9 @@ pub struct GeneratorConfig {
     pub actions: ActionSpace,
 }
 
-impl Default for GeneratorConfig {
+impl Default for EpisodeGeneratorConfig {
     fn default() -> Self {
-        GeneratorConfig {
+        EpisodeGeneratorConfig {
             min_path_m: 5.0,
             max_path_m: 12.0,
             spacing_m: 0.25,
@@ -204,7 +205,7 @@ impl Default for GeneratorConfig {
 
 /// Why an episode could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum GenerateError {
+pub enum EpisodeGenerateError {
     /// The config is unusable.
     #[error("generator config: {field}: {problem}")]
     Config {
@@ -234,11 +235,11 @@ pub enum GenerateError {
     NoWorlds,
 }
 
-impl GeneratorConfig {
+impl EpisodeGeneratorConfig {
     /// Check ranges (positive distances, probabilities in `[0, 1]`, ordered length range).
-    pub fn validate(&self) -> Result<(), GenerateError> {
+    pub fn validate(&self) -> Result<(), EpisodeGenerateError> {
         let bad = |field: &str, problem: String| {
-            Err(GenerateError::Config {
+            Err(EpisodeGenerateError::Config {
                 field: field.into(),
                 problem,
             })
@@ -314,7 +315,7 @@ fn bearing(at: Point, h: f64, p: Point) -> f64 {
 
 /// Distance from `p` to the footprint edge of `o` (approximated by a disc of the smaller half
 /// extent), metres, at least 0.
-fn edge_distance(o: &ObjectInfo, p: Point) -> f64 {
+fn edge_distance(o: &WorldObject, p: Point) -> f64 {
     (dist(o.position, p) - 0.5 * o.size_m[0].min(o.size_m[1])).max(0.0)
 }
 
@@ -322,8 +323,8 @@ fn edge_distance(o: &ObjectInfo, p: Point) -> f64 {
 fn goal_point(
     world: &dyn NavWorld,
     field: &dyn DistanceToSource,
-    o: &ObjectInfo,
-    cfg: &GeneratorConfig,
+    o: &WorldObject,
+    cfg: &EpisodeGeneratorConfig,
 ) -> Option<(Point, f64)> {
     let r_max = 0.5 * o.size_m[0].hypot(o.size_m[1]) + cfg.goal_standoff_max_m;
     let n_rings = (r_max / cfg.goal_ring_step_m).ceil() as usize;
@@ -355,15 +356,15 @@ fn goal_point(
 }
 
 /// Whether an object can be a landmark at all (doors only in door clauses).
-fn is_landmark_candidate(o: &ObjectInfo) -> bool {
+fn is_landmark_candidate(o: &WorldObject) -> bool {
     o.category != "door"
 }
 
 struct Planner<'a> {
     world: &'a dyn NavWorld,
-    objects: &'a [ObjectInfo],
+    objects: &'a [WorldObject],
     vocab: &'a Vocabulary,
-    cfg: &'a GeneratorConfig,
+    cfg: &'a EpisodeGeneratorConfig,
     route: &'a [Point],
     used: BTreeSet<u32>,
     /// Phrases already used in this instruction: two objects are never named alike.
@@ -373,7 +374,7 @@ struct Planner<'a> {
 
 impl<'a> Planner<'a> {
     /// Name one of `cands` (already sorted by preference), skipping those `refer` declines.
-    fn name_first(&mut self, cands: &[&ObjectInfo], rng: &mut Rng) -> Option<Reference> {
+    fn name_first(&mut self, cands: &[&WorldObject], rng: &mut Rng) -> Option<Reference> {
         if self.budget == 0 || rng.random::<f64>() >= self.cfg.landmark_prob {
             return None;
         }
@@ -390,8 +391,8 @@ impl<'a> Planner<'a> {
         None
     }
 
-    fn free_candidates(&self) -> impl Iterator<Item = &'a ObjectInfo> + '_ {
-        let objects: &'a [ObjectInfo] = self.objects;
+    fn free_candidates(&self) -> impl Iterator<Item = &'a WorldObject> + '_ {
+        let objects: &'a [WorldObject] = self.objects;
         objects
             .iter()
             .filter(|o| is_landmark_candidate(o) && !self.used.contains(&o.id))
@@ -399,8 +400,8 @@ impl<'a> Planner<'a> {
 
     /// Landmarks near a waypoint at `p`, nearest first (unique objects before multi-instance
     /// ones at equal rank).
-    fn near(&self, p: Point, range_m: f64) -> Vec<&'a ObjectInfo> {
-        let mut v: Vec<(&'a ObjectInfo, f64)> = self
+    fn near(&self, p: Point, range_m: f64) -> Vec<&'a WorldObject> {
+        let mut v: Vec<(&'a WorldObject, f64)> = self
             .free_candidates()
             .map(|o| (o, edge_distance(o, p)))
             .filter(|&(o, d)| d <= range_m && self.sighted(p, o.id))
@@ -410,9 +411,9 @@ impl<'a> Planner<'a> {
     }
 
     /// Landmarks ahead of pose (`p`, `h`) within the "until you see" cone.
-    fn ahead(&self, p: Point, h: f64) -> Vec<&'a ObjectInfo> {
+    fn ahead(&self, p: Point, h: f64) -> Vec<&'a WorldObject> {
         let cone = self.cfg.until_cone_deg.to_radians();
-        let mut v: Vec<(&'a ObjectInfo, f64)> = self
+        let mut v: Vec<(&'a WorldObject, f64)> = self
             .free_candidates()
             .map(|o| (o, dist(o.position, p)))
             .filter(|&(o, d)| {
@@ -428,7 +429,7 @@ impl<'a> Planner<'a> {
 
     /// Landmarks passed beside the route between arc lengths `s0` and `s1`: (object, arc length
     /// of closest approach), closest first.
-    fn beside(&self, s0: f64, s1: f64) -> Vec<(&'a ObjectInfo, f64)> {
+    fn beside(&self, s0: f64, s1: f64) -> Vec<(&'a WorldObject, f64)> {
         let n = ((s1 - s0) / 0.25).ceil().max(1.0) as usize;
         let samples: Vec<(f64, Point)> = (0..=n)
             .map(|k| {
@@ -436,7 +437,7 @@ impl<'a> Planner<'a> {
                 (s, point_at(self.route, s))
             })
             .collect();
-        let mut v: Vec<(&'a ObjectInfo, f64, f64)> = Vec::new();
+        let mut v: Vec<(&'a WorldObject, f64, f64)> = Vec::new();
         for o in self.free_candidates() {
             let Some(&(s, p)) = samples
                 .iter()
@@ -473,7 +474,7 @@ impl<'a> Planner<'a> {
         let (p, h) = ([pose[0], pose[1]], pose[2]);
         if cfg.between_prob > 0.0 && rng.random::<f64>() < cfg.between_prob && self.budget >= 2 {
             let near = self.near(p, cfg.companion_range_m);
-            let side = |left: bool| -> Vec<&'a ObjectInfo> {
+            let side = |left: bool| -> Vec<&'a WorldObject> {
                 near.iter()
                     .copied()
                     .filter(|o| {
@@ -534,7 +535,7 @@ fn intermediates(
         // Earliest first among the nearest few, so later slots still have room.
         cands.truncate(3);
         cands.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let objs: Vec<&ObjectInfo> = cands.iter().map(|c| c.0).collect();
+        let objs: Vec<&WorldObject> = cands.iter().map(|c| c.0).collect();
         let past = rng.random::<f64>() < cfg.past_prob;
         let Some(r) = pl.name_first(&objs, rng) else {
             continue;
@@ -606,14 +607,14 @@ fn turn_action(angle: f64, around: bool) -> ActionKind {
 fn plan(
     world: &dyn NavWorld,
     vocab: &Vocabulary,
-    cfg: &GeneratorConfig,
+    cfg: &EpisodeGeneratorConfig,
     route: &[Point],
     start_theta: f64,
     goal: Reference,
     rng: &mut Rng,
 ) -> Vec<Step> {
     let objects = world.objects();
-    let doors: Vec<&ObjectInfo> = objects.iter().filter(|o| o.category == "door").collect();
+    let doors: Vec<&WorldObject> = objects.iter().filter(|o| o.category == "door").collect();
     let events = segment(route, &doors, &cfg.segment);
     let total = polyline_length(route);
     let mut pl = Planner {
@@ -751,7 +752,12 @@ fn plan(
 
 /// Whether another object of `goal`'s category is in line of sight from the goal point `at`
 /// within `range_m` (a goal-level confuser).
-pub fn has_goal_confuser(world: &dyn NavWorld, goal: &ObjectInfo, at: Point, range_m: f64) -> bool {
+pub fn has_goal_confuser(
+    world: &dyn NavWorld,
+    goal: &WorldObject,
+    at: Point,
+    range_m: f64,
+) -> bool {
     world.objects().iter().any(|o| {
         o.id != goal.id
             && o.category == goal.category
@@ -772,7 +778,7 @@ struct RouteChoice {
 fn choose_route(
     world: &dyn NavWorld,
     vocab: &Vocabulary,
-    cfg: &GeneratorConfig,
+    cfg: &EpisodeGeneratorConfig,
     rng: &mut Rng,
 ) -> Option<RouteChoice> {
     let (lo, hi) = world.bounds();
@@ -785,7 +791,7 @@ fn choose_route(
     })?;
     let field = world.distance_field(start)?;
     let objects = world.objects();
-    let mut goals: Vec<(&ObjectInfo, Point)> = objects
+    let mut goals: Vec<(&WorldObject, Point)> = objects
         .iter()
         .filter(|o| is_landmark_candidate(o))
         .filter_map(|o| {
@@ -795,7 +801,7 @@ fn choose_route(
         .collect();
     if let Some(share) = cfg.goal_confuser_share {
         let want = rng.random::<f64>() < share;
-        let matching: Vec<(&ObjectInfo, Point)> = goals
+        let matching: Vec<(&WorldObject, Point)> = goals
             .iter()
             .copied()
             .filter(|(o, p)| has_goal_confuser(world, o, *p, cfg.goal_confuser_range_m) == want)
@@ -835,8 +841,8 @@ pub fn generate_episode(
     world: &dyn NavWorld,
     id: &str,
     seed: u64,
-    cfg: &GeneratorConfig,
-) -> Result<Episode, GenerateError> {
+    cfg: &EpisodeGeneratorConfig,
+) -> Result<Episode, EpisodeGenerateError> {
     cfg.validate()?;
     let vocab = Vocabulary::builtin();
     let mut rng = Stream::new(seed, id, Purpose::EpisodeGen);
@@ -899,7 +905,7 @@ pub fn generate_episode(
             return Ok(episode);
         }
     }
-    Err(GenerateError::NoRoute {
+    Err(EpisodeGenerateError::NoRoute {
         world: world.name().to_string(),
         id: id.to_string(),
         min_m: cfg.min_path_m,
@@ -915,7 +921,7 @@ pub fn generate_episode(
 /// phrase that matches several doors). Doors are kept apart because nearly every world has several
 /// of them, which would make the other tags cover almost every episode. The same three tags
 /// prefixed `goal_` look at the goal object only (a sharper slice).
-pub fn episode_tags(objects: &[ObjectInfo], vocab: &Vocabulary, steps: &[Step]) -> Vec<String> {
+pub fn episode_tags(objects: &[WorldObject], vocab: &Vocabulary, steps: &[Step]) -> Vec<String> {
     let mut tags = BTreeSet::new();
     for st in steps {
         let main = match &st.clause {
@@ -1000,10 +1006,10 @@ pub fn generate_set(
     n: usize,
     seed: u64,
     prefix: &str,
-    cfg: &GeneratorConfig,
-) -> Result<Vec<Episode>, GenerateError> {
+    cfg: &EpisodeGeneratorConfig,
+) -> Result<Vec<Episode>, EpisodeGenerateError> {
     if worlds.is_empty() {
-        return Err(GenerateError::NoWorlds);
+        return Err(EpisodeGenerateError::NoWorlds);
     }
     cfg.validate()?;
     (0..n)

@@ -4,7 +4,7 @@
 //!   `instructions/*.jsonl`); [`read_jsonl`] / [`write_jsonl`] (atomic) and validation
 //!   ([`check_episode`], [`validate_in_world`]).
 //! - [`generate_episode`] / [`generate_set`]: routes in a world ([`NavWorld`]) turned into English
-//!   instructions and gold language-inferred graphs, configured by [`GeneratorConfig`].
+//!   instructions and gold language-inferred graphs, configured by [`EpisodeGeneratorConfig`].
 //! - [`DatasetStats`]: the paper's Table I statistics.
 //!
 //! Frames and units: world frame, metres, radians (CCW from +x).
@@ -26,12 +26,12 @@ pub mod synthetic;
 pub mod world_map;
 
 pub use episode::Episode;
-pub use generator::{GenerateError, GeneratorConfig, generate_episode, generate_set};
+pub use generator::{EpisodeGenerateError, EpisodeGeneratorConfig, generate_episode, generate_set};
 pub use io::{
     EpisodeError, PathCheck, check_episode, parse_jsonl, read_jsonl, validate_in_world,
     validate_in_world_with, write_jsonl,
 };
-pub use nav::{DistanceToSource, NavWorld, ObjectInfo};
+pub use nav::{DistanceToSource, NavWorld};
 pub use reference::ReferenceConfig;
 pub use route::ActionSpace;
 pub use stats::{AmbiguityStats, DatasetStats};

@@ -2,8 +2,8 @@
 //! summed), turn-arounds and door crossings, ordered by arc length. The straight runs are what
 //! lies between them.
 
-use crate::nav::ObjectInfo;
 use crate::route::{Point, arc_lengths, dist, point_at, resample, turning_angles};
+use nlslam_world::WorldObject;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the segmentation.
@@ -61,7 +61,7 @@ pub struct RouteEvent {
 }
 
 /// Turns and door crossings of a (simplified) route, sorted by arc length.
-pub fn segment(route: &[Point], doors: &[&ObjectInfo], cfg: &SegmentConfig) -> Vec<RouteEvent> {
+pub fn segment(route: &[Point], doors: &[&WorldObject], cfg: &SegmentConfig) -> Vec<RouteEvent> {
     let mut events = Vec::new();
     let s = arc_lengths(route);
     let angles = turning_angles(route);
@@ -124,14 +124,11 @@ mod tests {
     use super::*;
     use std::f64::consts::FRAC_PI_2;
 
-    fn door(id: u32, position: Point, yaw_rad: f64) -> ObjectInfo {
-        ObjectInfo {
-            id,
-            category: "door".into(),
-            attributes: vec![],
-            position,
+    fn door(id: u32, position: Point, yaw_rad: f64) -> WorldObject {
+        WorldObject {
             yaw_rad,
             size_m: [0.9, 0.05],
+            ..WorldObject::point(id, "door", position)
         }
     }
 

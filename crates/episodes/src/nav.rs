@@ -5,23 +5,7 @@
 //! implement it for small synthetic worlds.
 
 use crate::route::Point;
-
-/// An object of a world, as the generator sees it (world frame, metres, radians).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObjectInfo {
-    /// Object id, unique within the world.
-    pub id: u32,
-    /// Vocabulary category (`"coffee table"`).
-    pub category: String,
-    /// Attribute words (`["blue", "wooden"]`).
-    pub attributes: Vec<String>,
-    /// Centre of the footprint, world frame, metres.
-    pub position: Point,
-    /// Orientation of the footprint's x axis, radians.
-    pub yaw_rad: f64,
-    /// Footprint `[width, depth]`, metres (width along the object's x axis).
-    pub size_m: [f64; 2],
-}
+use nlslam_world::WorldObject;
 
 /// A geodesic distance field from one source point over the navigable space.
 pub trait DistanceToSource {
@@ -40,7 +24,7 @@ pub trait NavWorld {
     /// Resolution at which navigability is checked along segments, metres.
     fn resolution_m(&self) -> f64;
     /// The world's objects, in a stable order.
-    fn objects(&self) -> &[ObjectInfo];
+    fn objects(&self) -> &[WorldObject];
     /// Whether a robot centred at `p` is collision free (robot radius included) on the planning
     /// grid (inflated, conservative).
     fn is_navigable(&self, p: Point) -> bool;

@@ -1,4 +1,4 @@
-//! The generator's paraphrase mode (`GeneratorConfig::paraphrase_prob`, off by default): the
+//! The generator's paraphrase mode (`EpisodeGeneratorConfig::paraphrase_prob`, off by default): the
 //! rendered instruction is reworded the way people write, from a lexicon of its own
 //! (`data/paraphrase_lexicon.toml`) that the parser never reads, so that a split made with it is
 //! not written in the parser's words.

@@ -1,12 +1,12 @@
 //! Referring expressions: how an instruction names a world object ("the blue chair"), and how
 //! distinctive that name is in its world.
 
-use crate::nav::ObjectInfo;
 use nlslam_seed::Rng;
+use nlslam_world::WorldObject;
 use nlslam_world::{AttributeKind, Vocabulary};
 use rand::RngExt;
 
-/// How the generator decides to name landmarks (a part of [`crate::GeneratorConfig`]).
+/// How the generator decides to name landmarks (a part of [`crate::EpisodeGeneratorConfig`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReferenceConfig {
@@ -63,7 +63,7 @@ fn attribute_rank(vocab: &Vocabulary, w: &str) -> u8 {
     }
 }
 
-fn matches(o: &ObjectInfo, category: &str, attrs: &[String]) -> bool {
+fn matches(o: &WorldObject, category: &str, attrs: &[String]) -> bool {
     o.category == category && attrs.iter().all(|a| o.attributes.contains(a))
 }
 
@@ -72,14 +72,14 @@ fn matches(o: &ObjectInfo, category: &str, attrs: &[String]) -> bool {
 /// distinguishing attribute and the ambiguity draw did not come up. With `force`, never skip:
 /// fall back to the bare (possibly ambiguous) category.
 pub fn refer(
-    obj: &ObjectInfo,
-    world: &[ObjectInfo],
+    obj: &WorldObject,
+    world: &[WorldObject],
     vocab: &Vocabulary,
     cfg: &ReferenceConfig,
     force: bool,
     rng: &mut Rng,
 ) -> Option<Reference> {
-    let others: Vec<&ObjectInfo> = world
+    let others: Vec<&WorldObject> = world
         .iter()
         .filter(|o| o.id != obj.id && o.category == obj.category)
         .collect();
@@ -154,14 +154,11 @@ mod tests {
     use super::*;
     use nlslam_seed::{Purpose, Stream};
 
-    fn obj(id: u32, category: &str, attrs: &[&str]) -> ObjectInfo {
-        ObjectInfo {
-            id,
-            category: category.into(),
+    fn obj(id: u32, category: &str, attrs: &[&str]) -> WorldObject {
+        WorldObject {
             attributes: attrs.iter().map(|s| s.to_string()).collect(),
-            position: [0.0, 0.0],
-            yaw_rad: 0.0,
             size_m: [0.5, 0.5],
+            ..WorldObject::point(id, category, [0.0, 0.0])
         }
     }
 

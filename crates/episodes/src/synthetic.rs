@@ -2,8 +2,9 @@
 //! the world files: axis-aligned wall rectangles and objects (blocking ones as discs), an
 //! inflated navigability grid, ray-marched line of sight and an 8-connected Dijkstra field.
 
-use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld};
 use crate::route::Point;
+use nlslam_world::WorldObject;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -18,8 +19,7 @@ pub struct SyntheticWorld {
     wall: Vec<bool>,
     /// Walls and blocking objects inflated by the robot radius (blocks motion).
     blocked: Vec<bool>,
-    objects: Vec<ObjectInfo>,
-    blocking: Vec<bool>,
+    objects: Vec<WorldObject>,
 }
 
 impl SyntheticWorld {
@@ -35,7 +35,6 @@ impl SyntheticWorld {
             wall: vec![false; nx * ny],
             blocked: vec![false; nx * ny],
             objects: Vec::new(),
-            blocking: Vec::new(),
         };
         w.add_wall([0.0, 0.0], [width_m, cell_m]);
         w.add_wall([0.0, height_m - cell_m], [width_m, height_m]);
@@ -57,10 +56,9 @@ impl SyntheticWorld {
     }
 
     /// Add an object (blocking ones block motion and sight as a disc of half their smaller
-    /// extent).
-    pub fn add_object(&mut self, o: ObjectInfo, blocking: bool) {
+    /// extent; its `room` is not read).
+    pub fn add_object(&mut self, o: WorldObject) {
         self.objects.push(o);
-        self.blocking.push(blocking);
     }
 
     /// Recompute the motion grid: walls and blocking objects inflated by `robot_radius_m`.
@@ -86,8 +84,8 @@ impl SyntheticWorld {
                         }
                     }
                 }
-                for (o, &bl) in self.objects.iter().zip(&self.blocking) {
-                    if bl {
+                for o in &self.objects {
+                    if o.blocking {
                         let r = 0.5 * o.size_m[0].min(o.size_m[1]) + robot_radius_m;
                         if (o.position[0] - c[0]).hypot(o.position[1] - c[1]) <= r {
                             b = true;
@@ -118,41 +116,63 @@ impl SyntheticWorld {
         let mut w = SyntheticWorld::new("two_rooms.json", 8.0, 5.0, 0.05);
         w.add_wall([3.95, 0.0], [4.05, 2.0]);
         w.add_wall([3.95, 3.0], [4.05, 5.0]);
-        let o = |id: u32, category: &str, attrs: &[&str], position: Point, size_m: [f64; 2]| {
-            ObjectInfo {
-                id,
-                category: category.into(),
-                attributes: attrs.iter().map(|s| s.to_string()).collect(),
-                position,
-                yaw_rad: std::f64::consts::FRAC_PI_2,
-                size_m,
-            }
+        let o = |id: u32,
+                 category: &str,
+                 attrs: &[&str],
+                 position: Point,
+                 size_m: [f64; 2],
+                 blocking: bool| WorldObject {
+            attributes: attrs.iter().map(|s| s.to_string()).collect(),
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            size_m,
+            blocking,
+            ..WorldObject::point(id, category, position)
         };
-        w.add_object(
-            o(0, "door", &["white", "wooden"], [4.0, 2.5], [0.9, 0.05]),
+        w.add_object(o(
+            0,
+            "door",
+            &["white", "wooden"],
+            [4.0, 2.5],
+            [0.9, 0.05],
             false,
-        );
-        w.add_object(
-            o(1, "sofa", &["blue", "leather"], [1.2, 4.2], [1.8, 0.9]),
+        ));
+        w.add_object(o(
+            1,
+            "sofa",
+            &["blue", "leather"],
+            [1.2, 4.2],
+            [1.8, 0.9],
             true,
-        );
-        w.add_object(
-            o(2, "chair", &["red", "wooden"], [3.0, 1.0], [0.5, 0.5]),
+        ));
+        w.add_object(o(
+            2,
+            "chair",
+            &["red", "wooden"],
+            [3.0, 1.0],
+            [0.5, 0.5],
             true,
-        );
-        w.add_object(
-            o(3, "chair", &["black", "metal"], [6.5, 4.2], [0.5, 0.5]),
+        ));
+        w.add_object(o(
+            3,
+            "chair",
+            &["black", "metal"],
+            [6.5, 4.2],
+            [0.5, 0.5],
             true,
-        );
-        w.add_object(o(4, "piano", &["black"], [7.2, 1.0], [1.4, 0.6]), true);
-        w.add_object(o(5, "lamp", &["tall"], [5.0, 0.6], [0.4, 0.4]), true);
-        w.add_object(o(6, "armchair", &["green"], [0.8, 0.8], [0.8, 0.8]), true);
-        w.add_object(o(7, "rug", &["beige"], [6.0, 2.5], [1.5, 1.0]), false);
-        w.add_object(
-            o(8, "table", &["wooden", "large"], [2.2, 2.5], [1.2, 0.8]),
+        ));
+        w.add_object(o(4, "piano", &["black"], [7.2, 1.0], [1.4, 0.6], true));
+        w.add_object(o(5, "lamp", &["tall"], [5.0, 0.6], [0.4, 0.4], true));
+        w.add_object(o(6, "armchair", &["green"], [0.8, 0.8], [0.8, 0.8], true));
+        w.add_object(o(7, "rug", &["beige"], [6.0, 2.5], [1.5, 1.0], false));
+        w.add_object(o(
+            8,
+            "table",
+            &["wooden", "large"],
+            [2.2, 2.5],
+            [1.2, 0.8],
             true,
-        );
-        w.add_object(o(9, "plant", &["green"], [5.2, 4.4], [0.4, 0.4]), true);
+        ));
+        w.add_object(o(9, "plant", &["green"], [5.2, 4.4], [0.4, 0.4], true));
         w.inflate(0.18);
         w
     }
@@ -202,7 +222,7 @@ impl NavWorld for SyntheticWorld {
         self.cell_m
     }
 
-    fn objects(&self) -> &[ObjectInfo] {
+    fn objects(&self) -> &[WorldObject] {
         &self.objects
     }
 
@@ -230,8 +250,8 @@ impl NavWorld for SyntheticWorld {
             if self.cell(p).is_none_or(|c| self.wall[c]) {
                 return false;
             }
-            for (o, &bl) in self.objects.iter().zip(&self.blocking) {
-                if bl
+            for o in &self.objects {
+                if o.blocking
                     && o.id != object_id
                     && (o.position[0] - p[0]).hypot(o.position[1] - p[1])
                         < 0.5 * o.size_m[0].min(o.size_m[1])

@@ -1,9 +1,10 @@
 //! [`NavWorld`] for the world crate's worlds: a [`World`] with its [`Scene`] (line of sight) and
 //! inflated [`NavigableGrid`] (navigability, geodesic fields).
 
-use crate::nav::{DistanceToSource, NavWorld, ObjectInfo};
+use crate::nav::{DistanceToSource, NavWorld};
 use crate::route::Point;
 use nalgebra::Point2;
+use nlslam_world::WorldObject;
 use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, World};
 use std::path::{Path, PathBuf};
 
@@ -40,7 +41,6 @@ pub struct WorldMap {
     world: World,
     scene: Scene,
     grid: NavigableGrid,
-    objects: Vec<ObjectInfo>,
     bounds: (Point, Point),
     /// Radius of the robot disc of [`NavWorld::disc_free`] (the grid's), metres.
     robot_radius_m: f64,
@@ -59,24 +59,11 @@ impl WorldMap {
         let (lo, hi) = world
             .bounds()
             .ok_or_else(|| err("world has no extent".into()))?;
-        let objects = world
-            .objects
-            .iter()
-            .map(|o| ObjectInfo {
-                id: o.id,
-                category: o.category.clone(),
-                attributes: o.attributes.clone(),
-                position: o.position,
-                yaw_rad: o.yaw_rad,
-                size_m: o.size,
-            })
-            .collect();
         Ok(WorldMap {
             name: name.to_string(),
             world,
             scene,
             grid: nav,
-            objects,
             bounds: ([lo.x, lo.y], [hi.x, hi.y]),
             robot_radius_m: grid.robot_radius_m,
         })
@@ -188,8 +175,8 @@ impl NavWorld for WorldMap {
         self.grid.geometry.resolution_m
     }
 
-    fn objects(&self) -> &[ObjectInfo] {
-        &self.objects
+    fn objects(&self) -> &[WorldObject] {
+        &self.world.objects
     }
 
     fn is_navigable(&self, p: Point) -> bool {

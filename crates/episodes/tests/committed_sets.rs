@@ -1,7 +1,7 @@
 //! The committed episode files match the committed worlds and the generator.
 
 use nlslam_episodes::{
-    DatasetStats, GeneratorConfig, NavWorld, PathCheck, WorldMap, generate_set, read_jsonl,
+    DatasetStats, EpisodeGeneratorConfig, NavWorld, PathCheck, WorldMap, generate_set, read_jsonl,
     validate_in_world_with, write_jsonl,
 };
 use std::collections::BTreeMap;
@@ -19,7 +19,7 @@ fn worlds() -> Vec<WorldMap> {
 fn smoke_set_is_reproduced_byte_for_byte() {
     let maps = worlds();
     let w: Vec<&dyn NavWorld> = maps.iter().map(|m| m as &dyn NavWorld).collect();
-    let eps = generate_set(&w, 20, 7, "smoke", &GeneratorConfig::default()).unwrap();
+    let eps = generate_set(&w, 20, 7, "smoke", &EpisodeGeneratorConfig::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("smoke.jsonl");
     write_jsonl(&out, &eps).unwrap();

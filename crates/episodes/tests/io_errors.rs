@@ -2,13 +2,13 @@
 
 use nlslam_episodes::synthetic::SyntheticWorld;
 use nlslam_episodes::{
-    Episode, EpisodeError, GeneratorConfig, NavWorld, check_episode, generate_episode, read_jsonl,
-    validate_in_world, write_jsonl,
+    Episode, EpisodeError, EpisodeGeneratorConfig, NavWorld, check_episode, generate_episode,
+    read_jsonl, validate_in_world, write_jsonl,
 };
 
 fn one() -> Episode {
     let w = SyntheticWorld::two_rooms();
-    let cfg = GeneratorConfig {
+    let cfg = EpisodeGeneratorConfig {
         min_path_m: 3.0,
         max_path_m: 9.0,
         ..Default::default()

@@ -5,7 +5,7 @@
 //! the robot radius) at its start and all along its reference path.
 
 use nalgebra::Point2;
-use nlslam_episodes::{GeneratorConfig, NavWorld, WorldMap, generate_set};
+use nlslam_episodes::{EpisodeGeneratorConfig, NavWorld, WorldMap, generate_set};
 use nlslam_world::{
     GridConfig, ImportConfig, LayoutKind, Scene, WorldGeneratorConfig as WorldGenConfig, generate,
     import_ros,
@@ -43,7 +43,8 @@ fn issue_11_start_inside_obstacle_on_generated_or_imported_world() {
         .map(|w| WorldMap::new(&format!("{}.json", w.name), w.clone(), &grid).unwrap())
         .collect();
     let nav: Vec<&dyn NavWorld> = maps.iter().map(|m| m as &dyn NavWorld).collect();
-    let episodes = generate_set(&nav, 48, 11, "issue11", &GeneratorConfig::default()).unwrap();
+    let episodes =
+        generate_set(&nav, 48, 11, "issue11", &EpisodeGeneratorConfig::default()).unwrap();
     let scenes: Vec<Scene> = worlds.iter().map(Scene::new).collect();
     for (i, e) in episodes.iter().enumerate() {
         let scene = &scenes[i % scenes.len()];

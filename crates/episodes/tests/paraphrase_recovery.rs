@@ -204,9 +204,9 @@ fn parser_recovery_on_held_out_paraphrases() {
 #[test]
 fn generator_paraphrase_mode_rewords_and_the_parser_still_reads_it() {
     use nlslam_episodes::synthetic::SyntheticWorld;
-    use nlslam_episodes::{GeneratorConfig, NavWorld, generate_set};
+    use nlslam_episodes::{EpisodeGeneratorConfig, NavWorld, generate_set};
     let w = SyntheticWorld::two_rooms();
-    let cfg = |p: f64| GeneratorConfig {
+    let cfg = |p: f64| EpisodeGeneratorConfig {
         min_path_m: 3.0,
         max_path_m: 9.0,
         paraphrase_prob: p,

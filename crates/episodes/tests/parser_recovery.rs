@@ -4,7 +4,7 @@
 //! and asserted above floors.
 
 use nlslam_episodes::synthetic::SyntheticWorld;
-use nlslam_episodes::{Episode, GeneratorConfig, NavWorld, generate_set, read_jsonl};
+use nlslam_episodes::{Episode, EpisodeGeneratorConfig, NavWorld, generate_set, read_jsonl};
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -101,7 +101,7 @@ fn assert_floors(r: &Recovery) {
 #[test]
 fn parser_recovers_gold_on_synthetic_world() {
     let w = SyntheticWorld::two_rooms();
-    let cfg = GeneratorConfig {
+    let cfg = EpisodeGeneratorConfig {
         min_path_m: 3.0,
         max_path_m: 9.0,
         ..Default::default()
@@ -116,7 +116,7 @@ fn parser_recovers_gold_on_synthetic_world() {
 #[test]
 fn parser_recovers_gold_of_dense_clauses_on_synthetic_world() {
     let w = SyntheticWorld::two_rooms();
-    let cfg = GeneratorConfig {
+    let cfg = EpisodeGeneratorConfig {
         min_path_m: 3.0,
         max_path_m: 9.0,
         max_landmarks: 12,
@@ -135,7 +135,7 @@ fn parser_recovers_gold_of_dense_clauses_on_synthetic_world() {
         200,
         5,
         "dense",
-        &GeneratorConfig {
+        &EpisodeGeneratorConfig {
             min_path_m: 3.0,
             max_path_m: 9.0,
             ..Default::default()

@@ -2,13 +2,13 @@
 
 use nlslam_episodes::synthetic::SyntheticWorld;
 use nlslam_episodes::{
-    DatasetStats, GeneratorConfig, NavWorld, generate_set, read_jsonl, validate_in_world,
+    DatasetStats, EpisodeGeneratorConfig, NavWorld, generate_set, read_jsonl, validate_in_world,
     write_jsonl,
 };
 
 fn set(seed: u64, n: usize) -> Vec<nlslam_episodes::Episode> {
     let w = SyntheticWorld::two_rooms();
-    let cfg = GeneratorConfig {
+    let cfg = EpisodeGeneratorConfig {
         min_path_m: 3.0,
         max_path_m: 9.0,
         ..Default::default()

@@ -9,7 +9,7 @@
 //!   once ([`RunConfig::resolve`]), fingerprinted.
 //! - [`method`]: the methods `--method` runs, each behind `nlslam-rollout`'s `Method` trait;
 //!   the episode loop, the worlds and the VLN-CE metrics live in `nlslam-rollout` (re-exported
-//!   here as [`env`], [`metrics`], [`fixture`]).
+//!   here as [`env`], [`metrics`]; its test fixtures as `fixture` under the `testing` feature).
 //! - [`rundir`]: the run directory files, resumable appends, atomic rewrites.
 //! - [`runner`]: [`runner::evaluate`], [`runner::merge`].
 #![warn(missing_docs)]
@@ -33,12 +33,15 @@ pub use method::{
     GraphChoice, METHODS, llm_graph_sources, method_by_name, method_with_answers, method_with_text,
 };
 pub use nlslam_encoder::{LoadedText, TextConfig};
+/// `nlslam-rollout`'s synthetic `room:WxH` episodes (feature `testing`; not part of the API).
+#[cfg(feature = "testing")]
+pub use nlslam_rollout::fixture;
 /// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
 pub use nlslam_rollout::world as env;
 /// The episode loop's world, method and metric vocabulary, re-exported from `nlslam-rollout`.
 pub use nlslam_rollout::{
     EnvWorld, EpisodeContext, EpisodeMetrics, Method, MetricsConfig, MetricsError, RoomWorld,
-    Trajectory, WorldSource, episode_metrics, fixture, metrics,
+    RoomWorlds, Trajectory, WorldSource, episode_metrics, metrics,
 };
 pub use record::{EpisodeRecord, Failure, TimingRecord};
 pub use rundir::{RunIdentity, Shard};

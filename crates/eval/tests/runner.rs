@@ -1,6 +1,7 @@
 //! End-to-end tests of the runner on synthetic room episodes with the oracle method.
 
-use nlslam_eval::fixture::{RoomWorlds, room_episodes};
+use nlslam_eval::RoomWorlds;
+use nlslam_eval::fixture::room_episodes;
 use nlslam_eval::metrics::{ndtw, path_length, spl};
 use nlslam_eval::rundir::{self, Shard};
 use nlslam_eval::{

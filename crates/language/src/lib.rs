@@ -31,5 +31,6 @@ pub use llm::{
 };
 pub use parser::{ParseError, ParseOutput, ParserConfig, parse, parse_with};
 pub use spec::{
-    ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,
+    ActionKind, IndexedRelation, IndexedTransition, InferredGraph, LandmarkSpec, Relation,
+    RelationKind, SpecError, Transition, ValidGraph,
 };

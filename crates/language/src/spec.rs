@@ -134,6 +134,77 @@ pub enum SpecError {
     },
 }
 
+/// An [`InferredGraph`] that passed [`InferredGraph::validate`], with its names resolved to
+/// list indices: what the estimator consumes, so that the graph is checked once, by one rule,
+/// at the language → estimator boundary. Made by [`InferredGraph::into_valid`] or `TryFrom`;
+/// reads as the graph it wraps (`Deref`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidGraph {
+    graph: InferredGraph,
+    transitions: Vec<IndexedTransition>,
+    relations: Vec<IndexedRelation>,
+}
+
+/// A transition of a [`ValidGraph`]: waypoint indices, `to == from + 1`, at most one per `from`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IndexedTransition {
+    /// Index of the source waypoint in the waypoint order.
+    pub from: usize,
+    /// Index of the target waypoint (`from + 1`).
+    pub to: usize,
+    /// The action between them.
+    pub action: ActionKind,
+}
+
+/// A relation of a [`ValidGraph`]: waypoint and landmark indices (into the graph's lists).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IndexedRelation {
+    /// Index of the waypoint.
+    pub waypoint: usize,
+    /// Index of the landmark.
+    pub landmark: usize,
+    /// The relation.
+    pub relation: RelationKind,
+    /// Index of the second landmark: `Some` exactly for `between`.
+    pub other: Option<usize>,
+}
+
+impl ValidGraph {
+    /// The graph.
+    pub fn graph(&self) -> &InferredGraph {
+        &self.graph
+    }
+
+    /// The graph, unwrapped.
+    pub fn into_graph(self) -> InferredGraph {
+        self.graph
+    }
+
+    /// The transitions, in list order.
+    pub fn indexed_transitions(&self) -> &[IndexedTransition] {
+        &self.transitions
+    }
+
+    /// The relations, in list order.
+    pub fn indexed_relations(&self) -> &[IndexedRelation] {
+        &self.relations
+    }
+}
+
+impl std::ops::Deref for ValidGraph {
+    type Target = InferredGraph;
+    fn deref(&self) -> &InferredGraph {
+        &self.graph
+    }
+}
+
+impl TryFrom<InferredGraph> for ValidGraph {
+    type Error = SpecError;
+    fn try_from(graph: InferredGraph) -> Result<ValidGraph, SpecError> {
+        graph.into_valid()
+    }
+}
+
 fn field_err(field: impl Into<String>, reason: impl Into<String>) -> SpecError {
     SpecError::Field {
         field: field.into(),
@@ -291,6 +362,23 @@ impl InferredGraph {
     /// `landmark`, and no other relation has one; landmark `category` and `phrase` are non-empty,
     /// lower case, and `category` has no leading/trailing space; ordinals are ≥ 1.
     pub fn validate(&self) -> Result<(), SpecError> {
+        self.indexed().map(|_| ())
+    }
+
+    /// The graph checked by [`InferredGraph::validate`]'s rules, as the indexed
+    /// [`ValidGraph`] the estimator consumes.
+    pub fn into_valid(self) -> Result<ValidGraph, SpecError> {
+        let (transitions, relations) = self.indexed()?;
+        Ok(ValidGraph {
+            graph: self,
+            transitions,
+            relations,
+        })
+    }
+
+    /// The one implementation of the spec's rules ([`InferredGraph::validate`]): the first
+    /// offending field, or the transitions and relations with their names resolved to indices.
+    fn indexed(&self) -> Result<(Vec<IndexedTransition>, Vec<IndexedRelation>), SpecError> {
         let mut waypoint_index = std::collections::BTreeMap::new();
         for (i, w) in self.waypoints.iter().enumerate() {
             let field = format!("waypoints[{i}]");
@@ -311,7 +399,7 @@ impl InferredGraph {
                 "no waypoints but other lists are non-empty",
             ));
         }
-        let mut landmark_ids = std::collections::BTreeSet::new();
+        let mut landmark_ids = std::collections::BTreeMap::new();
         for (i, l) in self.landmarks.iter().enumerate() {
             let f = |name: &str| format!("landmarks[{i}].{name}");
             if l.id.trim().is_empty() {
@@ -323,7 +411,7 @@ impl InferredGraph {
                     format!("\"{}\" is also a waypoint id", l.id),
                 ));
             }
-            if !landmark_ids.insert(l.id.as_str()) {
+            if landmark_ids.insert(l.id.as_str(), i).is_some() {
                 return Err(field_err(
                     f("id"),
                     format!("duplicate landmark id \"{}\"", l.id),
@@ -355,6 +443,7 @@ impl InferredGraph {
                 return Err(field_err(f("ordinal"), "ordinals are 1-based, got 0"));
             }
         }
+        let mut transitions = Vec::with_capacity(self.transitions.len());
         for (i, t) in self.transitions.iter().enumerate() {
             let from = waypoint_index
                 .get(t.from.as_str())
@@ -386,21 +475,27 @@ impl InferredGraph {
                     format!("second transition out of \"{}\"", t.from),
                 ));
             }
+            transitions.push(IndexedTransition {
+                from,
+                to,
+                action: t.action,
+            });
         }
+        let mut relations = Vec::with_capacity(self.relations.len());
         for (i, r) in self.relations.iter().enumerate() {
-            if !waypoint_index.contains_key(r.waypoint.as_str()) {
+            let Some(&waypoint) = waypoint_index.get(r.waypoint.as_str()) else {
                 return Err(field_err(
                     format!("relations[{i}].waypoint"),
                     format!("unknown waypoint \"{}\"", r.waypoint),
                 ));
-            }
-            if !landmark_ids.contains(r.landmark.as_str()) {
+            };
+            let Some(&landmark) = landmark_ids.get(r.landmark.as_str()) else {
                 return Err(field_err(
                     format!("relations[{i}].landmark"),
                     format!("unknown landmark \"{}\"", r.landmark),
                 ));
-            }
-            match (&r.other, r.relation) {
+            };
+            let other = match (&r.other, r.relation) {
                 (None, RelationKind::Between) => {
                     return Err(field_err(
                         format!("relations[{i}].other"),
@@ -408,18 +503,19 @@ impl InferredGraph {
                     ));
                 }
                 (Some(o), RelationKind::Between) => {
-                    if !landmark_ids.contains(o.as_str()) {
+                    let Some(&other) = landmark_ids.get(o.as_str()) else {
                         return Err(field_err(
                             format!("relations[{i}].other"),
                             format!("unknown landmark \"{o}\""),
                         ));
-                    }
+                    };
                     if *o == r.landmark {
                         return Err(field_err(
                             format!("relations[{i}].other"),
                             format!("same landmark as `landmark` (\"{o}\")"),
                         ));
                     }
+                    Some(other)
                 }
                 (Some(_), rel) => {
                     return Err(field_err(
@@ -427,10 +523,16 @@ impl InferredGraph {
                         format!("only `between` takes a second landmark, not `{rel}`"),
                     ));
                 }
-                (None, _) => {}
-            }
+                (None, _) => None,
+            };
+            relations.push(IndexedRelation {
+                waypoint,
+                landmark,
+                relation: r.relation,
+                other,
+            });
         }
-        Ok(())
+        Ok((transitions, relations))
     }
 
     /// The landmark with this id, if any.

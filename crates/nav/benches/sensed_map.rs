@@ -9,7 +9,7 @@
 //! `cargo bench -p nlslam-nav --bench sensed_map`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nlslam_nav::{NavGrid, SensedMap, SensedMapConfig};
+use nlslam_nav::{PlanningGrid, SensedMap, SensedMapConfig};
 use nlslam_seed::{Purpose, Stream};
 use nlslam_sim::{
     Geometry, Pose2, RangeMode, RangeScan, RangeSensor, RangeSensorConfig, default_start,
@@ -28,7 +28,7 @@ fn bench(c: &mut Criterion) {
     files.sort();
     let world = World::load(&files[0]).expect("world");
     let scene = Scene::new(&world);
-    let known = NavGrid::from_navigable(
+    let known = PlanningGrid::from_navigable(
         &NavigableGrid::from_world(&world, &GridConfig::default()).expect("grid"),
     )
     .expect("nav grid");

@@ -1,4 +1,4 @@
-//! The navigable-cell grid every planner in the workspace plans on ([`NavGrid`]): the world's
+//! The navigable-cell grid every planner in the workspace plans on ([`PlanningGrid`]): the world's
 //! occupancy grid inflated by the robot radius, or the planning grid of the sensed map.
 //!
 //! Frames: cell `(i, j)` covers `[origin + (i, j)·res, origin + (i+1, j+1)·res)` in the world
@@ -30,7 +30,7 @@ pub enum NavError {
 /// A navigable-cell grid: row-major, row 0 at `origin_m.y`, cell `(i, j)` covers
 /// `[origin + (i, j)·res, origin + (i+1, j+1)·res)` in the world frame (metres).
 #[derive(Debug, Clone, PartialEq)]
-pub struct NavGrid {
+pub struct PlanningGrid {
     pub(crate) origin_m: [f64; 2],
     pub(crate) resolution_m: f64,
     pub(crate) width: usize,
@@ -41,7 +41,7 @@ pub struct NavGrid {
 /// A cell index `(column, row)`.
 pub type Cell = (usize, usize);
 
-impl NavGrid {
+impl PlanningGrid {
     /// A grid from its geometry and row-major navigability (`navigable[row * width + col]`).
     pub fn new(
         origin_m: [f64; 2],
@@ -49,7 +49,7 @@ impl NavGrid {
         width: usize,
         height: usize,
         navigable: Vec<bool>,
-    ) -> Result<NavGrid, NavError> {
+    ) -> Result<PlanningGrid, NavError> {
         if width == 0 || height == 0 || navigable.len() != width * height {
             return Err(NavError::Shape {
                 width,
@@ -68,7 +68,7 @@ impl NavGrid {
                 return Err(NavError::BadGeometry { field, value: v });
             }
         }
-        Ok(NavGrid {
+        Ok(PlanningGrid {
             origin_m,
             resolution_m,
             width,
@@ -77,9 +77,9 @@ impl NavGrid {
         })
     }
     /// The world crate's navigable grid (occupancy inflated by the robot radius) as is.
-    pub fn from_navigable(grid: &nlslam_world::NavigableGrid) -> Result<NavGrid, NavError> {
+    pub fn from_navigable(grid: &nlslam_world::NavigableGrid) -> Result<PlanningGrid, NavError> {
         let g = &grid.geometry;
-        NavGrid::new(
+        PlanningGrid::new(
             g.origin,
             g.resolution_m,
             g.width,
@@ -97,7 +97,7 @@ impl NavGrid {
         max: [f64; 2],
         resolution_m: f64,
         radius_m: f64,
-    ) -> Result<NavGrid, NavError> {
+    ) -> Result<PlanningGrid, NavError> {
         if !(resolution_m.is_finite() && resolution_m > 0.0) {
             return Err(NavError::BadGeometry {
                 field: "resolution_m",
@@ -116,7 +116,7 @@ impl NavGrid {
                 nav.push(!geometry.disc_collides(c, radius_m));
             }
         }
-        NavGrid::new(min, resolution_m, w, h, nav)
+        PlanningGrid::new(min, resolution_m, w, h, nav)
     }
     /// Cell size (m).
     pub fn resolution_m(&self) -> f64 {
@@ -208,7 +208,7 @@ impl NavGrid {
     pub fn nearest_navigable(&self, p: [f64; 2], max_radius_m: f64) -> Option<Cell> {
         self.nearest_matching(p, max_radius_m, |c| self.is_navigable(c))
     }
-    /// [`NavGrid::nearest_navigable`] over the cells where `keep` holds (same search, same ties).
+    /// [`PlanningGrid::nearest_navigable`] over the cells where `keep` holds (same search, same ties).
     pub fn nearest_matching(
         &self,
         p: [f64; 2],
@@ -258,7 +258,7 @@ impl NavGrid {
     }
     /// A coarser grid with cells `factor` times larger: a coarse cell is navigable when every
     /// fine cell it covers is (conservative: no path squeezes through a gap the fine grid lacks).
-    pub fn coarsen(&self, factor: usize) -> NavGrid {
+    pub fn coarsen(&self, factor: usize) -> PlanningGrid {
         if factor <= 1 {
             return self.clone();
         }
@@ -272,7 +272,7 @@ impl NavGrid {
                 }
             }
         }
-        NavGrid {
+        PlanningGrid {
             origin_m: self.origin_m,
             resolution_m: self.resolution_m * factor as f64,
             width: w,
@@ -285,7 +285,7 @@ impl NavGrid {
 /// Test fixture shared by the module tests: a 4 m × 3 m room at 0.1 m with a wall at
 /// x ∈ [2.0, 2.2) from y = 0 to 2.2 m (gap above).
 #[cfg(test)]
-pub(crate) fn test_room() -> NavGrid {
+pub(crate) fn test_room() -> PlanningGrid {
     let (w, h) = (40, 30);
     let mut nav = vec![true; w * h];
     for j in 0..22 {
@@ -293,5 +293,5 @@ pub(crate) fn test_room() -> NavGrid {
             nav[j * w + i] = false;
         }
     }
-    NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
+    PlanningGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap()
 }

@@ -1,5 +1,5 @@
 //! The navigation layer shared by NL-SLAM and the baselines: the navigable grid a method plans
-//! on ([`NavGrid`]), shortest paths over it ([`DistanceField`], a complete Dijkstra, and
+//! on ([`PlanningGrid`]), shortest paths over it ([`DistanceField`], a complete Dijkstra, and
 //! [`Replanner`], incremental D* Lite), the map the robot senses ([`SensedMap`], the default
 //! planning map) and the controller that turns a pose and a target into one VLN-CE action
 //! ([`Navigator`]).
@@ -12,7 +12,7 @@ pub mod navigator;
 pub mod search;
 pub mod sensed_map;
 
-pub use grid::{Cell, NavError, NavGrid};
+pub use grid::{Cell, NavError, PlanningGrid};
 pub use navigator::{MapSetting, NavConfigError, NavDecision, Navigator, NavigatorConfig};
 pub use search::{DistanceField, Replanner};
 pub use sensed_map::{CellState, MapChange, MapStats, SensedMap, SensedMapConfig};

@@ -1,7 +1,7 @@
 //! The navigator: from a pose (estimated, or true for the oracle) and a target point to one
 //! VLN-CE discrete action. Our analog of the paper's PointNav policy.
 //!
-//! It plans on a [`NavGrid`]: the sensed map's planning grid (default), or the world's occupancy
+//! It plans on a [`PlanningGrid`]: the sensed map's planning grid (default), or the world's occupancy
 //! grid inflated by the robot radius, possibly coarsened to
 //! [`NavigatorConfig::planning_resolution_m`] (the known-map ablation). Shortest paths come from
 //! a [`Replanner`] (D* Lite, [`crate::search`]) per target cell, a few kept (least recently
@@ -18,7 +18,7 @@
 //!
 //! Frames: poses are `[x_m, y_m, theta_rad]` in the world frame; targets `[x_m, y_m]`.
 
-pub(crate) use crate::grid::{Cell, NavGrid};
+pub(crate) use crate::grid::{Cell, PlanningGrid};
 use crate::search::Replanner;
 use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig};
 use nlslam_geometry::wrap_angle;
@@ -177,9 +177,9 @@ struct CachedSearch {
 #[derive(Debug, Clone)]
 pub struct Navigator {
     /// The planning grid with bump-blocked cells.
-    grid: Arc<NavGrid>,
+    grid: Arc<PlanningGrid>,
     /// The planning grid as built (bump marks are undone from it).
-    base: Arc<NavGrid>,
+    base: Arc<PlanningGrid>,
     /// Bump-blocked cells and the step at which each expires.
     bumps: Vec<(Cell, u64)>,
     /// Calls to [`Navigator::step`] so far.
@@ -201,7 +201,7 @@ impl Navigator {
     /// A planner navigator at `config.planning_resolution_m`: on the sensed map over
     /// `world_grid`'s extent (origin and size only; `config.map = sensed`, the default), or on
     /// `world_grid` itself coarsened (conservatively) to that resolution (`known`).
-    pub fn planner(world_grid: &NavGrid, config: NavigatorConfig) -> Navigator {
+    pub fn planner(world_grid: &PlanningGrid, config: NavigatorConfig) -> Navigator {
         let factor = (config.planning_resolution_m / world_grid.resolution_m())
             .round()
             .max(1.0) as usize;
@@ -217,14 +217,14 @@ impl Navigator {
                 let o = world_grid.origin_m();
                 let origin = [o[0] - pad as f64 * res, o[1] - pad as f64 * res];
                 let extent =
-                    NavGrid::new(origin, res, w, h, vec![false; w * h]).expect("valid extent");
+                    PlanningGrid::new(origin, res, w, h, vec![false; w * h]).expect("valid extent");
                 Navigator::sensed(&extent, config)
             }
         }
     }
     /// A navigator on a sensed map over `extent`'s cells (its geometry only), empty until
     /// [`Navigator::observe`] feeds it scans.
-    pub fn sensed(extent: &NavGrid, config: NavigatorConfig) -> Navigator {
+    pub fn sensed(extent: &PlanningGrid, config: NavigatorConfig) -> Navigator {
         let (map, grid) = SensedMap::new(extent, config.sensed.clone());
         let mut nav = Navigator::on_grid(Arc::new(grid), config);
         nav.sensed = Some(map);
@@ -277,11 +277,11 @@ impl Navigator {
     }
     /// The oracle navigator's planner: the world grid at full resolution (exact shortest paths);
     /// feed it the true pose.
-    pub fn oracle(world_grid: &NavGrid, config: NavigatorConfig) -> Navigator {
+    pub fn oracle(world_grid: &PlanningGrid, config: NavigatorConfig) -> Navigator {
         Navigator::on_grid(Arc::new(world_grid.clone()), config)
     }
     /// A navigator on a grid used as is.
-    pub fn on_grid(grid: Arc<NavGrid>, config: NavigatorConfig) -> Navigator {
+    pub fn on_grid(grid: Arc<PlanningGrid>, config: NavigatorConfig) -> Navigator {
         Navigator {
             base: grid.clone(),
             grid,
@@ -297,11 +297,11 @@ impl Navigator {
         }
     }
     /// The planning grid (with the sensed map: its inflated free-or-unknown cells).
-    pub fn grid(&self) -> &NavGrid {
+    pub fn grid(&self) -> &PlanningGrid {
         &self.grid
     }
     /// The planning grid, shared (a holder makes the next map update copy it).
-    pub fn grid_arc(&self) -> Arc<NavGrid> {
+    pub fn grid_arc(&self) -> Arc<PlanningGrid> {
         self.grid.clone()
     }
     /// How many searches were started so far (new target cells, and repairs too large to be
@@ -416,7 +416,7 @@ impl Navigator {
             }
         }
     }
-    /// The reach rule of [`NavGrid::within_reach`] on the planning map. On the sensed map only
+    /// The reach rule of [`PlanningGrid::within_reach`] on the planning map. On the sensed map only
     /// cells the robot has *seen* free count as places to stand: the unknown inside of a table
     /// is traversable for planning, but a waypoint there is reached beside the table.
     pub fn within_reach(&self, p: [f64; 2], w: [f64; 2], r_m: f64, search_m: f64) -> bool {
@@ -490,7 +490,7 @@ impl Navigator {
         let grid = &self.grid;
         let start = self.start_cell(from)?;
         let res = grid.resolution_m();
-        // The tolerance of `NavGrid::nearest_matching`: a cell whose centre is within the
+        // The tolerance of `PlanningGrid::nearest_matching`: a cell whose centre is within the
         // radius plus one cell.
         let r = max_radius_m.max(0.0) + res;
         let d2 = |c: Cell| {
@@ -677,11 +677,11 @@ mod tests {
     #[test]
     fn bad_grids_are_typed_errors() {
         assert!(matches!(
-            NavGrid::new([0.0, 0.0], 0.1, 3, 3, vec![true; 8]),
+            PlanningGrid::new([0.0, 0.0], 0.1, 3, 3, vec![true; 8]),
             Err(NavError::Shape { .. })
         ));
         assert!(matches!(
-            NavGrid::new([0.0, 0.0], f64::NAN, 1, 1, vec![true]),
+            PlanningGrid::new([0.0, 0.0], f64::NAN, 1, 1, vec![true]),
             Err(NavError::BadGeometry { .. })
         ));
     }
@@ -695,7 +695,7 @@ mod tests {
             (p[0] - 1.95).abs() < 1e-9 && (p[1] - 1.05).abs() < 1e-9,
             "{p:?}"
         );
-        let all_blocked = NavGrid::new([0.0, 0.0], 0.1, 2, 2, vec![false; 4]).unwrap();
+        let all_blocked = PlanningGrid::new([0.0, 0.0], 0.1, 2, 2, vec![false; 4]).unwrap();
         assert_eq!(all_blocked.nearest_navigable([0.1, 0.1], 1.0), None);
     }
 
@@ -710,7 +710,7 @@ mod tests {
             navv[7 * w + i] = false;
             navv[8 * w + i] = false;
         }
-        let g = NavGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
+        let g = PlanningGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
         let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
         let (robot, object) = ([0.25, 0.25], [1.0, 0.85]);
         let near = nav.approach_point(object, 0.5).unwrap();
@@ -826,7 +826,7 @@ mod tests {
         for j in 0..h {
             navv[j * w + 10] = false;
         }
-        let g = NavGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
+        let g = PlanningGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
         let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
         assert_eq!(
             nav.step([0.5, 0.5, 0.0], [1.5, 0.5], false),

@@ -1,4 +1,4 @@
-//! Shortest paths over a [`NavGrid`]: the one search of the workspace's navigation layer.
+//! Shortest paths over a [`PlanningGrid`]: the one search of the workspace's navigation layer.
 //!
 //! **Graph.** Cells are 8-connected. A move between two navigable cells costs one cell size
 //! (straight) or √2 cell sizes (diagonal); a diagonal move also needs both cells it passes
@@ -20,7 +20,7 @@
 //!
 //! Distances are reported in metres (`units × resolution / STRAIGHT`).
 
-use crate::grid::{Cell, NavGrid};
+use crate::grid::{Cell, PlanningGrid};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::ops::ControlFlow;
@@ -45,7 +45,7 @@ pub(crate) const NEIGHBOURS: [(isize, isize); 8] = [
 ];
 
 /// Search units to metres on `grid`.
-fn to_m(units: u32, grid: &NavGrid) -> f64 {
+fn to_m(units: u32, grid: &PlanningGrid) -> f64 {
     if units == INF {
         f64::INFINITY
     } else {
@@ -53,7 +53,7 @@ fn to_m(units: u32, grid: &NavGrid) -> f64 {
     }
 }
 
-impl NavGrid {
+impl PlanningGrid {
     /// The moves out of cell index `u`: `(neighbour index, cost)` in [`NEIGHBOURS`] order, the
     /// first `n` entries of the array (none when `u` is blocked). A move needs both ends
     /// navigable, and a diagonal one also both cells it passes between (no corner cutting).
@@ -127,7 +127,7 @@ pub struct DistanceField {
 impl DistanceField {
     /// Dijkstra from `target` over the navigable cells of `grid`. Unreachable cells (and every
     /// cell, when `target` is not navigable) are at `f64::INFINITY`.
-    pub fn compute(grid: &NavGrid, target: Cell) -> DistanceField {
+    pub fn compute(grid: &PlanningGrid, target: Cell) -> DistanceField {
         DistanceField::compute_until(grid, target, |_, _| ControlFlow::Continue(()))
     }
 
@@ -138,7 +138,7 @@ impl DistanceField {
     /// that needs only the nearest cells of some kind, or can bound what farther cells could
     /// give, so pays for the area it needs instead of the whole grid.
     pub fn compute_until(
-        grid: &NavGrid,
+        grid: &PlanningGrid,
         target: Cell,
         mut visit: impl FnMut(Cell, f64) -> ControlFlow<()>,
     ) -> DistanceField {
@@ -206,7 +206,7 @@ impl DistanceField {
     /// distance; on ties the one nearer the target, then the first in [`NEIGHBOURS`] order, as
     /// [`Replanner::next`]); `None` at the target or when `c` is unreachable. `grid` is the grid
     /// the field was computed on.
-    pub fn descend(&self, grid: &NavGrid, c: Cell) -> Option<Cell> {
+    pub fn descend(&self, grid: &PlanningGrid, c: Cell) -> Option<Cell> {
         if c.0 >= self.width || c.1 >= self.height {
             return None;
         }
@@ -230,7 +230,7 @@ impl DistanceField {
     }
     /// The shortest path from `c` to the target as cells (`c` first, the target last); empty
     /// when unreachable. `grid` is the grid the field was computed on.
-    pub fn path_from(&self, grid: &NavGrid, c: Cell) -> Vec<Cell> {
+    pub fn path_from(&self, grid: &PlanningGrid, c: Cell) -> Vec<Cell> {
         if !self.distance_m(c).is_finite() {
             return Vec::new();
         }
@@ -286,7 +286,7 @@ pub struct Replanner {
 impl Replanner {
     /// A new search toward `target` (which must be a navigable cell of `grid` for anything to be
     /// reachable) from `start`.
-    pub fn new(grid: &NavGrid, target: Cell, start: Cell) -> Replanner {
+    pub fn new(grid: &PlanningGrid, target: Cell, start: Cell) -> Replanner {
         let mut r = Replanner {
             target: 0,
             start: 0,
@@ -312,7 +312,7 @@ impl Replanner {
 
     /// Starts over toward `target` from `start`, reusing the buffers (the grid must keep its
     /// shape).
-    pub fn restart(&mut self, grid: &NavGrid, target: Cell, start: Cell) {
+    pub fn restart(&mut self, grid: &PlanningGrid, target: Cell, start: Cell) {
         debug_assert_eq!(self.nodes.len(), grid.width * grid.height);
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
@@ -334,7 +334,7 @@ impl Replanner {
     }
 
     /// The target cell.
-    pub fn target(&self, grid: &NavGrid) -> Cell {
+    pub fn target(&self, grid: &PlanningGrid) -> Cell {
         (self.target % grid.width, self.target / grid.width)
     }
 
@@ -368,7 +368,7 @@ impl Replanner {
         n
     }
 
-    fn key(&self, grid: &NavGrid, s: usize) -> Key {
+    fn key(&self, grid: &PlanningGrid, s: usize) -> Key {
         let n = self.node(s);
         let m = n.g.min(n.rhs);
         if m == INF {
@@ -401,7 +401,7 @@ impl Replanner {
     }
 
     /// `min over successors s' of c(s, s') + g(s')`.
-    fn best_rhs(&self, grid: &NavGrid, s: usize) -> u32 {
+    fn best_rhs(&self, grid: &PlanningGrid, s: usize) -> u32 {
         let mut best = INF;
         let (moves, n_moves) = grid.edges(s);
         for &(v, c) in &moves[..n_moves] {
@@ -413,7 +413,7 @@ impl Replanner {
         best
     }
 
-    fn update_vertex(&mut self, grid: &NavGrid, s: usize) {
+    fn update_vertex(&mut self, grid: &PlanningGrid, s: usize) {
         let n = self.node(s);
         if n.g != n.rhs {
             let key = self.key(grid, s);
@@ -426,7 +426,7 @@ impl Replanner {
     }
 
     /// Moves the start to `start` (keys stay lower bounds through `k_m`).
-    pub fn set_start(&mut self, grid: &NavGrid, start: Cell) {
+    pub fn set_start(&mut self, grid: &PlanningGrid, start: Cell) {
         let s = grid.idx(start);
         if s != self.start {
             self.km += grid.octile(self.start, s);
@@ -437,7 +437,7 @@ impl Replanner {
 
     /// Repairs the search after `cells` changed navigability on `grid` (already applied): every
     /// edge touching them changed, so they and their neighbours get their `rhs` recomputed.
-    pub fn cells_changed(&mut self, grid: &NavGrid, cells: &[Cell]) {
+    pub fn cells_changed(&mut self, grid: &PlanningGrid, cells: &[Cell]) {
         let (w, h) = (grid.width, grid.height);
         // The changed cells and their neighbours, each once (changes come in blobs: a wall
         // line and its inflation disc).
@@ -487,7 +487,7 @@ impl Replanner {
 
     /// Runs the search until the start's distance is exact; returns it in search units
     /// (`None` when the target is unreachable from the start).
-    fn compute(&mut self, grid: &NavGrid) -> Option<u32> {
+    fn compute(&mut self, grid: &PlanningGrid) -> Option<u32> {
         let start = self.start;
         while let Some(top) = self.top() {
             let sn = self.node(start);
@@ -534,7 +534,7 @@ impl Replanner {
     }
 
     /// Geodesic distance (m) from the start to the target, searching as far as needed.
-    pub fn distance_m(&mut self, grid: &NavGrid) -> f64 {
+    pub fn distance_m(&mut self, grid: &PlanningGrid) -> f64 {
         match self.compute(grid) {
             Some(g) => to_m(g, grid),
             None => f64::INFINITY,
@@ -544,7 +544,7 @@ impl Replanner {
     /// The next cell from `c` along a shortest path (the neighbour minimising move cost plus
     /// its distance; on ties the one nearer the target, then the first in [`NEIGHBOURS`]
     /// order); `None` at the target or when no neighbour is nearer. Exact along the path from the start after [`Replanner::distance_m`].
-    pub fn next(&self, grid: &NavGrid, c: Cell) -> Option<Cell> {
+    pub fn next(&self, grid: &PlanningGrid, c: Cell) -> Option<Cell> {
         let u = grid.idx(c);
         if u == self.target {
             return None;
@@ -640,7 +640,7 @@ mod tests {
     }
 
     /// Walks `r`'s path from `start` and returns its length in metres (INFINITY when it breaks).
-    fn walked_length(r: &Replanner, g: &NavGrid, start: Cell) -> f64 {
+    fn walked_length(r: &Replanner, g: &PlanningGrid, start: Cell) -> f64 {
         let target = r.target(g);
         let mut cur = start;
         let mut len = 0u64;
@@ -677,7 +677,7 @@ mod tests {
             }
             let target = (20, 14);
             nav[target.1 * w + target.0] = true;
-            let mut g = NavGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap();
+            let mut g = PlanningGrid::new([0.0, 0.0], 0.1, w, h, nav).unwrap();
             let mut start = (1usize, 1usize);
             g.set_navigable(start, true);
             let mut r = Replanner::new(&g, target, start);

@@ -37,7 +37,7 @@
 //!
 //! Frames: poses `[x_m, y_m, theta_rad]` in the world frame; scans in the robot frame.
 
-use crate::navigator::{Cell, NavGrid};
+use crate::navigator::{Cell, PlanningGrid};
 use nlslam_sim::RangeScan;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -255,7 +255,7 @@ pub struct SensedMap {
 impl SensedMap {
     /// An empty map over the cells of `extent` (its origin, resolution and size only: no
     /// occupancy is read from it), and the matching planning grid.
-    pub fn new(extent: &NavGrid, config: SensedMapConfig) -> (SensedMap, NavGrid) {
+    pub fn new(extent: &PlanningGrid, config: SensedMapConfig) -> (SensedMap, PlanningGrid) {
         let (width, height) = extent.dims();
         let res = extent.resolution_m();
         let n = width * height;
@@ -269,7 +269,7 @@ impl SensedMap {
                 }
             }
         }
-        let grid = NavGrid::new(
+        let grid = PlanningGrid::new(
             extent.origin_m(),
             res,
             width,
@@ -383,7 +383,7 @@ impl SensedMap {
     /// Sets cell `k`'s log-odds to `l`, keeping the inflation counts and `grid` in step and
     /// recording navigability flips in `change`.
     #[inline(always)]
-    fn set_log_odds(&mut self, k: usize, l: f32, grid: &mut NavGrid, change: &mut MapChange) {
+    fn set_log_odds(&mut self, k: usize, l: f32, grid: &mut PlanningGrid, change: &mut MapChange) {
         let old = self.log_odds[k];
         if old == l {
             return;
@@ -405,7 +405,7 @@ impl SensedMap {
         k: usize,
         was: CellState,
         now: CellState,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         change: &mut MapChange,
     ) {
         let (ci, cj) = ((k % self.width) as i32, (k / self.width) as i32);
@@ -428,7 +428,7 @@ impl SensedMap {
         self.refresh(k, grid, change);
     }
 
-    fn refresh(&self, m: usize, grid: &mut NavGrid, change: &mut MapChange) {
+    fn refresh(&self, m: usize, grid: &mut PlanningGrid, change: &mut MapChange) {
         let c = (m % self.width, m / self.width);
         let nav = self.navigable_value(m);
         if grid.is_navigable(c) != nav {
@@ -442,7 +442,7 @@ impl SensedMap {
     }
 
     #[inline(always)]
-    fn update(&mut self, k: usize, delta: f32, grid: &mut NavGrid, change: &mut MapChange) {
+    fn update(&mut self, k: usize, delta: f32, grid: &mut PlanningGrid, change: &mut MapChange) {
         let c = &self.config;
         let l = (self.log_odds[k] + delta).clamp(c.log_odds_min, c.log_odds_max);
         self.set_log_odds(k, l, grid, change);
@@ -458,7 +458,7 @@ impl SensedMap {
         k: usize,
         miss: f32,
         stamp: u32,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         change: &mut MapChange,
     ) {
         if self.log_odds[k] <= self.config.log_odds_min || self.stamp[k] == stamp {
@@ -480,7 +480,7 @@ impl SensedMap {
     /// is built with until [`SensedMap::relocalise`] moves it.
     pub fn integrate(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         anchor: u64,
         t_world_anchor: [f64; 3],
         t_anchor_robot: [f64; 3],
@@ -519,7 +519,7 @@ impl SensedMap {
     /// at the origin), so a rebuild never moves it.
     pub fn integrate_at(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         pose: [f64; 3],
         scan: &RangeScan,
     ) -> MapChange {
@@ -528,7 +528,7 @@ impl SensedMap {
 
     fn apply(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         s: &StoredScan,
         pose: [f64; 3],
         change: &mut MapChange,
@@ -597,7 +597,7 @@ impl SensedMap {
     #[allow(clippy::too_many_arguments)]
     fn trace(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         p: [f64; 2],
         d: [f64; 2],
         len: f64,
@@ -667,7 +667,7 @@ impl SensedMap {
     }
 
     /// The robot stands where it starts: its footprint is free.
-    fn free_footprint(&mut self, grid: &mut NavGrid, pose: [f64; 3], change: &mut MapChange) {
+    fn free_footprint(&mut self, grid: &mut PlanningGrid, pose: [f64; 3], change: &mut MapChange) {
         let r = self.config.robot_radius_m;
         let res = self.resolution_m;
         let reach = (r / res).ceil() as i64 + 1;
@@ -695,7 +695,7 @@ impl SensedMap {
     /// `t_world_anchor`) occupied at `log_odds_max`.
     pub fn mark_bump(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         anchor: u64,
         t_world_anchor: [f64; 3],
         point: [f64; 2],
@@ -716,7 +716,7 @@ impl SensedMap {
     /// from every stored scan and bump at the corrected poses; returns whether it was.
     pub fn relocalise(
         &mut self,
-        grid: &mut NavGrid,
+        grid: &mut PlanningGrid,
         anchor_pose: impl Fn(u64) -> Option<[f64; 3]>,
     ) -> Option<MapChange> {
         let turn = self.config.rebuild_turn_deg.to_radians();
@@ -743,7 +743,7 @@ impl SensedMap {
     /// current poses (in the order they were taken): the replayed scans are those taken after
     /// the robot travelled or turned enough since the previous replayed one, and the most recent
     /// ones (see [`SensedMapConfig::rebuild_min_travel_m`]).
-    fn rebuild(&mut self, grid: &mut NavGrid) -> MapChange {
+    fn rebuild(&mut self, grid: &mut PlanningGrid) -> MapChange {
         self.stats.rebuilds += 1;
         let mut change = MapChange::default();
         let before: Vec<bool> = (0..self.width * self.height)
@@ -789,7 +789,7 @@ impl SensedMap {
 
     /// Recomputes every cell's inflation count from the occupancy and sets every cell of `grid`
     /// to its navigability (what the incremental updates maintain, from scratch).
-    fn recount(&mut self, grid: &mut NavGrid) {
+    fn recount(&mut self, grid: &mut PlanningGrid) {
         self.occupied_near.iter_mut().for_each(|c| *c = 0);
         let (w, h) = (self.width as i32, self.height as i32);
         for k in 0..self.log_odds.len() {

@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry2, Vector2};
 use nlslam_nav::{
-    CellState, MapSetting, NavDecision, NavGrid, Navigator, NavigatorConfig, SensedMap,
+    CellState, MapSetting, NavDecision, Navigator, NavigatorConfig, PlanningGrid, SensedMap,
     SensedMapConfig,
 };
 use nlslam_seed::{Purpose, Stream};
@@ -23,8 +23,8 @@ fn scene() -> BoxScene {
     s
 }
 
-fn extent() -> NavGrid {
-    NavGrid::new([-0.2, -0.2], 0.1, 64, 44, vec![false; 64 * 44]).unwrap()
+fn extent() -> PlanningGrid {
+    PlanningGrid::new([-0.2, -0.2], 0.1, 64, 44, vec![false; 64 * 44]).unwrap()
 }
 
 fn exact_sensor() -> RangeSensor {
@@ -108,7 +108,7 @@ fn a_wall_never_seen_is_absent_and_the_planner_walks_into_the_unknown_toward_it(
     let aim = nav.lookahead_point([2.0, 1.0], target).unwrap();
     assert!(aim[1] < 1.3 && aim[0] > 2.2, "aim {aim:?}");
     let mut known_nav = Navigator::oracle(
-        &NavGrid::from_geometry(&scene(), [-0.2, -0.2], [6.2, 4.2], 0.1, 0.18).unwrap(),
+        &PlanningGrid::from_geometry(&scene(), [-0.2, -0.2], [6.2, 4.2], 0.1, 0.18).unwrap(),
         known(),
     );
     let known_aim = known_nav.lookahead_point([2.0, 1.0], target).unwrap();

@@ -1,30 +1,16 @@
-//! Synthetic episodes in [`RoomWorld`]s, for tests, benchmarks and smoke runs that must not
-//! depend on world files: a straight reference path from a random start to a random goal in an
-//! empty room, at 0.25 m spacing, with a one-transition gold graph.
-//!
-//! A world named `room:WxH` (metres, e.g. `room:10x8`) is resolved by [`RoomWorlds`] to an empty
-//! room `[0, W] × [0, H]`.
+//! Synthetic episodes in `room:WxH` worlds ([`RoomWorld`](crate::RoomWorld)s, resolved by
+//! [`RoomWorlds`](crate::RoomWorlds)), for tests that must not depend on world files: a straight
+//! reference path from a random start to a random goal in an empty room, at 0.25 m spacing, with
+//! a one-transition gold graph. Only with the `testing` feature (not part of the API).
 
-use crate::world::{EnvWorld, RoomWorld, WorldError, WorldSource};
+use crate::world::MARGIN_M;
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, Transition};
 use nlslam_seed::{Purpose, Stream};
-use nlslam_world::GridConfig;
 use rand::RngExt;
-use std::sync::Arc;
 
-/// Margin kept between fixture points and the room walls, metres.
-const MARGIN_M: f64 = 1.0;
 /// Reference path spacing, metres (the episode format's).
 const SPACING_M: f64 = 0.25;
-
-/// Parse `room:WxH` into `(W, H)` metres.
-pub fn parse_room(name: &str) -> Option<(f64, f64)> {
-    let dims = name.strip_prefix("room:")?;
-    let (w, h) = dims.split_once('x')?;
-    let (w, h): (f64, f64) = (w.parse().ok()?, h.parse().ok()?);
-    (w.is_finite() && h.is_finite() && w > 2.0 * MARGIN_M && h > 2.0 * MARGIN_M).then_some((w, h))
-}
 
 /// `n` seeded episodes in the room world `room:WxH`, ids `room-0000`, ...
 pub fn room_episodes(width_m: f64, height_m: f64, n: usize, seed: u64) -> Vec<Episode> {
@@ -76,21 +62,4 @@ pub fn room_episodes(width_m: f64, height_m: f64, n: usize, seed: u64) -> Vec<Ep
             }
         })
         .collect()
-}
-
-/// Resolves `room:WxH` world names to empty [`RoomWorld`]s.
-#[derive(Debug, Clone, Default)]
-pub struct RoomWorlds {
-    /// Grid of the rooms' navigable grids.
-    pub grid: GridConfig,
-}
-
-impl WorldSource for RoomWorlds {
-    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
-        let (w, h) = parse_room(name).ok_or_else(|| WorldError {
-            world: name.to_string(),
-            message: "not a room:WxH world".into(),
-        })?;
-        Ok(Arc::new(RoomWorld::with_grid(name, w, h, &self.grid)))
-    }
 }

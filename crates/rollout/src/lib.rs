@@ -10,13 +10,16 @@
 //!   [`run_episode`] / [`run_with_agent`] (simulator, agent, loop, metrics), and
 //!   [`InvalidEpisode`] for episodes that cannot be run as written.
 //! - [`metrics`]: the VLN-CE metrics as pure functions.
-//! - [`fixture`]: synthetic `room:WxH` episodes for tests and benchmarks.
+//! - `fixture` (feature `testing`, not part of the API): synthetic `room:WxH` episodes for tests;
+//!   the `room:WxH` worlds themselves ([`RoomWorlds`]) are part of [`world`].
 //!
 //! The evaluation crate's parallel runner, `nlslam run`, and the agent's and baselines' tests
 //! all run episodes through [`run_episode`], [`run_with_agent`] or [`roll_out`].
 #![warn(missing_docs)]
 
 pub mod episode_loop;
+/// Synthetic `room:WxH` episodes for tests (feature `testing`; not part of the API).
+#[cfg(any(test, feature = "testing"))]
 pub mod fixture;
 pub mod method;
 pub mod metrics;
@@ -34,5 +37,6 @@ pub use metrics::{
     EpisodeMetrics, MetricsConfig, MetricsError, Point, Trajectory, episode_metrics,
 };
 pub use world::{
-    EnvWorld, FileWorld, FileWorlds, GeodesicFn, RoomWorld, StaticWorlds, WorldError, WorldSource,
+    EnvWorld, FileWorld, FileWorlds, GeodesicFn, RoomWorld, RoomWorlds, StaticWorlds, WorldError,
+    WorldSource, parse_room,
 };

@@ -9,7 +9,7 @@
 use crate::world::EnvWorld;
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
-use nlslam_nav::{MapSetting, NavGrid};
+use nlslam_nav::{MapSetting, PlanningGrid};
 use nlslam_sim::Agent;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -29,7 +29,7 @@ pub struct EpisodeContext<'a> {
     /// The frame the robot lays its occupancy map on: origin, resolution and size of the
     /// world's grid, every cell blocked (no occupancy is given). It bounds the map buffer to the
     /// world's bounding box: the one piece of the world a non-privileged method receives.
-    pub map_frame: &'a Arc<NavGrid>,
+    pub map_frame: &'a Arc<PlanningGrid>,
     /// The run seed: agents draw from `Stream::new(run_seed, id, Purpose::Policy)`.
     pub run_seed: u64,
     privileged: Option<Privileged<'a>>,
@@ -80,7 +80,7 @@ impl<'a> EpisodeContext<'a> {
 
     /// The grid a navigator plans on under `map`: the world's true grid for the known-map
     /// ablation (privileged), else the empty map frame the sensed map is laid on.
-    pub fn planning_grid(&self, map: MapSetting) -> Result<Arc<NavGrid>, SetupError> {
+    pub fn planning_grid(&self, map: MapSetting) -> Result<Arc<PlanningGrid>, SetupError> {
         match map {
             MapSetting::Known => Ok(self
                 .require_privileged("navigation.map = known")?

@@ -10,9 +10,11 @@
 
 use crate::metrics::Point;
 use nalgebra::Point2;
-use nlslam_nav::NavGrid;
-use nlslam_sim::{Aabb, BoxScene, Geometry, Landmark};
-use nlslam_world::{GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World};
+use nlslam_nav::PlanningGrid;
+use nlslam_sim::{Aabb, BoxScene, Geometry};
+use nlslam_world::{
+    GeodesicField, GridConfig, NavigableGrid, Scene, Vocabulary, World, WorldObject,
+};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -36,8 +38,9 @@ pub trait EnvWorld: Send + Sync {
     fn name(&self) -> &str;
     /// Collision and line-of-sight geometry for the simulator.
     fn geometry(&self) -> &dyn Geometry;
-    /// The objects the detector can see.
-    fn landmarks(&self) -> &[Landmark];
+    /// The world's objects: what the detector can see (its landmarks; ground truth, not the
+    /// agent's SLAM landmarks).
+    fn landmarks(&self) -> &[WorldObject];
     /// The object vocabulary (look-alikes, false-positive categories).
     fn vocabulary(&self) -> &Vocabulary;
     /// The geodesic distance to `goal` (metres, world frame), finite at every point the robot
@@ -45,17 +48,17 @@ pub trait EnvWorld: Send + Sync {
     fn geodesic_to(&self, goal: Point) -> Result<GeodesicFn<'_>, WorldError>;
     /// The navigable grid (occupancy inflated by the robot radius): the true map, for the
     /// known-map ablation and the oracles.
-    fn nav_grid(&self) -> &Arc<NavGrid>;
+    fn nav_grid(&self) -> &Arc<PlanningGrid>;
     /// [`EnvWorld::nav_grid`]'s frame (origin, resolution, size) with every cell blocked: what
     /// a robot's map buffer is laid on, with no occupancy in it.
-    fn map_frame(&self) -> &Arc<NavGrid>;
+    fn map_frame(&self) -> &Arc<PlanningGrid>;
 }
 
 /// `grid`'s frame with every cell blocked.
-fn frame_of(grid: &NavGrid) -> Arc<NavGrid> {
+fn frame_of(grid: &PlanningGrid) -> Arc<PlanningGrid> {
     let (w, h) = grid.dims();
     Arc::new(
-        NavGrid::new(
+        PlanningGrid::new(
             grid.origin_m(),
             grid.resolution_m(),
             w,
@@ -77,10 +80,10 @@ pub struct RoomWorld {
     name: String,
     size_m: [f64; 2],
     scene: BoxScene,
-    landmarks: Vec<Landmark>,
+    objects: Vec<WorldObject>,
     grid_config: GridConfig,
-    nav: Arc<NavGrid>,
-    frame: Arc<NavGrid>,
+    nav: Arc<PlanningGrid>,
+    frame: Arc<PlanningGrid>,
 }
 
 impl RoomWorld {
@@ -96,10 +99,12 @@ impl RoomWorld {
             name: name.to_string(),
             size_m: [width_m, height_m],
             scene: BoxScene::room(width_m, height_m, 0.1),
-            landmarks: Vec::new(),
+            objects: Vec::new(),
             grid_config: grid.clone(),
-            nav: Arc::new(NavGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
-            frame: Arc::new(NavGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
+            nav: Arc::new(PlanningGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid")),
+            frame: Arc::new(
+                PlanningGrid::new([0.0, 0.0], 1.0, 1, 1, vec![false]).expect("1×1 grid"),
+            ),
         };
         w.rebuild_grid();
         w
@@ -107,7 +112,7 @@ impl RoomWorld {
 
     fn rebuild_grid(&mut self) {
         // A room of positive size with a positive resolution always rasterises.
-        if let Ok(g) = NavGrid::from_geometry(
+        if let Ok(g) = PlanningGrid::from_geometry(
             &self.scene,
             [0.0, 0.0],
             self.size_m,
@@ -131,11 +136,10 @@ impl RoomWorld {
         self.scene
             .objects
             .push((id, Aabb::centred(centre, size_m), false));
-        self.landmarks.push(Landmark {
-            id,
-            category: category.to_string(),
+        self.objects.push(WorldObject {
             attributes: attributes.iter().map(|s| s.to_string()).collect(),
-            position: centre,
+            size_m,
+            ..WorldObject::point(id, category, centre)
         });
         self.rebuild_grid();
         self
@@ -149,8 +153,8 @@ impl EnvWorld for RoomWorld {
     fn geometry(&self) -> &dyn Geometry {
         &self.scene
     }
-    fn landmarks(&self) -> &[Landmark] {
-        &self.landmarks
+    fn landmarks(&self) -> &[WorldObject] {
+        &self.objects
     }
     fn vocabulary(&self) -> &Vocabulary {
         Vocabulary::builtin()
@@ -160,10 +164,10 @@ impl EnvWorld for RoomWorld {
             (p[0] - goal[0]).hypot(p[1] - goal[1])
         }))
     }
-    fn nav_grid(&self) -> &Arc<NavGrid> {
+    fn nav_grid(&self) -> &Arc<PlanningGrid> {
         &self.nav
     }
-    fn map_frame(&self) -> &Arc<NavGrid> {
+    fn map_frame(&self) -> &Arc<PlanningGrid> {
         &self.frame
     }
 }
@@ -190,9 +194,8 @@ pub struct FileWorld {
     world: World,
     scene: Scene,
     grid: NavigableGrid,
-    nav: Arc<NavGrid>,
-    frame: Arc<NavGrid>,
-    landmarks: Vec<Landmark>,
+    nav: Arc<PlanningGrid>,
+    frame: Arc<PlanningGrid>,
     /// The last few goals' geodesic fields (source point bits → field), newest last: the
     /// runs of one episode by several methods share the field to its goal.
     fields: Mutex<VecDeque<([u64; 2], Arc<GeodesicField>)>>,
@@ -211,8 +214,7 @@ impl FileWorld {
         let world = World::load(path).map_err(|e| err(e.to_string()))?;
         let nav = NavigableGrid::from_world(&world, grid).map_err(|e| err(e.to_string()))?;
         let scene = Scene::new(&world);
-        let nav_grid = NavGrid::from_navigable(&nav).map_err(|e| err(e.to_string()))?;
-        let landmarks = nlslam_sim::landmarks_of(&world);
+        let nav_grid = PlanningGrid::from_navigable(&nav).map_err(|e| err(e.to_string()))?;
         Ok(FileWorld {
             name: name.to_string(),
             world,
@@ -220,7 +222,6 @@ impl FileWorld {
             grid: nav,
             frame: frame_of(&nav_grid),
             nav: Arc::new(nav_grid),
-            landmarks,
             fields: Mutex::new(VecDeque::new()),
         })
     }
@@ -271,8 +272,8 @@ impl EnvWorld for FileWorld {
     fn geometry(&self) -> &dyn Geometry {
         &self.scene
     }
-    fn landmarks(&self) -> &[Landmark] {
-        &self.landmarks
+    fn landmarks(&self) -> &[WorldObject] {
+        &self.world.objects
     }
     fn vocabulary(&self) -> &Vocabulary {
         Vocabulary::builtin()
@@ -306,10 +307,10 @@ impl EnvWorld for FileWorld {
                 .unwrap_or(f64::INFINITY)
         }))
     }
-    fn nav_grid(&self) -> &Arc<NavGrid> {
+    fn nav_grid(&self) -> &Arc<PlanningGrid> {
         &self.nav
     }
-    fn map_frame(&self) -> &Arc<NavGrid> {
+    fn map_frame(&self) -> &Arc<PlanningGrid> {
         &self.frame
     }
 }
@@ -326,12 +327,41 @@ pub struct FileWorlds {
 impl WorldSource for FileWorlds {
     fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
         if name.starts_with("room:") {
-            return crate::fixture::RoomWorlds {
+            return RoomWorlds {
                 grid: self.grid.clone(),
             }
             .load(name);
         }
         let path = self.dir.join(name);
         Ok(Arc::new(FileWorld::load(name, &path, &self.grid)?))
+    }
+}
+
+/// Margin kept between the room walls and the points of the `room:WxH` fixture episodes,
+/// metres; a room name is valid only when both sides exceed twice it.
+pub(crate) const MARGIN_M: f64 = 1.0;
+
+/// Parse `room:WxH` into `(W, H)` metres.
+pub fn parse_room(name: &str) -> Option<(f64, f64)> {
+    let dims = name.strip_prefix("room:")?;
+    let (w, h) = dims.split_once('x')?;
+    let (w, h): (f64, f64) = (w.parse().ok()?, h.parse().ok()?);
+    (w.is_finite() && h.is_finite() && w > 2.0 * MARGIN_M && h > 2.0 * MARGIN_M).then_some((w, h))
+}
+
+/// Resolves `room:WxH` world names to empty [`RoomWorld`]s.
+#[derive(Debug, Clone, Default)]
+pub struct RoomWorlds {
+    /// Grid of the rooms' navigable grids.
+    pub grid: GridConfig,
+}
+
+impl WorldSource for RoomWorlds {
+    fn load(&self, name: &str) -> Result<Arc<dyn EnvWorld>, WorldError> {
+        let (w, h) = parse_room(name).ok_or_else(|| WorldError {
+            world: name.to_string(),
+            message: "not a room:WxH world".into(),
+        })?;
+        Ok(Arc::new(RoomWorld::with_grid(name, w, h, &self.grid)))
     }
 }

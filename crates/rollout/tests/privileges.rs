@@ -2,7 +2,8 @@
 //! the context of any other method carries no [`Privileged`] part, and the episode loop never
 //! hands its agent the [`Truth`].
 
-use nlslam_rollout::fixture::{RoomWorlds, room_episodes};
+use nlslam_rollout::RoomWorlds;
+use nlslam_rollout::fixture::room_episodes;
 use nlslam_rollout::{
     EpisodeContext, EpisodeSettings, GraphSource, Method, MetricsConfig, SetupError, WorldSource,
     inferred_graph, run_episode,

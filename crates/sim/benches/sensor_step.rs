@@ -13,7 +13,7 @@ use nalgebra::{Isometry2, Vector2};
 use nlslam_seed::{Purpose, Stream};
 use nlslam_sim::{
     Action, Detector, DetectorConfig, DetectorMode, Pose2, RangeMode, RangeSensor,
-    RangeSensorConfig, Robot, SimConfig, Simulator, default_start, landmarks_of,
+    RangeSensorConfig, Robot, SimConfig, Simulator, default_start,
 };
 use nlslam_world::{Generator, GeneratorKind, Polygon, Scene, Vocabulary, World, WorldObject};
 use std::hint::black_box;
@@ -125,16 +125,16 @@ fn sensor_step(c: &mut Criterion) {
             ..DetectorConfig::default()
         },
         vocab,
-        landmarks_of(&world),
+        world.objects.clone(),
     );
-    let noisy = Detector::new(&cfg.detector, vocab, landmarks_of(&world));
+    let noisy = Detector::new(&cfg.detector, vocab, world.objects.clone());
     let oracle = Detector::new(
         &DetectorConfig {
             mode: DetectorMode::Oracle,
             ..DetectorConfig::default()
         },
         vocab,
-        landmarks_of(&world),
+        world.objects.clone(),
     );
     for (name, det) in [
         ("baseline_fov_filter_only", &no_occlusion),

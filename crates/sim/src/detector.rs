@@ -8,30 +8,17 @@ use crate::geometry::Geometry;
 use crate::interface::{Detection, Sighting};
 use crate::kinematics::{Pose2, wrap_angle};
 use nlslam_seed::Rng;
-use nlslam_world::Vocabulary;
+use nlslam_world::{Vocabulary, WorldObject};
 use rand::RngExt;
 use rand_distr::{Distribution, Poisson, StandardNormal};
-use serde::{Deserialize, Serialize};
 
-/// A landmark as the detector knows it: one object of the world.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Landmark {
-    /// Object id (unique in the world).
-    pub id: u32,
-    /// True category name (vocabulary word).
-    pub category: String,
-    /// True attribute words.
-    pub attributes: Vec<String>,
-    /// Centre in the world frame, metres.
-    pub position: [f64; 2],
-}
-
-/// The detector model bound to one world's landmarks.
+/// The detector model bound to one world's objects (its landmarks: [`WorldObject`]s, of which
+/// it reads the id, category, attributes and position).
 #[derive(Debug, Clone)]
 pub struct Detector {
     config: DetectorConfig,
     half_fov_rad: f64,
-    landmarks: Vec<Landmark>,
+    landmarks: Vec<WorldObject>,
     /// Look-alike category names of each landmark (same order as `landmarks`).
     look_alikes: Vec<Vec<String>>,
     /// For false positives: each vocabulary category with its allowed attribute words.
@@ -48,7 +35,11 @@ struct FalsePositiveCategory {
 impl Detector {
     /// A detector for `landmarks`, with confusions and false-positive categories taken from
     /// `vocabulary`. The configuration is assumed valid ([`crate::SimConfig::validate`]).
-    pub fn new(config: &DetectorConfig, vocabulary: &Vocabulary, landmarks: Vec<Landmark>) -> Self {
+    pub fn new(
+        config: &DetectorConfig,
+        vocabulary: &Vocabulary,
+        landmarks: Vec<WorldObject>,
+    ) -> Self {
         let look_alikes = landmarks
             .iter()
             .map(|l| vocabulary.look_alikes(&l.category).to_vec())
@@ -76,12 +67,12 @@ impl Detector {
         }
     }
 
-    /// The landmarks this detector knows.
-    pub fn landmarks(&self) -> &[Landmark] {
+    /// The objects this detector knows (its landmarks), in the order given to [`Detector::new`].
+    pub fn objects(&self) -> &[WorldObject] {
         &self.landmarks
     }
 
-    /// Indices (into [`Detector::landmarks`]) of the landmarks in view from `pose`: centre
+    /// Indices (into [`Detector::objects`]) of the landmarks in view from `pose`: centre
     /// within range and field of view, and (with occlusion on) in line of sight. Returned with
     /// their true range (metres) and bearing (radians, robot frame).
     pub fn in_view<G: Geometry + ?Sized>(

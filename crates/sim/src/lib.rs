@@ -18,10 +18,10 @@
 //!
 //! ```
 //! use nalgebra::{Isometry2, Vector2};
-//! use nlslam_sim::{parse_actions, BoxScene, Landmark, SimConfig, Simulator};
-//! # use nlslam_world::Vocabulary;
+//! use nlslam_sim::{parse_actions, BoxScene, SimConfig, Simulator};
+//! # use nlslam_world::{Vocabulary, WorldObject};
 //! let scene = BoxScene::room(6.0, 4.0, 0.1); // a closed 6 m × 4 m room
-//! let tv = Landmark { id: 1, category: "television".into(), attributes: vec![], position: [5.0, 2.0] };
+//! let tv = WorldObject::point(1, "television", [5.0, 2.0]);
 //! let start = Isometry2::new(Vector2::new(1.0, 2.0), 0.0);
 //! let mut sim = Simulator::from_parts(&scene, vec![tv], Vocabulary::builtin(), start,
 //!                                     &SimConfig::default(), 42, "ep-1").unwrap();
@@ -54,7 +54,7 @@ pub use config::{
     DetectorConfig, DetectorMode, OdometryConfig, PoseSensorConfig, PoseSensorMode, RangeMode,
     RangeSensorConfig, RobotConfig, SimConfig,
 };
-pub use detector::{Detector, Landmark};
+pub use detector::Detector;
 pub use error::SimError;
 pub use geometry::{Aabb, BoxScene, Geometry};
 pub use interface::{Action, Agent, Detection, Observation, Odometry, Sighting, Truth};
@@ -64,4 +64,4 @@ pub use odometry::OdometryModel;
 pub use range::{RangeScan, RangeSensor};
 pub use robot::{Motion, Robot};
 pub use simulator::Simulator;
-pub use world_bridge::{default_start, landmarks_of};
+pub use world_bridge::default_start;

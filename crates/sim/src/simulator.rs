@@ -8,7 +8,7 @@
 //! the trajectory or the odometry.
 
 use crate::config::{PoseSensorConfig, PoseSensorMode, SimConfig};
-use crate::detector::{Detector, Landmark};
+use crate::detector::Detector;
 use crate::error::SimError;
 use crate::geometry::Geometry;
 use crate::interface::{Action, Observation, Odometry, Sighting, Truth};
@@ -18,7 +18,7 @@ use crate::range::{RangeScan, RangeSensor};
 use crate::robot::Robot;
 use nalgebra::Isometry2;
 use nlslam_seed::{Purpose, Rng, Stream};
-use nlslam_world::Vocabulary;
+use nlslam_world::{Vocabulary, WorldObject};
 use rand_distr::{Distribution, StandardNormal};
 
 /// A running simulation over a borrowed geometry `G`.
@@ -44,13 +44,13 @@ pub struct Simulator<'g, G: Geometry + ?Sized> {
 }
 
 impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
-    /// A simulation of `landmarks` in `geometry`, starting at `start` (`T_world_robot`).
+    /// A simulation of the objects `landmarks` (what the detector reports) in `geometry`, starting at `start` (`T_world_robot`).
     ///
     /// Errors: an invalid configuration ([`SimError::Config`]), a non-finite start pose or one
     /// that puts the robot disc inside an obstacle ([`SimError::StartPose`]).
     pub fn from_parts(
         geometry: &'g G,
-        landmarks: Vec<Landmark>,
+        landmarks: Vec<WorldObject>,
         vocabulary: &Vocabulary,
         start: Isometry2<f64>,
         config: &SimConfig,
@@ -199,9 +199,9 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
         &self.trajectory
     }
 
-    /// The landmarks the detector knows.
-    pub fn landmarks(&self) -> &[Landmark] {
-        self.detector.landmarks()
+    /// The objects the detector knows (its landmarks).
+    pub fn objects(&self) -> &[WorldObject] {
+        self.detector.objects()
     }
 
     /// The geometry the robot moves in.

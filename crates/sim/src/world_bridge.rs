@@ -1,13 +1,12 @@
 //! The simulator on real worlds: [`Geometry`] for the world crate's parry2d [`Scene`],
-//! landmarks from [`World`] objects, and a deterministic default start pose.
+//! the detector's landmarks as the [`World`]'s objects, and a deterministic default start pose.
 
 use crate::config::SimConfig;
-use crate::detector::Landmark;
 use crate::error::SimError;
 use crate::geometry::Geometry;
 use crate::simulator::Simulator;
 use nalgebra::{Isometry2, Point2, Vector2};
-use nlslam_world::{Scene, Vocabulary, World, WorldObject};
+use nlslam_world::{Scene, Vocabulary, World};
 
 impl Geometry for Scene {
     fn disc_collides(&self, centre: [f64; 2], radius_m: f64) -> bool {
@@ -28,22 +27,6 @@ impl Geometry for Scene {
     }
 }
 
-impl From<&WorldObject> for Landmark {
-    fn from(o: &WorldObject) -> Self {
-        Landmark {
-            id: o.id,
-            category: o.category.clone(),
-            attributes: o.attributes.clone(),
-            position: o.position,
-        }
-    }
-}
-
-/// Every object of `world` as a detector landmark, in world order.
-pub fn landmarks_of(world: &World) -> Vec<Landmark> {
-    world.objects.iter().map(Landmark::from).collect()
-}
-
 impl<'g> Simulator<'g, Scene> {
     /// A simulation of `world` (collision geometry `scene`, built from the same world) with the
     /// built-in vocabulary, starting at `start` (`T_world_robot`). See
@@ -58,7 +41,7 @@ impl<'g> Simulator<'g, Scene> {
     ) -> Result<Self, SimError> {
         Simulator::from_parts(
             scene,
-            landmarks_of(world),
+            world.objects.clone(),
             Vocabulary::builtin(),
             start,
             config,

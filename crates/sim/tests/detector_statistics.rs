@@ -1,20 +1,20 @@
 //! Empirical detector statistics against the configured values, over many seeded draws.
 
 use nlslam_seed::{Purpose, Stream};
-use nlslam_sim::{
-    Aabb, BoxScene, Detector, DetectorConfig, DetectorMode, Landmark, Pose2, Sighting,
-};
-use nlslam_world::Vocabulary;
+use nlslam_sim::{Aabb, BoxScene, Detector, DetectorConfig, DetectorMode, Pose2, Sighting};
+use nlslam_world::{Vocabulary, WorldObject};
 
 const DRAWS: usize = 6000;
 
-fn landmark(id: u32, category: &str, range: f64, bearing_deg: f64) -> Landmark {
+fn landmark(id: u32, category: &str, range: f64, bearing_deg: f64) -> WorldObject {
     let b = bearing_deg.to_radians();
-    Landmark {
-        id,
-        category: category.into(),
+    WorldObject {
         attributes: vec!["blue".into(), "wooden".into()],
-        position: [10.0 + range * b.cos(), 10.0 + range * b.sin()],
+        ..WorldObject::point(
+            id,
+            category,
+            [10.0 + range * b.cos(), 10.0 + range * b.sin()],
+        )
     }
 }
 
@@ -60,7 +60,7 @@ fn mean_sd(xs: &[f64]) -> (f64, f64) {
 fn detection_rate_falls_with_range_as_configured() {
     let cfg = quiet();
     let ranges = [0.5, 1.5, 2.5, 3.5, 4.5];
-    let lms: Vec<Landmark> = ranges
+    let lms: Vec<WorldObject> = ranges
         .iter()
         .enumerate()
         .map(|(i, &r)| landmark(i as u32, "chair", r, -30.0 + 15.0 * i as f64))

@@ -2,10 +2,9 @@
 
 use nalgebra::{Isometry2, Vector2};
 use nlslam_sim::{
-    Aabb, Action, BoxScene, DetectorMode, Geometry, Landmark, Observation, SimConfig, SimError,
-    Simulator,
+    Aabb, Action, BoxScene, DetectorMode, Geometry, Observation, SimConfig, SimError, Simulator,
 };
-use nlslam_world::Vocabulary;
+use nlslam_world::{Vocabulary, WorldObject};
 
 fn scene() -> BoxScene {
     let mut s = BoxScene::room(8.0, 6.0, 0.1);
@@ -18,7 +17,7 @@ fn scene() -> BoxScene {
     s
 }
 
-fn landmarks() -> Vec<Landmark> {
+fn landmarks() -> Vec<WorldObject> {
     [
         (1, "television", [2.0, 4.5]),
         (2, "chair", [3.0, 1.0]),
@@ -26,11 +25,9 @@ fn landmarks() -> Vec<Landmark> {
         (4, "rug", [6.5, 5.0]),
     ]
     .into_iter()
-    .map(|(id, c, p)| Landmark {
-        id,
-        category: c.into(),
+    .map(|(id, c, p)| WorldObject {
         attributes: vec!["red".into()],
-        position: p,
+        ..WorldObject::point(id, c, p)
     })
     .collect()
 }

@@ -610,7 +610,7 @@ fn layout(name: &str, seed: u64, c: &WorldGeneratorConfig, rng: &mut Rng) -> Opt
             attributes,
             position: [d.center().x, d.center().y],
             yaw_rad: yaw,
-            size: [d.width_m(), c.wall_thickness_m / 2.0],
+            size_m: [d.width_m(), c.wall_thickness_m / 2.0],
             room: d.rooms[0].clone(),
             blocking: false,
         });
@@ -1028,7 +1028,7 @@ impl Placer<'_> {
                 attributes: Vec::new(),
                 position: [round_mm(pos.x), round_mm(pos.y)],
                 yaw_rad: yaw,
-                size,
+                size_m: size,
                 room: room.name.clone(),
                 blocking: cat.blocking,
             };
@@ -1121,8 +1121,8 @@ fn distance_to_box(p: Point2<f64>, o: &WorldObject) -> f64 {
     let (s, c) = o.yaw_rad.sin_cos();
     let (dx, dy) = (p.x - o.position[0], p.y - o.position[1]);
     let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
-    let ex = (lx.abs() - o.size[0] / 2.0).max(0.0);
-    let ey = (ly.abs() - o.size[1] / 2.0).max(0.0);
+    let ex = (lx.abs() - o.size_m[0] / 2.0).max(0.0);
+    let ey = (ly.abs() - o.size_m[1] / 2.0).max(0.0);
     ex.hypot(ey)
 }
 
@@ -1150,7 +1150,7 @@ pub fn round_geometry_mm(world: &mut World) {
         .for_each(r2);
     for o in &mut world.objects {
         r2(&mut o.position);
-        r2(&mut o.size);
+        r2(&mut o.size_m);
     }
 }
 

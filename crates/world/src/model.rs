@@ -197,8 +197,10 @@ pub struct WorldObject {
     pub position: [f64; 2],
     /// Orientation of the object's x axis, radians CCW from world +x.
     pub yaw_rad: f64,
-    /// Footprint `[width, depth]`, metres.
-    pub size: [f64; 2],
+    /// Footprint `[width, depth]`, metres (width along the object's x axis). Written `size` in
+    /// the world file.
+    #[serde(rename = "size")]
+    pub size_m: [f64; 2],
     /// Name of the room the object stands in (empty when outside every room).
     #[serde(default)]
     pub room: String,
@@ -207,6 +209,24 @@ pub struct WorldObject {
 }
 
 impl WorldObject {
+    /// A point object: `category` at `position` (world frame, metres), no attributes, yaw 0,
+    /// no footprint (`size_m = [0, 0]`), in no room, not blocking. It is all the detector reads
+    /// of an object (id, category, attributes, position), for hand-built scenes and tests; set
+    /// other fields with struct update syntax. [`World::validate`] refuses it in a world,
+    /// whose objects have a footprint.
+    pub fn point(id: u32, category: impl Into<String>, position: [f64; 2]) -> WorldObject {
+        WorldObject {
+            id,
+            category: category.into(),
+            attributes: Vec::new(),
+            position,
+            yaw_rad: 0.0,
+            size_m: [0.0, 0.0],
+            room: String::new(),
+            blocking: false,
+        }
+    }
+
     /// Centre as a point.
     pub fn center(&self) -> Point2<f64> {
         Point2::new(self.position[0], self.position[1])
@@ -214,7 +234,7 @@ impl WorldObject {
 
     /// Footprint polygon.
     pub fn footprint(&self) -> Polygon {
-        Polygon::oriented_box(self.position, self.size, self.yaw_rad)
+        Polygon::oriented_box(self.position, self.size_m, self.yaw_rad)
     }
 
     /// Label text: attributes then category ("blue wooden chair").
@@ -467,14 +487,14 @@ impl World {
             if !o.yaw_rad.is_finite() {
                 return Err(invalid(f("yaw_rad"), "not finite"));
             }
-            if !(o.size[0].is_finite()
-                && o.size[1].is_finite()
-                && o.size[0] > 0.0
-                && o.size[1] > 0.0)
+            if !(o.size_m[0].is_finite()
+                && o.size_m[1].is_finite()
+                && o.size_m[0] > 0.0
+                && o.size_m[1] > 0.0)
             {
                 return Err(invalid(
                     f("size"),
-                    format!("must be positive and finite, got {:?}", o.size),
+                    format!("must be positive and finite, got {:?}", o.size_m),
                 ));
             }
             if !o.room.is_empty() && !room_names.contains(o.room.as_str()) {

@@ -730,7 +730,7 @@ fn segmented_rooms(
                 attributes: crate::generate::draw_attributes(door_cat, rng, &config.furniture),
                 position: [c.x, c.y],
                 yaw_rad: (q[1] - p[1]).atan2(q[0] - p[0]),
-                size: [width, 0.05],
+                size_m: [width, 0.05],
                 room: a.clone(),
                 blocking: false,
             });

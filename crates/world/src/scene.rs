@@ -122,7 +122,7 @@ impl Scene {
         let mut objects = Vec::new();
         for o in &world.objects {
             let pose = Pose::new(v(o.position), o.yaw_rad);
-            let shape = SharedShape::cuboid(o.size[0] / 2.0, o.size[1] / 2.0);
+            let shape = SharedShape::cuboid(o.size_m[0] / 2.0, o.size_m[1] / 2.0);
             if o.blocking {
                 shapes.push((pose, shape.clone()));
                 parts.push(Hit::Object(o.id));

@@ -55,14 +55,21 @@ fn two_rooms() -> World {
     w
 }
 
-fn obj(id: u32, cat: &str, p: [f64; 2], size: [f64; 2], blocking: bool, room: &str) -> WorldObject {
+fn obj(
+    id: u32,
+    cat: &str,
+    p: [f64; 2],
+    size_m: [f64; 2],
+    blocking: bool,
+    room: &str,
+) -> WorldObject {
     WorldObject {
         id,
         category: cat.into(),
         attributes: vec![],
         position: p,
         yaw_rad: 0.0,
-        size,
+        size_m,
         room: room.into(),
         blocking,
     }

@@ -24,7 +24,7 @@ fn world() -> World {
         attributes: vec!["blue".into(), "wooden".into()],
         position: [1.0, 2.0],
         yaw_rad: 0.5,
-        size: [0.5, 0.5],
+        size_m: [0.5, 0.5],
         room: "r".into(),
         blocking: true,
     });
@@ -81,7 +81,7 @@ fn validation_names_the_field() {
     );
 
     let mut w = world();
-    w.objects[0].size = [0.0, 1.0];
+    w.objects[0].size_m = [0.0, 1.0];
     assert!(
         w.validate()
             .unwrap_err()

@@ -97,7 +97,7 @@ fn world() -> impl Strategy<Value = World> {
                             attributes,
                             position: [x, y],
                             yaw_rad: yaw,
-                            size: [sw, sd],
+                            size_m: [sw, sd],
                             room: if names.is_empty() {
                                 String::new()
                             } else {

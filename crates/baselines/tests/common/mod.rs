@@ -4,21 +4,21 @@
 
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
-use nlslam_nav::{NavGrid, Navigator, NavigatorConfig};
-use nlslam_sim::{Aabb, Agent, BoxScene, DetectorMode, Geometry, Landmark, SimConfig, Simulator};
-use nlslam_world::Vocabulary;
+use nlslam_nav::{Navigator, NavigatorConfig, PlanningGrid};
+use nlslam_sim::{Aabb, Agent, BoxScene, DetectorMode, Geometry, SimConfig, Simulator};
+use nlslam_world::{Vocabulary, WorldObject};
 use std::sync::Arc;
 
 /// One fixture: geometry, landmarks, the episode.
 pub struct Fixture {
     pub scene: BoxScene,
-    pub landmarks: Vec<Landmark>,
+    pub landmarks: Vec<WorldObject>,
     pub episode: Episode,
     pub config: SimConfig,
 }
 
 /// The navigable grid of a scene: cells whose centre keeps the robot disc clear, 0.1 m.
-pub fn nav_grid(scene: &BoxScene, size: [f64; 2], radius_m: f64) -> Arc<NavGrid> {
+pub fn nav_grid(scene: &BoxScene, size: [f64; 2], radius_m: f64) -> Arc<PlanningGrid> {
     let res = 0.1;
     let (w, h) = (
         (size[0] / res).round() as usize,
@@ -31,7 +31,7 @@ pub fn nav_grid(scene: &BoxScene, size: [f64; 2], radius_m: f64) -> Arc<NavGrid>
             nav[j * w + i] = !scene.disc_collides(c, radius_m);
         }
     }
-    Arc::new(NavGrid::new([0.0, 0.0], res, w, h, nav).unwrap())
+    Arc::new(PlanningGrid::new([0.0, 0.0], res, w, h, nav).unwrap())
 }
 
 fn object(scene: &mut BoxScene, id: u32, c: [f64; 2], size: [f64; 2]) {
@@ -71,17 +71,13 @@ pub fn single_room() -> Fixture {
     object(&mut scene, 1, [4.5, 3.0], [0.5, 0.5]);
     object(&mut scene, 2, [3.6, 5.4], [1.2, 0.8]);
     let landmarks = vec![
-        Landmark {
-            id: 1,
-            category: "chair".into(),
+        WorldObject {
             attributes: vec!["blue".into()],
-            position: [4.5, 3.0],
+            ..WorldObject::point(1, "chair", [4.5, 3.0])
         },
-        Landmark {
-            id: 2,
-            category: "table".into(),
+        WorldObject {
             attributes: vec!["wooden".into()],
-            position: [3.6, 5.4],
+            ..WorldObject::point(2, "table", [3.6, 5.4])
         },
     ];
     let gold = graph(serde_json::json!({
@@ -124,17 +120,13 @@ pub fn two_rooms() -> Fixture {
     object(&mut scene, 1, [2.5, 5.3], [0.5, 0.5]);
     object(&mut scene, 2, [8.5, 5.2], [1.2, 0.8]);
     let landmarks = vec![
-        Landmark {
-            id: 1,
-            category: "chair".into(),
+        WorldObject {
             attributes: vec!["blue".into()],
-            position: [2.5, 5.3],
+            ..WorldObject::point(1, "chair", [2.5, 5.3])
         },
-        Landmark {
-            id: 2,
-            category: "table".into(),
+        WorldObject {
             attributes: vec!["wooden".into()],
-            position: [8.5, 5.2],
+            ..WorldObject::point(2, "table", [8.5, 5.2])
         },
     ];
     let gold = graph(serde_json::json!({
@@ -154,12 +146,12 @@ pub fn two_rooms() -> Fixture {
 }
 
 /// The navigable grid of a fixture and a planner navigator on it.
-pub fn grid_and_navigator(f: &Fixture, size: [f64; 2]) -> (Arc<NavGrid>, Navigator) {
+pub fn grid_and_navigator(f: &Fixture, size: [f64; 2]) -> (Arc<PlanningGrid>, Navigator) {
     grid_and_navigator_with(f, size, NavigatorConfig::default())
 }
 
 /// [`grid_and_navigator`] with the navigator planning on the known map (the ablation).
-pub fn grid_and_navigator_known(f: &Fixture, size: [f64; 2]) -> (Arc<NavGrid>, Navigator) {
+pub fn grid_and_navigator_known(f: &Fixture, size: [f64; 2]) -> (Arc<PlanningGrid>, Navigator) {
     let config = NavigatorConfig {
         map: nlslam_nav::MapSetting::Known,
         ..NavigatorConfig::default()
@@ -171,7 +163,7 @@ fn grid_and_navigator_with(
     f: &Fixture,
     size: [f64; 2],
     config: NavigatorConfig,
-) -> (Arc<NavGrid>, Navigator) {
+) -> (Arc<PlanningGrid>, Navigator) {
     let grid = nav_grid(&f.scene, size, f.config.robot.radius_m);
     let nav = Navigator::planner(&grid, config);
     (grid, nav)

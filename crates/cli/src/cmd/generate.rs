@@ -3,7 +3,8 @@
 
 use anyhow::Context;
 use nlslam_episodes::{
-    AmbiguityStats, DatasetStats, GeneratorConfig, NavWorld, WorldMap, generate_set, write_jsonl,
+    AmbiguityStats, DatasetStats, EpisodeGeneratorConfig, NavWorld, WorldMap, generate_set,
+    write_jsonl,
 };
 use nlslam_world::GridConfig;
 use std::path::PathBuf;
@@ -44,7 +45,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut cfg = GeneratorConfig::default();
+    let mut cfg = EpisodeGeneratorConfig::default();
     if let Some(path) = &args.config {
         cfg = nlslam_config::load_file(path, &cfg)?;
     }
