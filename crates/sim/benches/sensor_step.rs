@@ -80,7 +80,7 @@ fn synthetic_world() -> World {
                     attributes: vec!["red".into()],
                     position: p,
                     yaw_rad: a,
-                    size: [0.4, 0.4],
+                    size_m: [0.4, 0.4],
                     room: String::new(),
                     blocking: *c != "rug",
                 });

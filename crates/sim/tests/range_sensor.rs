@@ -61,7 +61,7 @@ fn corridor_world() -> World {
         attributes: vec![],
         position,
         yaw_rad: 0.0,
-        size,
+        size_m: size,
         room: String::new(),
         blocking,
     };

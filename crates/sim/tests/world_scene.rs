@@ -39,7 +39,7 @@ fn world() -> World {
         attributes: vec!["black".into()],
         position,
         yaw_rad: 0.0,
-        size,
+        size_m: size,
         room: "living".into(),
         blocking,
     };
