@@ -33,5 +33,6 @@ pub use parser::{
     ParseError, ParseOutput, Parser, ParserConfig, parse, parse_grounded, parse_with,
 };
 pub use spec::{
-    ActionKind, InferredGraph, LandmarkSpec, Relation, RelationKind, SpecError, Transition,
+    ActionKind, IndexedRelation, IndexedTransition, InferredGraph, LandmarkSpec, Relation,
+    RelationKind, SpecError, Transition, ValidGraph,
 };

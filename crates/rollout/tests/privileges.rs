@@ -3,7 +3,8 @@
 //! hands its agent the [`Truth`].
 
 use nlslam_language::Parser;
-use nlslam_rollout::fixture::{RoomWorlds, room_episodes};
+use nlslam_rollout::RoomWorlds;
+use nlslam_rollout::fixture::room_episodes;
 use nlslam_rollout::{
     EpisodeContext, EpisodeSettings, GraphSource, Method, MetricsConfig, SetupError, WorldSource,
     inferred_graph, run_episode,
