@@ -89,3 +89,65 @@ fn test_split_runs_are_appended_to_the_log() {
     ));
     assert_eq!(std::fs::read_to_string(&log).unwrap().lines().count(), 2);
 }
+
+/// Regression: every test-run record said `"dirty": true`, because the tree was read after the
+/// run had rewritten its tracked report and appended to the tracked log. The tree is now read
+/// before the run writes anything: a clean checkout logs `false`, an edited one `true`.
+#[test]
+fn the_test_log_reads_the_tree_before_the_run_writes_to_it() {
+    let t = tempfile::tempdir().unwrap();
+    let root = repo_root();
+    let dir = t.path();
+    std::fs::create_dir_all(dir.join("instructions")).unwrap();
+    let first: String = std::fs::read_to_string(root.join("instructions/test.jsonl"))
+        .unwrap()
+        .lines()
+        .take(1)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("instructions/test.jsonl"), first).unwrap();
+    std::os::unix::fs::symlink(root.join("worlds"), dir.join("worlds")).unwrap();
+    std::fs::create_dir_all(dir.join("results/benchmark/test")).unwrap();
+    std::fs::copy(
+        root.join("results/defaults.fingerprint"),
+        dir.join("results/defaults.fingerprint"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("results/test_runs.jsonl"), "").unwrap();
+    std::fs::write(dir.join("results/benchmark/test/README.md"), "old report\n").unwrap();
+    let git = |args: &[&str]| {
+        let s = std::process::Command::new("git")
+            .current_dir(dir)
+            .args(["-c", "user.name=t", "-c", "user.email=t@t"])
+            .args(args)
+            .output()
+            .expect("git");
+        assert!(s.status.success(), "git {args:?}: {s:?}");
+    };
+    git(&["init", "-q"]);
+    git(&["add", "instructions", "results"]);
+    git(&["commit", "-q", "-m", "tracked report and log"]);
+    let args = [
+        "benchmark",
+        "--split",
+        "test",
+        "--methods",
+        "oracle",
+        "--threads",
+        "1",
+    ];
+    let dirty_of_last = || -> serde_json::Value {
+        let log = std::fs::read_to_string(dir.join("results/test_runs.jsonl")).unwrap();
+        let last: serde_json::Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();
+        last["dirty"].clone()
+    };
+    ok(nlslam(dir, &args));
+    assert_eq!(dirty_of_last(), false, "a clean tree");
+    // the run itself changed the tracked report and log; commit them, then edit a tracked file
+    git(&["commit", "-q", "-am", "the run's outputs"]);
+    let fp = dir.join("results/defaults.fingerprint");
+    let edited = format!("{}\n", std::fs::read_to_string(&fp).unwrap());
+    std::fs::write(&fp, edited).unwrap();
+    ok(nlslam(dir, &args));
+    assert_eq!(dirty_of_last(), true, "an edited tree");
+}

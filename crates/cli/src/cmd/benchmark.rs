@@ -120,6 +120,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results/benchmark").join(label));
     let config = RunConfig::resolve(args.config.as_deref(), &super::eval::overrides(&args.set)?)?;
+    // The source tree as the run found it: read before the run rewrites its tracked report and
+    // appends to the tracked log (read after, every run would look dirty).
+    let dirty = source_dirty();
     let methods: Vec<String> = if args.methods.is_empty() {
         METHODS.iter().map(|s| s.to_string()).collect()
     } else {
@@ -203,7 +206,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .join(" ");
     let table = write_report_with_worlds(&dirs, &report, &command, Some(&episodes))?;
     if split == Some(Split::Test) {
-        let line = test_log_line(&args, &config, &episodes, &summaries, &command)?;
+        let line = test_log_line(&args, &config, &episodes, &summaries, &command, dirty)?;
         append_line(Path::new(TEST_LOG), &line)?;
         eprintln!("test run logged in {TEST_LOG}");
     }
@@ -236,6 +239,7 @@ fn test_log_line(
     episodes: &Path,
     summaries: &[(String, nlslam_eval::MetricsFile)],
     command: &str,
+    dirty: Option<bool>,
 ) -> anyhow::Result<String> {
     let fingerprint = config.fingerprint();
     let committed = std::fs::read_to_string(DEFAULTS_FINGERPRINT)
@@ -274,7 +278,7 @@ fn test_log_line(
     let record = serde_json::json!({
         "date_utc": utc_now(),
         "commit": nlslam_eval::runner::git(&["rev-parse", "HEAD"]),
-        "dirty": nlslam_eval::runner::git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty()),
+        "dirty": dirty,
         "config_fingerprint": fingerprint,
         "committed_defaults": defaults,
         "map": config.map_setting(),
@@ -289,6 +293,12 @@ fn test_log_line(
 }
 
 /// Appends one line to `path` in a single write (a reader never sees half a record), synced.
+/// Whether tracked files differ from `HEAD` (`None` outside a git work tree).
+fn source_dirty() -> Option<bool> {
+    nlslam_eval::runner::git(&["status", "--porcelain", "--untracked-files=no"])
+        .map(|s| !s.is_empty())
+}
+
 fn append_line(path: &Path, line: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
