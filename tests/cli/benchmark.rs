@@ -24,17 +24,16 @@ fn defaults_fingerprint_matches_the_committed_one() {
     );
 }
 
-/// `--split test` appends one record per run to `results/test_runs.jsonl` (never rewrites it),
-/// with the config fingerprint, whether it is the committed default, and the metrics.
-#[test]
-fn test_split_runs_are_appended_to_the_log() {
+/// A repository-shaped temporary directory for `--split test`: the first `n` test episodes,
+/// the worlds (linked) and the committed defaults' fingerprint.
+fn test_split_dir(n: usize) -> tempfile::TempDir {
     let t = tempfile::tempdir().unwrap();
     let root = repo_root();
     std::fs::create_dir_all(t.path().join("instructions")).unwrap();
     let first: String = std::fs::read_to_string(root.join("instructions/test.jsonl"))
         .unwrap()
         .lines()
-        .take(2)
+        .take(n)
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(t.path().join("instructions/test.jsonl"), first).unwrap();
@@ -45,15 +44,26 @@ fn test_split_runs_are_appended_to_the_log() {
         t.path().join("results/defaults.fingerprint"),
     )
     .unwrap();
-    let args = [
-        "benchmark",
-        "--split",
-        "test",
-        "--methods",
-        "oracle",
-        "--threads",
-        "1",
-    ];
+    t
+}
+
+/// The oracle alone on the test split, one thread: the cheapest logged run.
+const TEST_ORACLE: [&str; 7] = [
+    "benchmark",
+    "--split",
+    "test",
+    "--methods",
+    "oracle",
+    "--threads",
+    "1",
+];
+
+/// `--split test` appends one record per run to `results/test_runs.jsonl` (never rewrites it),
+/// with the config fingerprint, whether it is the committed default, and the metrics.
+#[test]
+fn test_split_runs_are_appended_to_the_log() {
+    let t = test_split_dir(2);
+    let args = TEST_ORACLE;
     let out = ok(nlslam(t.path(), &args));
     assert!(
         out.contains("test benchmark: instructions/test.jsonl"),
@@ -95,24 +105,9 @@ fn test_split_runs_are_appended_to_the_log() {
 /// before the run writes anything: a clean checkout logs `false`, an edited one `true`.
 #[test]
 fn the_test_log_reads_the_tree_before_the_run_writes_to_it() {
-    let t = tempfile::tempdir().unwrap();
-    let root = repo_root();
+    let t = test_split_dir(1);
     let dir = t.path();
-    std::fs::create_dir_all(dir.join("instructions")).unwrap();
-    let first: String = std::fs::read_to_string(root.join("instructions/test.jsonl"))
-        .unwrap()
-        .lines()
-        .take(1)
-        .map(|l| format!("{l}\n"))
-        .collect();
-    std::fs::write(dir.join("instructions/test.jsonl"), first).unwrap();
-    std::os::unix::fs::symlink(root.join("worlds"), dir.join("worlds")).unwrap();
     std::fs::create_dir_all(dir.join("results/benchmark/test")).unwrap();
-    std::fs::copy(
-        root.join("results/defaults.fingerprint"),
-        dir.join("results/defaults.fingerprint"),
-    )
-    .unwrap();
     std::fs::write(dir.join("results/test_runs.jsonl"), "").unwrap();
     std::fs::write(dir.join("results/benchmark/test/README.md"), "old report\n").unwrap();
     let git = |args: &[&str]| {
@@ -127,15 +122,7 @@ fn the_test_log_reads_the_tree_before_the_run_writes_to_it() {
     git(&["init", "-q"]);
     git(&["add", "instructions", "results"]);
     git(&["commit", "-q", "-m", "tracked report and log"]);
-    let args = [
-        "benchmark",
-        "--split",
-        "test",
-        "--methods",
-        "oracle",
-        "--threads",
-        "1",
-    ];
+    let args = TEST_ORACLE;
     let dirty_of_last = || -> serde_json::Value {
         let log = std::fs::read_to_string(dir.join("results/test_runs.jsonl")).unwrap();
         let last: serde_json::Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();

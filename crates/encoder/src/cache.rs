@@ -44,6 +44,8 @@ pub struct CachedEncoder {
     file: PathBuf,
     /// Vectors read from the file (trusted: the probes matched).
     stored: BTreeMap<String, Vec<f32>>,
+    /// The model's vectors of [`PROBES`], computed once at load.
+    probes: BTreeMap<String, Vec<f32>>,
     /// Vectors the model computed in this process, not in the file yet.
     fresh: Mutex<BTreeMap<String, Vec<f32>>>,
     /// Phrases answered from `stored`.
@@ -148,17 +150,20 @@ fn same_bits(a: &[f32], b: &[f32]) -> bool {
 }
 
 /// Read a cache file: its vectors, or why they cannot be used (`Ok(None)` when there is none).
-fn read(file: &Path, model: &BertEncoder) -> Result<Option<BTreeMap<String, Vec<f32>>>, String> {
+/// Only a file holding every probe's vector bit for bit is used.
+fn read(
+    file: &Path,
+    dim: usize,
+    probes: &BTreeMap<String, Vec<f32>>,
+) -> Result<Option<BTreeMap<String, Vec<f32>>>, String> {
     let bytes = match std::fs::read(file) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(format!("cannot read {}: {e}", file.display())),
     };
-    let vectors = decode_file(&bytes, model.dim())
+    let vectors = decode_file(&bytes, dim)
         .map_err(|e| format!("{} is not a usable vector cache ({e})", file.display()))?;
-    let probes: Vec<String> = PROBES.iter().map(|p| p.to_string()).collect();
-    let now = model.encode(&probes).map_err(|e| e.to_string())?;
-    for (p, v) in probes.iter().zip(&now) {
+    for (p, v) in probes {
         if !vectors.get(p).is_some_and(|c| same_bits(c, v)) {
             return Err(format!(
                 "{} was made by other code (the probe \"{p}\" differs)",
@@ -173,14 +178,27 @@ impl CachedEncoder {
     /// `model` behind the cache file for it in `dir` (read now, if there is a usable one).
     pub fn new(model: BertEncoder, dir: &Path) -> Self {
         let file = cache_file(dir, model.info());
-        let (stored, note) = match read(&file, &model) {
-            Ok(Some(v)) => (v, None),
-            Ok(None) => (BTreeMap::new(), None),
-            Err(why) => (BTreeMap::new(), Some(format!("{why}; ignored"))),
+        let names: Vec<String> = PROBES.iter().map(|p| p.to_string()).collect();
+        let (probes, stored, note) = match model.encode(&names) {
+            Ok(v) => {
+                let probes: BTreeMap<String, Vec<f32>> = names.into_iter().zip(v).collect();
+                match read(&file, model.dim(), &probes) {
+                    Ok(Some(v)) => (probes, v, None),
+                    Ok(None) => (probes, BTreeMap::new(), None),
+                    Err(why) => (probes, BTreeMap::new(), Some(format!("{why}; ignored"))),
+                }
+            }
+            // without probe vectors no file can be checked: the cache is not used
+            Err(e) => (
+                BTreeMap::new(),
+                BTreeMap::new(),
+                Some(format!("the probes do not encode ({e}); cache off")),
+            ),
         };
         CachedEncoder {
             model,
             file,
+            probes,
             stored,
             fresh: Mutex::new(BTreeMap::new()),
             hits: Mutex::new(0),
@@ -222,21 +240,16 @@ impl CachedEncoder {
     }
 
     fn write(&self, fresh: BTreeMap<String, Vec<f32>>) -> Result<usize, String> {
-        let mut all = match read(&self.file, &self.model) {
+        if self.probes.is_empty() {
+            return Err("no probe vectors".into());
+        }
+        let mut all = match read(&self.file, self.model.dim(), &self.probes) {
             Ok(Some(v)) => v,
             _ => BTreeMap::new(),
         };
         all.extend(self.stored.iter().map(|(k, v)| (k.clone(), v.clone())));
         all.extend(fresh);
-        let probes: Vec<String> = PROBES
-            .iter()
-            .filter(|p| !all.contains_key(**p))
-            .map(|p| p.to_string())
-            .collect();
-        if !probes.is_empty() {
-            let v = self.model.encode(&probes).map_err(|e| e.to_string())?;
-            all.extend(probes.into_iter().zip(v));
-        }
+        all.extend(self.probes.iter().map(|(k, v)| (k.clone(), v.clone())));
         let bytes = encode_file(self.model.dim(), &all);
         let dir = self.file.parent().unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -46,6 +46,13 @@ pub fn test_model_dir(require: bool) -> Option<std::path::PathBuf> {
     None
 }
 
+/// The bit patterns of vectors, for tests that compare vectors bit for bit.
+pub fn vector_bits(v: &[Vec<f32>]) -> Vec<Vec<u32>> {
+    v.iter()
+        .map(|x| x.iter().map(|f| f.to_bits()).collect())
+        .collect()
+}
+
 /// Whether tests must find the model (`CI` is `true` or `1`).
 pub fn ci() -> bool {
     matches!(std::env::var("CI").as_deref(), Ok("true") | Ok("1"))

@@ -4,17 +4,11 @@
 //! Needs the model (`tools/fetch-model.sh`): with `CI=true` a missing model fails, locally the
 //! test skips with a printed reason.
 
-use nlslam_encoder::{BertEncoder, CachedEncoder, ci, test_model_dir};
+use nlslam_encoder::{BertEncoder, CachedEncoder, ci, test_model_dir, vector_bits as bits};
 use nlslam_language::PhraseEncoder;
 
 fn phrases(words: &[&str]) -> Vec<String> {
     words.iter().map(|w| w.to_string()).collect()
-}
-
-fn bits(v: &[Vec<f32>]) -> Vec<Vec<u32>> {
-    v.iter()
-        .map(|x| x.iter().map(|f| f.to_bits()).collect())
-        .collect()
 }
 
 #[test]
@@ -72,19 +66,22 @@ fn a_damaged_or_foreign_file_is_ignored_and_rewritten() {
     );
     assert_eq!(std::fs::read(&file).unwrap(), good, "rewritten whole");
 
-    // a file whose probe vectors another implementation made (one bit flipped)
+    // a file whose probe vectors another implementation made: one bit flipped in the last
+    // entry, which is the probe "tv monitor" (entries are in phrase order)
     let mut foreign = good.clone();
     let n = foreign.len();
     foreign[n - 1] ^= 1;
     std::fs::write(&file, &foreign).unwrap();
     let other = CachedEncoder::new(BertEncoder::load(&dir, 8).unwrap(), tmp.path());
-    if other.stored() == 0 {
-        // the flipped bit was in a probe: refused
-        assert!(other.flush().contains("other code"));
-    } else {
-        // it was in "red sofa": the probes still match, so the file is trusted as written
-        assert_eq!(other.stored(), 1 + nlslam_encoder::cache::PROBES.len());
-    }
+    assert_eq!(other.stored(), 0);
+    let line = other.flush();
+    assert!(
+        line.contains("other code") && line.contains("tv monitor"),
+        "{line}"
+    );
+    // rewritten with what this model can vouch for: its probes (the foreign "red sofa" is gone)
+    let again = CachedEncoder::new(BertEncoder::load(&dir, 8).unwrap(), tmp.path());
+    assert_eq!(again.stored(), nlslam_encoder::cache::PROBES.len());
 }
 
 #[test]

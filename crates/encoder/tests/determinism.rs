@@ -3,13 +3,7 @@
 //! `RAYON_NUM_THREADS`, read at each call, and run on the calling rayon pool). One test in its
 //! own binary, because it sets that environment variable.
 
-use nlslam_encoder::{BertEncoder, ci, test_model_dir};
-
-fn bits(v: &[Vec<f32>]) -> Vec<Vec<u32>> {
-    v.iter()
-        .map(|x| x.iter().map(|f| f.to_bits()).collect())
-        .collect()
-}
+use nlslam_encoder::{BertEncoder, ci, test_model_dir, vector_bits as bits};
 
 #[test]
 fn vectors_are_bit_identical_alone_in_batches_and_across_threads() {
