@@ -1,6 +1,6 @@
 //! A BERT-family sentence encoder in pure Rust: the WordPiece tokenizer of the model's
-//! `tokenizer.json` (`tokenizers`, no C), the transformer of `model.safetensors` (candle, CPU,
-//! f32), mean pooling over the attention mask, L2 normalisation: what sentence-transformers
+//! `tokenizer.json` (`tokenizers`, no C), the transformer of `model.safetensors`
+//! ([`crate::transformer`] on candle, CPU, f32), mean pooling over the attention mask, L2 normalisation: what sentence-transformers
 //! computes for all-MiniLM-L6-v2 (`1_Pooling/config.json`: `pooling_mode_mean_tokens`).
 //!
 //! # Batches and determinism
@@ -14,9 +14,9 @@
 
 use crate::checksum::ModelFiles;
 use crate::error::EncoderError;
+use crate::transformer::{Bert, BertConfig};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
-use candle_transformers::models::bert::{BertModel, Config};
 use nlslam_language::{EncoderInfo, PhraseEncoder};
 use std::path::Path;
 use tokenizers::Tokenizer;
@@ -41,7 +41,7 @@ struct PoolingConfig {
 
 /// A loaded BERT-family sentence encoder.
 pub struct BertEncoder {
-    model: BertModel,
+    model: Bert,
     tokenizer: Tokenizer,
     device: Device,
     pad_id: u32,
@@ -62,8 +62,11 @@ impl BertEncoder {
 
     /// [`BertEncoder::load`] from files already read and checked (`dir` names them).
     pub fn from_files(files: &ModelFiles, dir: &Path, batch: usize) -> Result<Self, EncoderError> {
-        let config: Config = serde_json::from_slice(files.bytes("config.json"))
+        let config: BertConfig = serde_json::from_slice(files.bytes("config.json"))
             .map_err(|e| EncoderError::format(dir.join("config.json"), e.to_string()))?;
+        config
+            .check()
+            .map_err(|e| EncoderError::format(dir.join("config.json"), e))?;
         let pooling: PoolingConfig = serde_json::from_slice(files.bytes("1_Pooling/config.json"))
             .map_err(|e| {
             EncoderError::format(dir.join("1_Pooling/config.json"), e.to_string())
@@ -97,7 +100,7 @@ impl BertEncoder {
             &device,
         )
         .map_err(|e| EncoderError::format(dir.join("model.safetensors"), e.to_string()))?;
-        let model = BertModel::load(vb, &config)
+        let model = Bert::load(vb, &config)
             .map_err(|e| EncoderError::format(dir.join("model.safetensors"), e.to_string()))?;
         let name = dir
             .file_name()
@@ -163,7 +166,7 @@ impl BertEncoder {
         let ids = Tensor::from_vec(ids, (n, len), &self.device).map_err(c)?;
         let mask = Tensor::from_vec(mask, (n, len), &self.device).map_err(c)?;
         let types = ids.zeros_like().map_err(c)?;
-        let hidden = self.model.forward(&ids, &types, Some(&mask)).map_err(c)?; // (n, len, dim)
+        let hidden = self.model.forward(&ids, &types, &mask).map_err(c)?; // (n, len, dim)
         let hidden: Vec<Vec<Vec<f32>>> = hidden.to_vec3().map_err(c)?;
         let mask: Vec<Vec<u32>> = mask.to_vec2().map_err(c)?;
         // Mean pooling over the attention mask, summed in f32 in token order (as

@@ -9,6 +9,7 @@
 //!   [`TextEmbeddings`](nlslam_language::TextEmbeddings).
 //! * [`checksum`]: which files are hashed and how.
 //! * [`cache`]: the on-disk vector cache (`text.cache_dir`), checked against the model.
+//! * [`transformer`]: the BERT encoder itself, on candle-nn's layers.
 #![warn(missing_docs)]
 
 pub mod bert;
@@ -16,6 +17,7 @@ pub mod cache;
 pub mod checksum;
 pub mod config;
 pub mod error;
+pub mod transformer;
 
 pub use bert::{BertEncoder, DEFAULT_BATCH};
 pub use cache::CachedEncoder;

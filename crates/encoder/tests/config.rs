@@ -88,3 +88,49 @@ fn a_model_folder_whose_files_do_not_match_its_sums_is_refused() {
     assert!(files.is_minilm());
     assert_eq!(l.embeddings.info().checksum, files.checksum());
 }
+
+#[test]
+fn a_model_whose_config_asks_for_an_unsupported_architecture_is_refused_naming_the_field() {
+    let Some(model) = test_model_dir(ci()) else {
+        return;
+    };
+    let original: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(model.join("config.json")).unwrap()).unwrap();
+    for (field, value, says) in [
+        (
+            "hidden_act",
+            serde_json::json!("swish"),
+            "hidden_act \"swish\"",
+        ),
+        (
+            "position_embedding_type",
+            serde_json::json!("relative_key"),
+            "position_embedding_type \"relative_key\"",
+        ),
+        (
+            "num_attention_heads",
+            serde_json::json!(7),
+            "num_attention_heads 7",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        for f in nlslam_encoder::checksum::MODEL_FILES {
+            let to = dir.path().join(f);
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            if f != "config.json" {
+                std::os::unix::fs::symlink(model.join(f), &to).unwrap();
+            }
+        }
+        let mut edited = original.clone();
+        edited[field] = value;
+        std::fs::write(dir.path().join("config.json"), edited.to_string()).unwrap();
+        let e = config(EncoderChoice::Model, dir.path().to_str().unwrap())
+            .load()
+            .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("config.json") && msg.contains(says) && !msg.contains('\n'),
+            "{field}: {msg}"
+        );
+    }
+}
