@@ -1,0 +1,100 @@
+//! Prepositions, multi-word ones first, matched longest first.
+
+/// Prepositions (multi-word first, matched longest first).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Prep {
+    Direct,
+    To,
+    Towards,
+    At,
+    Near,
+    Past,
+    Through,
+    Into,
+    OutOf,
+    InFrontOf,
+    Behind,
+    Between,
+    With,
+    Along,
+    UpDown,
+    Across,
+    Around,
+    On,
+    Facing,
+    Beyond,
+}
+
+const PREPS: &[(&[&str], Prep)] = &[
+    (&["all", "the", "way", "to"], Prep::To),
+    (&["in", "front", "of"], Prep::InFrontOf),
+    (&["on", "top", "of"], Prep::On),
+    (&["in", "between"], Prep::Between),
+    (&["across", "from"], Prep::Near),
+    (&["next", "to"], Prep::Near),
+    (&["close", "to"], Prep::Near),
+    (&["closest", "to"], Prep::Near),
+    (&["nearest", "to"], Prep::Near),
+    (&["right", "by"], Prep::Near),
+    (&["right", "next", "to"], Prep::Near),
+    (&["out", "of"], Prep::OutOf),
+    (&["out", "from"], Prep::OutOf),
+    (&["up", "to"], Prep::To),
+    (&["over", "to"], Prep::To),
+    (&["down", "to"], Prep::To),
+    (&["in", "to"], Prep::Into),
+    (&["away", "from"], Prep::Beyond),
+    (&["to", "the", "left", "of"], Prep::Near),
+    (&["to", "the", "right", "of"], Prep::Near),
+    (&["left", "of"], Prep::Near),
+    (&["right", "of"], Prep::Near),
+    (&["to"], Prep::To),
+    (&["towards"], Prep::Towards),
+    (&["toward"], Prep::Towards),
+    (&["at"], Prep::At),
+    (&["by"], Prep::Near),
+    (&["near"], Prep::Near),
+    (&["beside"], Prep::Near),
+    (&["besides"], Prep::Near),
+    (&["alongside"], Prep::Near),
+    (&["opposite"], Prep::Near),
+    (&["against"], Prep::Near),
+    (&["under"], Prep::Near),
+    (&["underneath"], Prep::Near),
+    (&["beneath"], Prep::Near),
+    (&["over"], Prep::Near),
+    (&["above"], Prep::Near),
+    (&["below"], Prep::Near),
+    (&["past"], Prep::Past),
+    (&["through"], Prep::Through),
+    (&["thru"], Prep::Through),
+    (&["via"], Prep::Through),
+    (&["into"], Prep::Into),
+    (&["inside"], Prep::Into),
+    (&["in"], Prep::Into),
+    (&["onto"], Prep::On),
+    (&["on"], Prep::On),
+    (&["behind"], Prep::Behind),
+    (&["between"], Prep::Between),
+    (&["with"], Prep::With),
+    (&["along"], Prep::Along),
+    (&["up"], Prep::UpDown),
+    (&["down"], Prep::UpDown),
+    (&["across"], Prep::Across),
+    (&["around"], Prep::Around),
+    (&["facing"], Prep::Facing),
+    (&["beyond"], Prep::Beyond),
+    (&["from"], Prep::Beyond),
+    (&["of"], Prep::Near),
+    (&["out"], Prep::OutOf),
+];
+
+pub(super) fn match_prep(w: &[&str]) -> Option<(usize, Prep)> {
+    for (words, p) in PREPS {
+        if w.len() >= words.len() && w.iter().zip(words.iter()).all(|(a, b)| a == b) {
+            // "left of" / "right of" must not swallow "to the left of" handled above
+            return Some((words.len(), *p));
+        }
+    }
+    None
+}
