@@ -2,7 +2,7 @@
 //! 200-point reference, and 5000 × 2000 for scale). The baseline in the same run is a textbook
 //! full-matrix DTW, so the figure to report is the ratio `dtw / dtw_full_matrix`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use nlslam_eval::metrics::{MetricsConfig, Point, Trajectory, dtw, episode_metrics};
+use nlslam_rollout::{MetricsConfig, Point, Trajectory, dtw, episode_metrics};
 use std::hint::black_box;
 
 fn wiggly(n: usize, phase: f64) -> Vec<Point> {

@@ -1,54 +1,71 @@
-//! Evaluation for nlslam: the VLN-CE metrics, the parallel seeded episode runner, results files,
-//! reports and pictures.
+//! Evaluation for nlslam: the parallel seeded episode runner, results files, reports and
+//! pictures; the episode loop, the worlds and the VLN-CE metrics it runs are `nlslam-rollout`'s.
 //!
-//! Data flow: episodes (`instructions/*.jsonl`) → [`runner::evaluate`] (one seeded simulator
-//! and agent per episode, on a rayon pool) → [`record::EpisodeRecord`] lines of
-//! `episodes.jsonl` → [`summary`] (means and seeded bootstrap intervals) → `metrics.json`.
+//! Data flow: episodes (`instructions/*.jsonl`) → [`evaluate`] (one seeded simulator and agent
+//! per episode, on a rayon pool) → [`EpisodeRecord`] lines of `episodes.jsonl` → means and
+//! seeded bootstrap intervals (`summary.rs`) → `metrics.json` ([`MetricsFile`]).
 //!
-//! - [`config::RunConfig`]: everything a run uses, `--set`-overridable, resolved and checked
-//!   once ([`RunConfig::resolve`]), fingerprinted.
-//! - [`method`]: the methods `--method` runs, each behind `nlslam-rollout`'s `Method` trait;
-//!   the episode loop, the worlds and the VLN-CE metrics live in `nlslam-rollout` (re-exported
-//!   here as [`env`], [`metrics`]; its test fixtures as `fixture` under the `testing` feature).
-//! - [`rundir`]: the run directory files, resumable appends, atomic rewrites.
-//! - [`runner`]: [`runner::evaluate`], [`runner::merge`].
+//! The modules are private; everything public is re-exported here:
+//! - the run's configuration (`config.rs`): [`RunConfig`], everything a run uses,
+//!   `--set`-overridable, resolved and checked once ([`RunConfig::resolve`]), fingerprinted.
+//! - the methods `--method` runs (`method.rs`), each behind `nlslam-rollout`'s [`Method`] trait:
+//!   [`method_by_name`], [`METHODS`], [`NlSlam`].
+//! - the run directory (`rundir.rs`): files, resumable appends, atomic rewrites ([`Shard`],
+//!   [`RunIdentity`], [`read_records`], [`write_atomic`]).
+//! - the runner (`runner.rs`): [`evaluate`], [`evaluate_together`], [`merge`].
+//! - reports (`report.rs`, `summary.rs`), pictures (`picture.rs`), sweeps (`sweep.rs`) and TUM
+//!   trajectories (`tum.rs`).
+//! - `fixture` (feature `testing`, not part of the API): `nlslam-rollout`'s synthetic
+//!   `room:WxH` episodes.
 #![warn(missing_docs)]
+// Every type a public item exposes is re-exported at the root (the modules are private).
+#![warn(unnameable_types)]
 
-pub mod config;
-pub mod error;
-pub mod method;
-pub mod picture;
+mod config;
+mod error;
+mod method;
+mod picture;
 mod plot;
-pub mod record;
-pub mod report;
-pub mod rundir;
-pub mod runner;
-pub mod summary;
-pub mod sweep;
-pub mod text;
-pub mod tum;
+mod record;
+mod report;
+mod rundir;
+mod runner;
+mod summary;
+mod sweep;
+mod text;
+mod tum;
 
-pub use config::{ALIASES, EvalConfig, RunConfig};
+pub use config::{ALIASES, BaselinesConfig, EvalConfig, RunConfig};
 pub use error::EvalError;
 pub use method::{
-    GraphChoice, METHODS, llm_graph_sources, method_by_name, method_with_answers, method_with_text,
+    GraphChoice, METHODS, NlSlam, detector_vocabulary, llm_graph_sources, method_by_name,
+    method_with_answers, method_with_text, run_parser,
 };
 pub use nlslam_encoder::{LoadedText, TextConfig};
 /// `nlslam-rollout`'s synthetic `room:WxH` episodes (feature `testing`; not part of the API).
 #[cfg(feature = "testing")]
 pub use nlslam_rollout::fixture;
-/// Worlds as the episode loop sees them (`nlslam-rollout`'s `world` module).
-pub use nlslam_rollout::world as env;
 /// The episode loop's world, method and metric vocabulary, re-exported from `nlslam-rollout`.
 pub use nlslam_rollout::{
-    EnvWorld, EpisodeContext, EpisodeMetrics, Method, MetricsConfig, MetricsError, RoomWorld,
-    RoomWorlds, Trajectory, WorldSource, episode_metrics, metrics,
+    EnvWorld, EpisodeContext, EpisodeMetrics, FileWorlds, Method, MetricsConfig, MetricsError,
+    RoomWorld, RoomWorlds, Trajectory, WorldSource, episode_metrics,
 };
+pub use picture::{EpisodePicture, render_episode, render_episode_png};
 pub use record::{EpisodeRecord, Failure, TimingRecord};
-pub use rundir::{RunIdentity, Shard};
-pub use runner::{
-    MetricsFile, Run, RunReport, RunRequest, evaluate, evaluate_together, merge, run_episode,
+pub use report::{metrics_table, world_cluster_table, write_report_with_worlds};
+pub use rundir::{
+    Line, RepairReport, RunIdentity, Shard, fnv1a_hex, read_identity, read_records, read_timings,
+    write_atomic,
 };
+pub use runner::{
+    EpisodeOutput, MetricsFile, Run, RunReport, RunRequest, evaluate, evaluate_together, git,
+    merge, read_metrics, run_episode,
+};
+pub use summary::{LatencySummary, StageProfile, StageRow, SummaryConfig, profile_table};
+pub use sweep::{
+    CellResult, SweepAxis, SweepCell, SweepError, SweepReport, SweepRequest, run_sweep,
+};
+pub use tum::write_tum;
 
 /// Re-exported for the CLI's progress bars.
 pub use indicatif;

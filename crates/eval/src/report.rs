@@ -357,17 +357,9 @@ pub fn cluster_section(
 }
 
 /// Write `out/README.md` (the table, the runs it came from, the command that made it) and
-/// `out/metrics.svg` from the run directories `dirs`.
-pub fn write_report(
-    dirs: &[std::path::PathBuf],
-    out: &std::path::Path,
-    command: &str,
-) -> Result<String, crate::EvalError> {
-    write_report_with_worlds(dirs, out, command, None)
-}
-
-/// [`write_report`], plus the world-cluster section ([`cluster_section`]) when `episodes` (the
-/// episode file the runs ran) is given, so that each episode's world is known.
+/// `out/metrics.svg` from the run directories `dirs`, plus the world-cluster section
+/// ([`cluster_section`]) when `episodes` (the episode file the runs ran) is given, so that each
+/// episode's world is known.
 pub fn write_report_with_worlds(
     dirs: &[std::path::PathBuf],
     out: &std::path::Path,

@@ -130,7 +130,7 @@ pub struct RunRequest {
     pub limit: Option<usize>,
     /// Rewrite a damaged directory to its valid records before resuming (`--repair`).
     pub repair: bool,
-    /// Write each episode's true and estimated trajectories (TUM format, [`crate::tum`]) into
+    /// Write each episode's true and estimated trajectories (TUM format, [`crate::write_tum`]) into
     /// this folder (`--tum DIR`).
     pub tum: Option<PathBuf>,
 }

@@ -3,7 +3,7 @@
 //! A sweep over axes `alpha=0,0.5,1` and `uncertainty=information,covariance` with `K` seeds
 //! has `3 · 2 · K` cells, enumerated row-major in the order the axes are given, seeds innermost
 //! (seed `s0, s0+1, …, s0+K−1`). Each cell is an ordinary run (all cells share one pool,
-//! [`crate::runner::evaluate_together`]; each writes what [`crate::runner::evaluate`] would: the method's
+//! [`crate::evaluate_together`]; each writes what [`crate::evaluate`] would: the method's
 //! agent on the episode file, with the cell's values applied as `--set` overrides after the
 //! base config), into its own run directory `DIR/cells/<key=value>__…__seed=<s>/`, so a sweep
 //! is resumable cell by cell and episode by episode (a finished cell is skipped on re-run; a
@@ -22,7 +22,6 @@
 //! misspelt key or an ill-typed value fails the sweep at once with the key named.
 
 use crate::config::RunConfig;
-use crate::env::WorldSource;
 use crate::error::EvalError;
 use crate::method::method_with_text;
 use crate::record::EpisodeRecord;
@@ -30,6 +29,7 @@ use crate::rundir;
 use crate::runner::{Run, RunRequest, evaluate_together};
 use crate::summary::{MetricsSummary, summarise};
 use nlslam_config::Override;
+use nlslam_rollout::WorldSource;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -248,7 +248,7 @@ fn pick(summary: &MetricsSummary) -> Vec<(String, f64, [f64; 2])> {
 }
 
 /// Run (or resume) a sweep into `req.out`: every cell on one thread pool
-/// ([`crate::runner::evaluate_together`]: episodes interleaved across cells, one tail).
+/// ([`crate::evaluate_together`]: episodes interleaved across cells, one tail).
 /// `progress(done, total)` counts the episode runs of all cells, after each finished one.
 pub fn run_sweep(
     req: &SweepRequest,

@@ -66,7 +66,7 @@ pub fn grounding_phrases(episodes: &[&Episode], config: &RunConfig) -> BTreeSet<
 }
 
 /// The phrases `episodes` will compare (see the module docs), sorted and unique; instructions
-/// are read by `config`'s parser with the vectors `text` ([`crate::method::run_parser`]).
+/// are read by `config`'s parser with the vectors `text` ([`crate::run_parser`]).
 pub fn run_phrases(
     episodes: &[&Episode],
     worlds: &BTreeMap<String, Arc<dyn EnvWorld>>,

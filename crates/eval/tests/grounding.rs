@@ -4,8 +4,8 @@
 //! ("garbage can") is grounded by its own vector, not through its head word. Needs the model
 //! (`tools/fetch-model.sh`): with `CI=true` a missing model fails, locally the test skips.
 
-use nlslam_eval::method::{detector_vocabulary, run_parser};
 use nlslam_eval::{RunConfig, TextConfig};
+use nlslam_eval::{detector_vocabulary, run_parser};
 use nlslam_language::grounding::{Grounding, ground};
 
 fn config(labels: nlslam_sim::LabelSet, model: &std::path::Path) -> RunConfig {

@@ -1,12 +1,12 @@
 //! End-to-end tests of the runner on synthetic room episodes with the oracle method.
 
 use nlslam_eval::RoomWorlds;
+use nlslam_eval::Shard;
 use nlslam_eval::fixture::room_episodes;
-use nlslam_eval::metrics::{ndtw, path_length, spl};
-use nlslam_eval::rundir::{self, Shard};
 use nlslam_eval::{
     EvalError, Run, RunConfig, RunRequest, evaluate, evaluate_together, merge, method_by_name,
 };
+use nlslam_rollout::{ndtw, path_length, spl};
 use std::path::{Path, PathBuf};
 
 const N: usize = 24;
@@ -202,7 +202,7 @@ fn shards_merge_into_the_unsharded_run() {
     assert_eq!(mm.ci95, wr.metrics.ci95);
     assert_eq!(mm.config, wr.metrics.config);
     let ids = |p: &Path| -> Vec<String> {
-        rundir::read_timings(p)
+        nlslam_eval::read_timings(p)
             .unwrap()
             .into_iter()
             .map(|l| l.value.id)
@@ -373,7 +373,7 @@ fn runs_sharing_one_pool_write_what_separate_runs_write() {
             read(&together.join("episodes.jsonl")),
             "{name}"
         );
-        let m = nlslam_eval::runner::read_metrics(&alone).unwrap();
+        let m = nlslam_eval::read_metrics(&alone).unwrap();
         assert_eq!(m.means, r.metrics.means, "{name}");
         assert_eq!(m.ci95_world, r.metrics.ci95_world, "{name}");
         assert!(r.metrics.episodes_per_s > 0.0);

@@ -12,11 +12,11 @@
 use nlslam_agent::NlSlamAgent;
 use nlslam_config::Override;
 use nlslam_episodes::Episode;
+use nlslam_eval::NlSlam;
 use nlslam_eval::RunConfig;
-use nlslam_eval::method::NlSlam;
 use nlslam_language::TextEmbeddings;
 use nlslam_rollout::{EpisodeMetrics, EpisodeRunner, EpisodeSettings, FileWorld, Method};
-use nlslam_sim::range::RangeScan;
+use nlslam_sim::RangeScan;
 use nlslam_sim::{Action, Agent, Detection, Observation, Odometry};
 use pyo3::exceptions::{PyKeyError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;

@@ -6,7 +6,7 @@
 //! tens of metres from a one-point reference with d = 0.1 m), so positivity is checked where
 //! the exponent is representable.
 
-use nlslam_rollout::metrics::{
+use nlslam_rollout::{
     MetricsConfig, Point, Trajectory, dedup_positions, dtw, episode_metrics, euclidean,
 };
 use proptest::prelude::*;

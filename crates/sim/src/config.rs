@@ -74,7 +74,7 @@ pub enum RangeMode {
     Off,
 }
 
-/// The range sensor (see [`crate::range`] for the reading semantics). Rays start at the robot
+/// The range sensor (see [`crate::RangeScan`] for the reading semantics). Rays start at the robot
 /// centre and see walls and blocking objects only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -263,7 +263,7 @@ pub struct DetectorConfig {
     /// size) its category allows, chosen uniformly among the allowed words. Default 0.5.
     pub false_positive_attribute_prob: f64,
     /// The names detections carry: `world` (the world's categories, default) or `hm3d` (an
-    /// HM3D-trained detector's names, [`crate::labels`]); the instruction's words are not
+    /// HM3D-trained detector's names, [`crate::LabelSet`]); the instruction's words are not
     /// changed, association bridges the two by text features.
     pub labels: crate::labels::LabelSet,
 }

@@ -34,20 +34,22 @@
 //! # let _ = first;
 //! ```
 #![warn(missing_docs)]
+// Every type a public item exposes is re-exported at the root (the modules are private).
+#![warn(unnameable_types)]
 
-pub mod actions;
-pub mod config;
-pub mod detector;
-pub mod error;
-pub mod geometry;
-pub mod interface;
-pub mod kinematics;
-pub mod labels;
-pub mod odometry;
-pub mod range;
-pub mod robot;
-pub mod simulator;
-pub mod world_bridge;
+mod actions;
+mod config;
+mod detector;
+mod error;
+mod geometry;
+mod interface;
+mod kinematics;
+mod labels;
+mod odometry;
+mod range;
+mod robot;
+mod simulator;
+mod world_bridge;
 
 pub use actions::parse_actions;
 pub use config::{

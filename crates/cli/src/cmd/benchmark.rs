@@ -2,8 +2,8 @@
 //! sets, resumably, and prints the metrics table (also written with a plot to `--report`). A run
 //! of the `test` split is appended to the committed log `results/test_runs.jsonl`.
 
-use nlslam_eval::env::FileWorlds;
-use nlslam_eval::report::write_report_with_worlds;
+use nlslam_eval::FileWorlds;
+use nlslam_eval::write_report_with_worlds;
 use nlslam_eval::{
     METHODS, Run, RunConfig, RunRequest, evaluate_together, method_by_name, method_with_text,
 };
@@ -277,13 +277,13 @@ fn test_log_line(
         .collect();
     let record = serde_json::json!({
         "date_utc": utc_now(),
-        "commit": nlslam_eval::runner::git(&["rev-parse", "HEAD"]),
+        "commit": nlslam_eval::git(&["rev-parse", "HEAD"]),
         "dirty": dirty,
         "config_fingerprint": fingerprint,
         "committed_defaults": defaults,
         "map": config.map_setting(),
         "episodes_file": episodes.display().to_string(),
-        "episodes_hash": nlslam_eval::rundir::fnv1a_hex(&std::fs::read(episodes)?),
+        "episodes_hash": nlslam_eval::fnv1a_hex(&std::fs::read(episodes)?),
         "limit": args.limit,
         "seed": args.seed,
         "command": command,
@@ -295,8 +295,7 @@ fn test_log_line(
 /// Appends one line to `path` in a single write (a reader never sees half a record), synced.
 /// Whether tracked files differ from `HEAD` (`None` outside a git work tree).
 fn source_dirty() -> Option<bool> {
-    nlslam_eval::runner::git(&["status", "--porcelain", "--untracked-files=no"])
-        .map(|s| !s.is_empty())
+    nlslam_eval::git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty())
 }
 
 fn append_line(path: &Path, line: &str) -> anyhow::Result<()> {

@@ -2,10 +2,10 @@
 
 use anyhow::Context;
 use nlslam_config::Override;
-use nlslam_eval::env::FileWorlds;
-use nlslam_eval::report::{metrics_table, world_cluster_table};
-use nlslam_eval::summary::profile_table;
+use nlslam_eval::FileWorlds;
+use nlslam_eval::profile_table;
 use nlslam_eval::{RunConfig, RunRequest, Shard, evaluate, llm_graph_sources, method_with_answers};
+use nlslam_eval::{metrics_table, world_cluster_table};
 use std::path::PathBuf;
 
 /// Arguments of `nlslam eval`.

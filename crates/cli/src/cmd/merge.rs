@@ -1,7 +1,7 @@
 //! `nlslam merge`: join the output directories of a sharded `eval` into one.
 
 use nlslam_eval::merge;
-use nlslam_eval::report::metrics_table;
+use nlslam_eval::metrics_table;
 use std::path::PathBuf;
 
 /// Arguments of `nlslam merge`.

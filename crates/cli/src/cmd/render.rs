@@ -4,8 +4,8 @@
 
 use anyhow::{Context, bail};
 use nlslam_agent::{TRACE_FORMAT, TraceFile};
-use nlslam_eval::picture::{EpisodePicture, render_episode, render_episode_png};
-use nlslam_eval::rundir::{read_identity, read_records, write_atomic};
+use nlslam_eval::{EpisodePicture, render_episode, render_episode_png};
+use nlslam_eval::{read_identity, read_records, write_atomic};
 use nlslam_world::World;
 use std::path::PathBuf;
 

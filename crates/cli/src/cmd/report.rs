@@ -1,6 +1,6 @@
 //! `nlslam report`: markdown tables and plots from one or more run directories.
 
-use nlslam_eval::report::write_report_with_worlds;
+use nlslam_eval::write_report_with_worlds;
 use std::path::PathBuf;
 
 /// Arguments of `nlslam report`.

@@ -6,8 +6,8 @@
 use anyhow::{Context, bail};
 use nlslam_agent::{TRACE_FORMAT, TraceFile};
 use nlslam_config::Override;
+use nlslam_eval::NlSlam;
 use nlslam_eval::RunConfig;
-use nlslam_eval::method::NlSlam;
 use nlslam_rollout::GraphSource;
 use nlslam_rollout::{EpisodeContext, FileWorld, Method, run_with_agent};
 use nlslam_sim::Agent;
@@ -138,7 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 
     if let Some(dir) = &args.tum {
-        let (t, e) = nlslam_eval::tum::write_tum(dir, &episode.id, &outcome.rollout)?;
+        let (t, e) = nlslam_eval::write_tum(dir, &episode.id, &outcome.rollout)?;
         eprintln!("trajectories: {} {}", t.display(), e.display());
     }
 

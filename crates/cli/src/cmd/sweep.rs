@@ -3,9 +3,9 @@
 
 use anyhow::Context;
 use nlslam_config::Override;
+use nlslam_eval::FileWorlds;
 use nlslam_eval::RunConfig;
-use nlslam_eval::env::FileWorlds;
-use nlslam_eval::sweep::{SweepAxis, SweepRequest, run_sweep};
+use nlslam_eval::{SweepAxis, SweepRequest, run_sweep};
 use std::io::Write as _;
 use std::path::PathBuf;
 

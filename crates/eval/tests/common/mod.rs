@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 /// The committed smoke episodes and the worlds they name.
-pub fn smoke_set() -> (PathBuf, nlslam_eval::env::FileWorlds) {
+pub fn smoke_set() -> (PathBuf, nlslam_eval::FileWorlds) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let worlds = nlslam_eval::env::FileWorlds {
+    let worlds = nlslam_eval::FileWorlds {
         dir: root.join("worlds"),
         grid: nlslam_world::GridConfig::default(),
     };
