@@ -252,7 +252,7 @@ fn an_invalid_episode_is_recorded_counted_and_fails_the_run_unless_allowed() {
         p[0] += dx;
     }
     eps[2].goal[0] += dx;
-    nlslam_episodes::write_jsonl(&t.path().join("eps.jsonl"), &eps).unwrap();
+    nlslam_episodes::write_jsonl(t.path().join("eps.jsonl"), &eps).unwrap();
     let out = nlslam(t.path(), &eval_args("eps.jsonl", "oracle", "r"));
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr).to_string();

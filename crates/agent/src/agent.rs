@@ -595,16 +595,15 @@ impl NlSlamAgent {
         let pose = self.nav_pose(obs);
         let xy = [pose[0], pose[1]];
         // Reached the chosen waypoint?
-        if let Some(j) = self.chosen {
-            if let Some(w) = self.estimator.waypoint(j) {
-                if self.is_reached([w.x, w.y], xy) {
-                    if j + 1 >= n {
-                        return (Action::Stop, Some(j));
-                    }
-                    self.next = self.next.max(j + 1);
-                    self.target = None;
-                }
+        if let Some(j) = self.chosen
+            && let Some(w) = self.estimator.waypoint(j)
+            && self.is_reached([w.x, w.y], xy)
+        {
+            if j + 1 >= n {
+                return (Action::Stop, Some(j));
             }
+            self.next = self.next.max(j + 1);
+            self.target = None;
         }
         let remaining: Vec<WaypointBelief> = (self.next..n)
             .filter_map(|j| self.waypoint_belief(j))

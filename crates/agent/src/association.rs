@@ -133,15 +133,15 @@ pub fn associate_pairwise(sim: &[Vec<f64>], threshold: f64) -> Vec<Match> {
                 best = Some((j, s));
             }
         }
-        if let Some((j, s)) = best {
-            if s >= threshold {
-                out.push(Match {
-                    detection: d,
-                    landmark: j,
-                    similarity: s,
-                    mahalanobis2: None,
-                });
-            }
+        if let Some((j, s)) = best
+            && s >= threshold
+        {
+            out.push(Match {
+                detection: d,
+                landmark: j,
+                similarity: s,
+                mahalanobis2: None,
+            });
         }
     }
     out
@@ -198,10 +198,10 @@ pub fn associate_joint(
             if !(s.is_finite() && s >= params.min_similarity) {
                 continue;
             }
-            if let (Some(o), Some(i)) = (lm.ordinal, det.instance) {
-                if o != i {
-                    continue;
-                }
+            if let (Some(o), Some(i)) = (lm.ordinal, det.instance)
+                && o != i
+            {
+                continue;
             }
             let m2 = mahalanobis2(&det.position, &lm.belief);
             if m2 > params.gate_chi2 {

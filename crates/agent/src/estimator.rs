@@ -574,13 +574,9 @@ impl Estimator {
             .pose(Key::pose(0))
             .unwrap_or_default();
         let mut graph = FactorGraph::new();
-        graph.add(Factor::prior_pose2(
-            Key::waypoint(0),
-            x0,
-            lang.start_tie.clone(),
-        ))?;
+        graph.add(Factor::prior_pose2(Key::waypoint(0), x0, lang.start_tie))?;
         for f in &lang.prior {
-            graph.add(f.clone())?;
+            graph.add(*f)?;
         }
         for o in &lang.observations {
             // A keyframe rolled back after a solver error has no estimate: skip its sightings.
@@ -650,10 +646,10 @@ impl Estimator {
 
     /// The estimate of a point variable (inferred or SLAM landmark), world frame.
     pub fn point(&self, key: Key) -> Option<Vector2<f64>> {
-        if let Some(l) = &self.language {
-            if let Some(p) = l.estimate.point(key) {
-                return Some(p);
-            }
+        if let Some(l) = &self.language
+            && let Some(p) = l.estimate.point(key)
+        {
+            return Some(p);
         }
         self.pending_values
             .point(key)

@@ -217,9 +217,9 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
     };
     let last = trace.steps.last().unwrap();
     assert_eq!(last.waypoints.len(), 4);
-    for j in 1..4 {
-        eprintln!("w{j}: tr Σ {:.3} -> {:.3} m²", prior[j], tr(last, j));
-        assert!(tr(last, j) < 0.5 * prior[j], "w{j} did not shrink");
+    for (j, &p) in prior.iter().enumerate().skip(1) {
+        eprintln!("w{j}: tr Σ {p:.3} -> {:.3} m²", tr(last, j));
+        assert!(tr(last, j) < 0.5 * p, "w{j} did not shrink");
     }
     // Right after the first association to the red chair, w1 is better known than its prior.
     let k = trace

@@ -653,9 +653,9 @@ mod tests {
             let d = g.for_ranking(&space, [2.05, 0.55], 1.0, &targets, &upper, cost);
             let argmax = |dist: &dyn Fn(usize) -> Option<f64>| {
                 let mut best: Option<(f64, usize)> = None;
-                for i in 0..targets.len() {
+                for (i, u) in upper.iter().enumerate() {
                     if let Some(d) = dist(i) {
-                        let s = upper[i] - cost * d;
+                        let s = u - cost * d;
                         if best.is_none_or(|(b, _)| s > b) {
                             best = Some((s, i));
                         }

@@ -257,6 +257,10 @@ impl ObjectNavAgent {
     /// An agent for `episode`, searching for the landmarks of `graph` (the parsed instruction),
     /// over the known navigable `grid`, seeing through `view`, moving with `navigator` (fed the
     /// dead-reckoned pose) and matching text with `similarity`.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "each is one of the agent's independent inputs; a struct of them would only rename them"
+    )]
     pub fn new(
         config: ObjectNavConfig,
         episode_id: &str,

@@ -153,14 +153,14 @@ impl OracleAgent {
         // A goal the robot cannot get within `stop_radius_m` of (it lies in the inflated
         // obstacle margin): stop within that radius of the navigable point nearest to it, once
         // the path is followed to its last segment.
-        if self.progress + 1 >= last {
-            if let Some(nav) = self.navigator.as_ref() {
-                let g = nav.grid();
-                if !g.is_navigable_point(self.goal)
-                    && g.within_reach(p, self.goal, r, r + dist(p, self.goal))
-                {
-                    return Action::Stop;
-                }
+        if self.progress + 1 >= last
+            && let Some(nav) = self.navigator.as_ref()
+        {
+            let g = nav.grid();
+            if !g.is_navigable_point(self.goal)
+                && g.within_reach(p, self.goal, r, r + dist(p, self.goal))
+            {
+                return Action::Stop;
             }
         }
         if let Some(nav) = self.navigator.as_mut() {

@@ -64,8 +64,8 @@ pub enum SweepError {
     Eval {
         /// The cell name.
         cell: String,
-        /// What the runner said.
-        source: EvalError,
+        /// What the runner said (boxed: keeps every sweep `Result` small).
+        source: Box<EvalError>,
     },
     /// Writing an output or drawing a plot failed.
     #[error("{}: {message}", path.display())]
@@ -325,7 +325,7 @@ pub fn run_sweep(
     let reports =
         evaluate_together(&runs, worlds, progress).map_err(|source| SweepError::Eval {
             cell: format!("{n} cells"),
-            source,
+            source: Box::new(source),
         })?;
     // what the models computed goes to their vector caches (`text.cache_dir`)
     let text_notes: Vec<String> = texts
@@ -550,6 +550,10 @@ pub fn plot_axis(key: &str, points: &[PooledPoint]) -> Result<String, String> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         });
+    #[expect(
+        clippy::neg_cmp_op_on_partial_ord,
+        reason = "a NaN bound must widen too"
+    )]
     if !(x1 > x0) {
         x0 -= 0.5;
         x1 += 0.5;

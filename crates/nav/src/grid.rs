@@ -232,10 +232,10 @@ impl PlanningGrid {
         let mut best: Option<(f64, Cell)> = None;
         for r in 0..=max_r {
             // Once a hit is found, a ring r is only worth scanning while r·res can beat it.
-            if let Some((d, _)) = best {
-                if (r as f64 - 1.0) * self.resolution_m > d {
-                    break;
-                }
+            if let Some((d, _)) = best
+                && (r as f64 - 1.0) * self.resolution_m > d
+            {
+                break;
             }
             let (i0, i1) = (ci.saturating_sub(r), (ci + r).min(self.width - 1));
             let (j0, j1) = (cj.saturating_sub(r), (cj + r).min(self.height - 1));

@@ -559,11 +559,11 @@ impl SensedMap {
             if r.is_nan() || r >= s.max_range_m || r > max_m {
                 continue;
             }
-            if let Some(m) = self.index_of([pose[0] + r * d[0], pose[1] + r * d[1]]) {
-                if self.stamp[m] != stamp {
-                    self.stamp[m] = stamp;
-                    self.update(m, hit, grid, change);
-                }
+            if let Some(m) = self.index_of([pose[0] + r * d[0], pose[1] + r * d[1]])
+                && self.stamp[m] != stamp
+            {
+                self.stamp[m] = stamp;
+                self.update(m, hit, grid, change);
             }
         }
         // Pass 2: the cells each ray crosses before its end (max-range readings only in runs

@@ -61,8 +61,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r = Gnc::new(params).optimize(&ds.graph, &ds.initial)?;
         let ms = t.elapsed().as_secs_f64() * 1e3;
         let (mut kept_wrong, mut lost_true, mut frac) = (0, 0, 0);
-        for i in 0..f.len() {
-            if known[i] {
+        for (i, &k) in known.iter().enumerate() {
+            if k {
                 continue;
             }
             let w = r.weights[i];

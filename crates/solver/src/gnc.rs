@@ -689,6 +689,10 @@ fn consistency(r: &Vector3<f64>, p: &Matrix3<f64>, d: usize, included: bool) -> 
     // relative floor on the pivots: I − P with P ≈ I is untestable, not infinitely wrong
     let ch = c.cholesky()?;
     let l = ch.l();
+    #[expect(
+        clippy::neg_cmp_op_on_partial_ord,
+        reason = "a NaN pivot must fail the test"
+    )]
     if (0..d).any(|k| !(l[(k, k)] * l[(k, k)] > 1e-9)) {
         return None;
     }

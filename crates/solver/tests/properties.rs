@@ -88,14 +88,14 @@ fn graph(
             Key::pose(label[i - 1]),
             Key::pose(label[i]),
             z,
-            sig.clone(),
+            sig,
         ));
     }
     factors.push(Factor::between_pose2(
         Key::pose(label[n - 1]),
         Key::pose(label[0]),
         truth[n - 1].between(&truth[0]),
-        sig.clone(),
+        sig,
     ));
     let lm = Point2::new(1.0, 2.0);
     let iso = Gaussian::isotropic(2, 0.1).unwrap();
@@ -104,12 +104,12 @@ fn graph(
             Key::pose(label[i]),
             Key::landmark(7),
             truth[i].transform_to(&lm),
-            iso.clone(),
+            iso,
         ));
     }
     let mut g = FactorGraph::new();
     for &i in factor_order {
-        g.add(factors[i % factors.len()].clone()).unwrap();
+        g.add(factors[i % factors.len()]).unwrap();
     }
     let mut v = Values::new();
     let mut dead_reckoning = Pose2::identity();

@@ -248,10 +248,7 @@ fn gnc_dropping_zero_weights_changes_nothing_but_rounding() {
         .unwrap()
     };
     let (a, b) = (run(true), run(false));
-    assert!(
-        a.weights.iter().any(|w| *w == 0.0),
-        "no zero weight: nothing dropped"
-    );
+    assert!(a.weights.contains(&0.0), "no zero weight: nothing dropped");
     assert_eq!(a.iterations, b.iterations);
     assert_eq!(a.termination, b.termination);
     for (wa, wb) in a.weights.iter().zip(&b.weights) {

@@ -308,6 +308,10 @@ fn check_config(c: &WorldGeneratorConfig) -> Result<(), WorldGenerateError> {
             ),
         );
     }
+    #[expect(
+        clippy::neg_cmp_op_on_partial_ord,
+        reason = "a NaN setting must be rejected"
+    )]
     if !(c.min_room_side_m > c.door_width_m + 2.0 * c.jamb_m) {
         return bad(
             "min_room_side_m",
@@ -1002,10 +1006,10 @@ impl Placer<'_> {
                 let dirs = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
                 let mut best: Option<(f64, usize)> = None;
                 for (k, d) in dirs.iter().enumerate() {
-                    if let Some(dist) = self.wall_along(p, *d, cfg.wall_search_m) {
-                        if best.is_none_or(|(b, _)| dist < b) {
-                            best = Some((dist, k));
-                        }
+                    if let Some(dist) = self.wall_along(p, *d, cfg.wall_search_m)
+                        && best.is_none_or(|(b, _)| dist < b)
+                    {
+                        best = Some((dist, k));
                     }
                 }
                 let Some((dist, k)) = best else { continue };

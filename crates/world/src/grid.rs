@@ -762,7 +762,7 @@ impl GeodesicField {
             return None;
         }
         let d = self.dist_cells[g.index(ix, iy)];
-        d.is_finite().then(|| d * g.resolution_m)
+        d.is_finite().then_some(d * g.resolution_m)
     }
 
     /// Shortest path from `p` to the goal by steepest descent over the field: `p`, then cell

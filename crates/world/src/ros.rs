@@ -262,8 +262,8 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, RosError> {
         None => false,
         Some(serde_yaml_ng::Value::Bool(b)) => *b,
         Some(v) => match num(v) {
-            Some(x) if x == 0.0 => false,
-            Some(x) if x == 1.0 => true,
+            Some(0.0) => false,
+            Some(1.0) => true,
             _ => return Err(field("negate", "must be 0, 1, true or false".into())),
         },
     };

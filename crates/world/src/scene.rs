@@ -215,6 +215,7 @@ impl Scene {
                 // entry strictly before the best hit (a ray grazing a box corner by 1e-15 m can
                 // still "touch" the polygon within GJK's tolerance: the BVH never asks).
                 let entry = c.aabbs()[part as usize].cast_local_ray(&ray, best, true)?;
+                #[expect(clippy::neg_cmp_op_on_partial_ord, reason = "a NaN entry is no hit")]
                 if !(entry < best) {
                     return None;
                 }

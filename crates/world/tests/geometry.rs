@@ -135,7 +135,7 @@ fn line_of_sight() {
     let s = Scene::new(&two_rooms());
     // Television seen from the east room, not from behind the wall.
     assert!(
-        s.visible(Point2::new(8.0, 1.0), 2) == false,
+        !s.visible(Point2::new(8.0, 1.0), 2),
         "chair at (8,3) is in the way"
     );
     assert!(s.visible(Point2::new(7.0, 1.0), 2));
