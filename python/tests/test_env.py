@@ -26,7 +26,7 @@ def test_check_env_passes():
 def test_observations_are_the_robots_only():
     env = make_env()
     obs, info = env.reset(seed=0, options={"episode": EPISODE})
-    assert info == {"episode": EPISODE}
+    assert info == {"episode": EPISODE, "privileged": False}
     assert set(obs) == {"odometry", "collided", "scan", "scan_valid", "detections", "instruction"}
     assert obs in env.observation_space
     assert isinstance(env.action_space, gymnasium.spaces.Discrete) and env.action_space.n == 4
@@ -87,3 +87,22 @@ def test_bad_input_is_a_python_exception():
         env.step(7)
     with pytest.raises(OSError, match="missing.jsonl"):
         nlslam.Env(episodes="missing.jsonl", config=CONFIG)
+
+
+def test_nan_from_python_is_a_python_exception():
+    env = make_env()
+    agent = nlslam.NlSlamAgent(CONFIG)
+    obs, _ = env.reset(seed=0, options={"episode": EPISODE})
+    agent.reset(env)
+    bad = dict(obs, odometry=np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ValueError, match="odometry"):
+        agent.act(bad)
+    bad = dict(obs, scan=np.where(np.arange(len(obs["scan"])) == 2, np.inf, obs["scan"]))
+    with pytest.raises(ValueError, match="scan"):
+        agent.act(bad)
+    with pytest.raises(ValueError, match="estimate"):
+        env.record_estimate([np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match="estimate"):
+        env.record_estimate([0.0, 0.0])
+    with pytest.raises(ValueError, match="action"):
+        env.step(1.5)

@@ -15,12 +15,16 @@ use nlslam_episodes::Episode;
 use nlslam_eval::RunConfig;
 use nlslam_eval::method::NlSlam;
 use nlslam_language::TextEmbeddings;
-use nlslam_rollout::{EpisodeMetrics, EpisodeRunner, EpisodeSettings, FileWorld, Method};
+use nlslam_rollout::{
+    EpisodeMetrics, EpisodeOutcome, EpisodeRunner, EpisodeSettings, FileWorld, GraphSource,
+    Method, Rollout, run_episode,
+};
 use nlslam_sim::range::RangeScan;
 use nlslam_sim::{Action, Agent, Detection, Observation, Odometry};
 use pyo3::exceptions::{PyKeyError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -160,6 +164,18 @@ macro_rules! extract {
 /// The sensor geometry of a scan: `(angle_min_rad, angle_increment_rad, max_range_m)`.
 type ScanGeometry = (f64, f64, f64);
 
+/// A `ValueError` naming the observation field `what` unless every value is finite (a NaN or
+/// an infinity would poison the estimator silently).
+fn finite(what: &str, values: &[f64]) -> PyResult<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(PyValueError::new_err(format!(
+            "observation `{what}`: entry {i} is {} (expected a finite number)",
+            values[i]
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// A Python observation dict back to the agent's [`Observation`]; exact for dicts the
 /// environment made (floats round-trip through Python unchanged).
 fn observation_of(d: &Bound<'_, PyDict>, scan: ScanGeometry) -> PyResult<Observation> {
@@ -171,8 +187,10 @@ fn observation_of(d: &Bound<'_, PyDict>, scan: ScanGeometry) -> PyResult<Observa
             odo.len()
         )));
     };
+    finite("odometry", &odo)?;
     let collided: bool = extract!(&field(d, "collided")?, bool, "collided")?;
     let ranges: Vec<f64> = extract!(&field(d, "scan")?, Vec<f64>, "scan")?;
+    finite("scan", &ranges)?;
     let valid: Vec<bool> = extract!(&field(d, "scan_valid")?, Vec<bool>, "scan_valid")?;
     if valid.len() != ranges.len() {
         return Err(PyValueError::new_err(format!(
@@ -187,11 +205,14 @@ fn observation_of(d: &Bound<'_, PyDict>, scan: ScanGeometry) -> PyResult<Observa
         let e = item.cast::<PyDict>().map_err(|_| {
             PyValueError::new_err(format!("observation `detections[{i}]`: not a dict"))
         })?;
+        let range_m: f64 = extract!(&field(e, "range")?, f64, "range")?;
+        let bearing_rad: f64 = extract!(&field(e, "bearing")?, f64, "bearing")?;
+        finite(&format!("detections[{i}]"), &[range_m, bearing_rad])?;
         detections.push(Detection {
             label: extract!(&field(e, "label")?, String, "label")?,
             attributes: extract!(&field(e, "attributes")?, Vec<String>, "attributes")?,
-            range_m: extract!(&field(e, "range")?, f64, "range")?,
-            bearing_rad: extract!(&field(e, "bearing")?, f64, "bearing")?,
+            range_m,
+            bearing_rad,
         });
     }
     let pose_sensor = match d.get_item("pose_sensor")? {
@@ -202,6 +223,7 @@ fn observation_of(d: &Bound<'_, PyDict>, scan: ScanGeometry) -> PyResult<Observa
                     "observation `pose_sensor`: expected 3 numbers",
                 ));
             };
+            finite("pose_sensor", &p)?;
             Some([x, y, t])
         }
         _ => None,
@@ -244,30 +266,20 @@ fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py,
     Ok(d)
 }
 
-/// One episode file under one run configuration, stepped from Python. The gymnasium
-/// `nlslam.Env` wraps it.
-#[pyclass(unsendable)]
-struct NativeEnv {
+/// An episode file under one run configuration: what every environment of this module steps.
+struct Source {
     config: RunConfig,
     episodes: &'static [Episode],
     worlds: PathBuf,
-    runner: Option<EpisodeRunner<'static>>,
-    /// `(metrics, true poses, called_stop)` of the finished episode.
-    finished: Option<(EpisodeMetrics, Vec<[f64; 3]>, bool)>,
-    current: usize,
-    seed: u64,
 }
 
-#[pymethods]
-impl NativeEnv {
+impl Source {
     /// `episodes`: an `instructions/*.jsonl` file; `overrides`: `KEY=VALUE` config settings;
     /// `worlds`: the world folder (default `worlds/` beside the episode file's folder, as
     /// `nlslam run`).
-    #[new]
-    #[pyo3(signature = (episodes, overrides, worlds=None))]
-    fn new(episodes: PathBuf, overrides: Vec<String>, worlds: Option<PathBuf>) -> PyResult<Self> {
+    fn new(episodes: &Path, overrides: Vec<String>, worlds: Option<PathBuf>) -> PyResult<Self> {
         let config = resolve_config(overrides)?;
-        let eps = leak_episodes(&episodes)?;
+        let eps = leak_episodes(episodes)?;
         if eps.is_empty() {
             return Err(PyValueError::new_err(format!(
                 "episodes {}: no episodes",
@@ -280,46 +292,245 @@ impl NativeEnv {
                 .map(|p| p.join("..").join("worlds"))
                 .unwrap_or_else(|| PathBuf::from("worlds"))
         });
-        Ok(NativeEnv {
+        Ok(Source {
             config,
             episodes: eps,
             worlds,
-            runner: None,
-            finished: None,
-            current: 0,
-            seed: 0,
+        })
+    }
+
+    /// The index of episode `id` in the file, or a `KeyError` naming it.
+    fn index_of(&self, id: &str) -> PyResult<usize> {
+        self.episodes
+            .iter()
+            .position(|e| e.id == id)
+            .ok_or_else(|| PyKeyError::new_err(format!("episode `{id}`: not in the file")))
+    }
+
+    /// The world of episode `i` (loaded once per process).
+    fn world_of(&self, i: usize) -> PyResult<&'static FileWorld> {
+        leak_world(&self.worlds, &self.episodes[i].world, &self.config)
+    }
+
+    fn settings(&self) -> EpisodeSettings<'_> {
+        self.config.episode_settings()
+    }
+
+    fn scan_geometry(&self) -> ScanGeometry {
+        let (a, inc, _) = self.config.sim.range.ray_layout();
+        (a, inc, self.config.sim.range.max_range_m)
+    }
+}
+
+/// What a finished episode left: its rollout (true poses, the policy's estimates, actions),
+/// its VLN-CE metrics, and the last observation.
+struct Finished {
+    rollout: Rollout,
+    metrics: EpisodeMetrics,
+    last: Observation,
+}
+
+/// One episode of a [`Source`] in progress (or finished), with its run seed.
+#[derive(Default)]
+struct Slot {
+    runner: Option<EpisodeRunner<'static>>,
+    finished: Option<Finished>,
+    /// Index of the episode in the file.
+    current: usize,
+    seed: u64,
+    /// The deciding policy's pose estimate `[x_m, y_m, theta_rad]` (world frame) for the next
+    /// action, recorded with it by the next `step` (then cleared).
+    estimate: Option<[f64; 3]>,
+}
+
+impl Slot {
+    /// Starts episode `self.current` of `src` in `world` with `self.seed`. Runs without the GIL
+    /// (the goal's geodesic field is computed here).
+    fn start(&mut self, src: &Source, world: &'static FileWorld) -> Result<(), String> {
+        self.runner = None;
+        self.finished = None;
+        self.estimate = None;
+        let ep: &'static Episode = &src.episodes[self.current];
+        let runner = EpisodeRunner::start(ep, world, src.settings(), self.seed)
+            .map_err(|e| e.to_string())?;
+        self.runner = Some(runner);
+        Ok(())
+    }
+
+    /// Executes `a`; `Ok(true)` when that ended the episode (its rollout and metrics are then
+    /// in `finished`). Runs without the GIL.
+    fn step(&mut self, a: Action) -> Result<bool, String> {
+        let runner = self
+            .runner
+            .as_mut()
+            .ok_or_else(|| "step: the episode is over; call reset()".to_string())?;
+        runner.step(a, 0, self.estimate.take());
+        if !runner.state().is_done() {
+            return Ok(false);
+        }
+        let runner = self.runner.take().expect("checked above");
+        let last = runner.observation().clone();
+        let (rollout, metrics, _) = runner.finish().map_err(|e| e.to_string())?;
+        self.finished = Some(Finished {
+            rollout,
+            metrics,
+            last,
+        });
+        Ok(true)
+    }
+
+    /// The observation the next action answers (the last one once the episode is over).
+    fn observation(&self) -> PyResult<&Observation> {
+        match (&self.runner, &self.finished) {
+            (Some(r), _) => Ok(r.observation()),
+            (None, Some(f)) => Ok(&f.last),
+            (None, None) => Err(PyRuntimeError::new_err("no episode: call reset() first")),
+        }
+    }
+
+    fn episode(&self, src: &Source) -> &'static Episode {
+        &src.episodes[self.current]
+    }
+
+    fn obs<'py>(
+        &self,
+        py: Python<'py>,
+        src: &Source,
+        privileged: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = obs_dict(py, self.observation()?, &self.episode(src).instruction)?;
+        if privileged {
+            // The ground truth, for an explicitly privileged environment only: the true pose
+            // `T_world_robot` after the last action (the final one once the episode is over).
+            let pose = match (&self.runner, &self.finished) {
+                (Some(r), _) => r.truth().pose,
+                (None, Some(f)) => *f.rollout.poses.last().expect("the start pose"),
+                (None, None) => unreachable!("observation() checked"),
+            };
+            d.set_item("true_pose", pose.to_vec())?;
+        }
+        Ok(d)
+    }
+
+    fn record_estimate(&mut self, pose: Option<[f64; 3]>) -> PyResult<()> {
+        if let Some(p) = pose
+            && !p.iter().all(|v| v.is_finite())
+        {
+            return Err(PyValueError::new_err(format!(
+                "estimate: {p:?} is not finite (x_m, y_m, theta_rad)"
+            )));
+        }
+        if self.runner.is_none() {
+            return Err(PyRuntimeError::new_err(
+                "record_estimate: no episode in progress; call reset()",
+            ));
+        }
+        self.estimate = pose;
+        Ok(())
+    }
+}
+
+fn finished_of(slot: &Slot) -> PyResult<&Finished> {
+    slot.finished
+        .as_ref()
+        .ok_or_else(|| PyRuntimeError::new_err("the episode is not over yet"))
+}
+
+/// The policy's estimates of a rollout, one per action: `None` where it had none.
+fn estimates_of(f: &Finished) -> Vec<Option<[f64; 3]>> {
+    f.rollout.estimated.clone()
+}
+
+/// Writes `<id>.true.tum` and `<id>.est.tum` of `f` into `dir`, as `nlslam run --tum DIR`.
+fn write_tum_of(dir: &Path, id: &str, rollout: &Rollout) -> PyResult<(String, String)> {
+    let (t, e) = nlslam_eval::tum::write_tum(dir, id, rollout)
+        .map_err(|e| PyOSError::new_err(format!("tum {}: {e}", dir.display())))?;
+    Ok((t.display().to_string(), e.display().to_string()))
+}
+
+/// A local thread pool of `num_threads` threads (`None`: rayon's default count), never the
+/// global one: a caller's setting does not leak into the rest of the process.
+fn thread_pool(num_threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    if num_threads == Some(0) {
+        return Err(PyValueError::new_err("num_threads: must be at least 1"));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(num_threads.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("num_threads: {e}")))
+}
+
+/// The first error of a parallel section, as a `ValueError`.
+fn first_error(results: Vec<Result<(), String>>) -> PyResult<()> {
+    match results.into_iter().find_map(Result::err) {
+        Some(e) => Err(PyValueError::new_err(e)),
+        None => Ok(()),
+    }
+}
+
+/// One episode file under one run configuration, stepped from Python. The gymnasium
+/// `nlslam.Env` wraps it.
+#[pyclass(unsendable)]
+struct NativeEnv {
+    src: Source,
+    slot: Slot,
+    privileged: bool,
+}
+
+#[pymethods]
+impl NativeEnv {
+    /// `episodes`: an `instructions/*.jsonl` file; `overrides`: `KEY=VALUE` config settings;
+    /// `worlds`: the world folder (default `worlds/` beside the episode file's folder, as
+    /// `nlslam run`); `privileged`: observations carry the true pose (`true_pose`), for
+    /// oracle policies only.
+    #[new]
+    #[pyo3(signature = (episodes, overrides, worlds=None, privileged=false))]
+    fn new(
+        episodes: PathBuf,
+        overrides: Vec<String>,
+        worlds: Option<PathBuf>,
+        privileged: bool,
+    ) -> PyResult<Self> {
+        Ok(NativeEnv {
+            src: Source::new(&episodes, overrides, worlds)?,
+            slot: Slot::default(),
+            privileged,
         })
     }
 
     /// Episode ids of the file, in order.
     fn episode_ids(&self) -> Vec<String> {
-        self.episodes.iter().map(|e| e.id.clone()).collect()
+        self.src.episodes.iter().map(|e| e.id.clone()).collect()
     }
 
     /// Rays per scan (0 with the range sensor off).
     fn scan_rays(&self) -> usize {
-        self.config.sim.range.ray_layout().2
+        self.src.config.sim.range.ray_layout().2
     }
 
     /// `(angle_min_rad, angle_increment_rad, max_range_m)` of the scans.
     fn scan_geometry(&self) -> ScanGeometry {
-        let (a, inc, _) = self.config.sim.range.ray_layout();
-        (a, inc, self.config.sim.range.max_range_m)
+        self.src.scan_geometry()
     }
 
     /// The step limit (actions, the final stop included).
     fn max_steps(&self) -> usize {
-        self.config.eval.max_steps
+        self.src.config.eval.max_steps
     }
 
     /// Whether the robot carries a pose sensor (observations then have `pose_sensor`).
     fn has_pose_sensor(&self) -> bool {
-        self.config.sim.pose_sensor.mode != nlslam_sim::PoseSensorMode::None
+        self.src.config.sim.pose_sensor.mode != nlslam_sim::PoseSensorMode::None
+    }
+
+    /// Whether observations carry the ground truth (`true_pose`): only when asked for.
+    fn privileged(&self) -> bool {
+        self.privileged
     }
 
     /// The full resolved configuration, as JSON.
     fn config_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.config).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        serde_json::to_string(&self.src.config).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 
     /// Start episode `episode` (an id; default the current one, the file's first at first)
@@ -333,29 +544,17 @@ impl NativeEnv {
         episode: Option<String>,
     ) -> PyResult<(Bound<'py, PyDict>, String)> {
         if let Some(id) = episode {
-            self.current = self
-                .episodes
-                .iter()
-                .position(|e| e.id == id)
-                .ok_or_else(|| PyKeyError::new_err(format!("episode `{id}`: not in the file")))?;
+            self.slot.current = self.src.index_of(&id)?;
         }
         if let Some(s) = seed {
-            self.seed = s;
+            self.slot.seed = s;
         }
-        let ep: &'static Episode = &self.episodes[self.current];
-        let world = leak_world(&self.worlds, &ep.world, &self.config)?;
-        self.runner = None;
-        self.finished = None;
-        let settings = EpisodeSettings {
-            sim: &self.config.sim,
-            max_steps: self.config.eval.max_steps,
-            metrics: &self.config.eval.metrics,
-        };
-        let runner = EpisodeRunner::start(ep, world, settings, self.seed)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let obs = obs_dict(py, runner.observation(), &ep.instruction)?;
-        self.runner = Some(runner);
-        Ok((obs, ep.id.clone()))
+        let world = self.src.world_of(self.slot.current)?;
+        self.slot
+            .start(&self.src, world)
+            .map_err(PyValueError::new_err)?;
+        let obs = self.slot.obs(py, &self.src, self.privileged)?;
+        Ok((obs, self.slot.episode(&self.src).id.clone()))
     }
 
     /// Execute action `action`: `(observation, done, called_stop)`. After the last step the
@@ -366,45 +565,348 @@ impl NativeEnv {
         action: i64,
     ) -> PyResult<(Bound<'py, PyDict>, bool, bool)> {
         let a = action_of(action)?;
-        let runner = self
-            .runner
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("step: the episode is over; call reset()"))?;
-        runner.step(a, 0, None);
-        let ep = runner.episode();
-        let obs = obs_dict(py, runner.observation(), &ep.instruction)?;
-        let done = runner.state().is_done();
-        let stop = runner.state().called_stop();
-        if done {
-            let poses = runner.true_poses();
-            let runner = self.runner.take().expect("checked above");
-            let (_, m, _) = runner
-                .finish()
-                .map_err(|e| PyValueError::new_err(e.to_string()))?;
-            self.finished = Some((m, poses, stop));
+        if self.slot.runner.is_none() {
+            return Err(PyRuntimeError::new_err(
+                "step: the episode is over; call reset()",
+            ));
         }
-        Ok((obs, done, stop))
+        let done = self.slot.step(a).map_err(PyValueError::new_err)?;
+        let stop = a == Action::Stop;
+        Ok((self.slot.obs(py, &self.src, self.privileged)?, done, stop))
+    }
+
+    /// Records the deciding policy's pose estimate `[x_m, y_m, theta_rad]` (world frame) for
+    /// the next action (`None`: no estimate); `step` stores it with the action, as the episode
+    /// loop stores an agent's `estimated_pose`. What `estimated_poses` and `write_tum` read.
+    fn record_estimate(&mut self, pose: Option<[f64; 3]>) -> PyResult<()> {
+        self.slot.record_estimate(pose)
     }
 
     /// The finished episode's VLN-CE metrics (`distance_to_goal`, `success`, `spl`, `ndtw`,
     /// `sdtw`, `path_length`, `oracle_success`, `steps_taken`), `None` before its end.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        self.finished
+        self.slot
+            .finished
             .as_ref()
-            .map(|(m, _, _)| metrics_dict(py, m))
+            .map(|f| metrics_dict(py, &f.metrics))
             .transpose()
     }
 
     /// The true poses `[x_m, y_m, theta_rad]` of the finished episode (the start, then one per
     /// motion), `None` before its end: for evaluation, never part of an observation.
     fn true_poses(&self) -> Option<Vec<[f64; 3]>> {
-        self.finished.as_ref().map(|(_, p, _)| p.clone())
+        self.slot.finished.as_ref().map(|f| f.rollout.poses.clone())
+    }
+
+    /// The policy's recorded estimates of the finished episode, one per action (entry `k`
+    /// estimates true pose `k`), `None` entries where it recorded none; `None` before its end.
+    fn estimated_poses(&self) -> Option<Vec<Option<[f64; 3]>>> {
+        self.slot.finished.as_ref().map(estimates_of)
+    }
+
+    /// Writes the finished episode's `<id>.true.tum` and `<id>.est.tum` into `dir` (the steps
+    /// with an estimate), byte for byte as `nlslam run --tum DIR`; returns their paths.
+    fn write_tum(&self, dir: PathBuf) -> PyResult<(String, String)> {
+        let f = finished_of(&self.slot)?;
+        write_tum_of(&dir, &self.slot.episode(&self.src).id, &f.rollout)
     }
 
     /// Id of the current episode.
     fn episode_id(&self) -> String {
-        self.episodes[self.current].id.clone()
+        self.slot.episode(&self.src).id.clone()
     }
+}
+
+/// `num_envs` episodes of one file stepped together, in parallel on a local rayon pool with
+/// the GIL released. The gymnasium `nlslam.VecEnv` wraps it (autoreset `NextStep`).
+///
+/// Sub-environment `i` runs the schedule's entries `i, i + n, i + 2n, …` (modulo its length,
+/// `n = num_envs`): which episode it runs never depends on timing. Each episode draws only from
+/// its own streams, keyed by (run seed, episode id, purpose), so the thread count changes
+/// nothing in any trajectory.
+#[pyclass(unsendable)]
+struct NativeVecEnv {
+    src: Source,
+    slots: Vec<Slot>,
+    /// Episode indices (into the file) in schedule order.
+    schedule: Vec<usize>,
+    /// Per sub-environment, its position in `schedule`.
+    cursor: Vec<usize>,
+    pool: rayon::ThreadPool,
+    privileged: bool,
+}
+
+impl NativeVecEnv {
+    /// Starts the slots flagged in `which` at their cursor's episode, in parallel.
+    fn start_slots(&mut self, py: Python<'_>, which: &[bool]) -> PyResult<()> {
+        let n = self.schedule.len();
+        let mut worlds = Vec::with_capacity(self.slots.len());
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if which[i] {
+                slot.current = self.schedule[self.cursor[i] % n];
+                worlds.push(Some(self.src.world_of(slot.current)?));
+            } else {
+                worlds.push(None);
+            }
+        }
+        let (src, slots, pool) = (&self.src, &mut self.slots, &self.pool);
+        let results: Vec<Result<(), String>> = py.detach(|| {
+            pool.install(|| {
+                slots
+                    .par_iter_mut()
+                    .zip(worlds.par_iter())
+                    .map(|(s, w)| w.map_or(Ok(()), |w| s.start(src, w)))
+                    .collect()
+            })
+        });
+        first_error(results)
+    }
+
+    fn slot(&self, i: usize) -> PyResult<&Slot> {
+        self.slots.get(i).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "env index {i}: expected 0..{} (num_envs)",
+                self.slots.len()
+            ))
+        })
+    }
+}
+
+#[pymethods]
+impl NativeVecEnv {
+    /// `num_envs` sub-environments over `schedule` (episode ids; default the file's, in order)
+    /// of `episodes`, stepped on `num_threads` threads (default rayon's count).
+    #[new]
+    #[pyo3(signature = (episodes, overrides, num_envs, schedule=None, worlds=None, num_threads=None, privileged=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        episodes: PathBuf,
+        overrides: Vec<String>,
+        num_envs: usize,
+        schedule: Option<Vec<String>>,
+        worlds: Option<PathBuf>,
+        num_threads: Option<usize>,
+        privileged: bool,
+    ) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs: must be at least 1"));
+        }
+        let src = Source::new(&episodes, overrides, worlds)?;
+        let schedule = match schedule {
+            None => (0..src.episodes.len()).collect(),
+            Some(ids) if ids.is_empty() => {
+                return Err(PyValueError::new_err("episode_ids: empty"));
+            }
+            Some(ids) => ids
+                .iter()
+                .map(|id| src.index_of(id))
+                .collect::<PyResult<Vec<_>>>()?,
+        };
+        Ok(NativeVecEnv {
+            src,
+            slots: (0..num_envs).map(|_| Slot::default()).collect(),
+            schedule,
+            cursor: (0..num_envs).collect(),
+            pool: thread_pool(num_threads)?,
+            privileged,
+        })
+    }
+
+    /// Threads of the pool.
+    fn num_threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Restarts the schedule (sub-environment `i` at entry `i`) with run seeds `seeds` (one per
+    /// sub-environment; default the previous ones, 0 at first): the observations and the
+    /// episode ids.
+    #[pyo3(signature = (seeds=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<u64>>,
+    ) -> PyResult<(Vec<Bound<'py, PyDict>>, Vec<String>)> {
+        if let Some(s) = &seeds
+            && s.len() != self.slots.len()
+        {
+            return Err(PyValueError::new_err(format!(
+                "seed: {} seeds for {} sub-environments",
+                s.len(),
+                self.slots.len()
+            )));
+        }
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if let Some(s) = &seeds {
+                slot.seed = s[i];
+            }
+            self.cursor[i] = i;
+        }
+        self.start_slots(py, &vec![true; self.slots.len()])?;
+        let obs = (0..self.slots.len())
+            .map(|i| self.slots[i].obs(py, &self.src, self.privileged))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok((obs, self.episode_ids()))
+    }
+
+    /// One step of every sub-environment, in parallel: `(observations, kinds)`, kind 0 = the
+    /// action was executed, 1 = it ended the episode by `stop`, 2 = it reached the step limit,
+    /// 3 = the sub-environment had finished at the previous step and was reset to its next
+    /// episode instead (the action ignored: gymnasium's `NextStep` autoreset).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: Vec<i64>,
+    ) -> PyResult<(Vec<Bound<'py, PyDict>>, Vec<u8>)> {
+        if actions.len() != self.slots.len() {
+            return Err(PyValueError::new_err(format!(
+                "actions: {} actions for {} sub-environments",
+                actions.len(),
+                self.slots.len()
+            )));
+        }
+        let acts = actions
+            .iter()
+            .enumerate()
+            .map(|(i, &a)| action_of(a).map_err(|e| PyValueError::new_err(format!("actions[{i}]: {}", e.value(py)))))
+            .collect::<PyResult<Vec<_>>>()?;
+        if self
+            .slots
+            .iter()
+            .any(|s| s.runner.is_none() && s.finished.is_none())
+        {
+            return Err(PyRuntimeError::new_err("step: call reset() first"));
+        }
+        let resetting: Vec<bool> = self.slots.iter().map(|s| s.runner.is_none()).collect();
+        if resetting.iter().any(|&r| r) {
+            for (i, &r) in resetting.iter().enumerate() {
+                if r {
+                    self.cursor[i] += self.slots.len();
+                }
+            }
+            self.start_slots(py, &resetting)?;
+        }
+        let (slots, pool) = (&mut self.slots, &self.pool);
+        let results: Vec<Result<u8, String>> = py.detach(|| {
+            pool.install(|| {
+                slots
+                    .par_iter_mut()
+                    .zip(acts.par_iter().zip(resetting.par_iter()))
+                    .map(|(s, (&a, &reset))| {
+                        if reset {
+                            return Ok(3);
+                        }
+                        Ok(match s.step(a)? {
+                            false => 0,
+                            true if a == Action::Stop => 1,
+                            true => 2,
+                        })
+                    })
+                    .collect()
+            })
+        });
+        let kinds = results
+            .into_iter()
+            .collect::<Result<Vec<u8>, String>>()
+            .map_err(PyValueError::new_err)?;
+        let obs = (0..self.slots.len())
+            .map(|i| self.slots[i].obs(py, &self.src, self.privileged))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok((obs, kinds))
+    }
+
+    /// Records the deciding policies' pose estimates for the next actions (one per
+    /// sub-environment, `None` for none), as `NativeEnv.record_estimate`.
+    fn record_estimates(&mut self, poses: Vec<Option<[f64; 3]>>) -> PyResult<()> {
+        if poses.len() != self.slots.len() {
+            return Err(PyValueError::new_err(format!(
+                "estimates: {} for {} sub-environments",
+                poses.len(),
+                self.slots.len()
+            )));
+        }
+        for (slot, p) in self.slots.iter_mut().zip(poses) {
+            if slot.runner.is_some() {
+                slot.record_estimate(p)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The current episode id of every sub-environment.
+    fn episode_ids(&self) -> Vec<String> {
+        self.slots
+            .iter()
+            .map(|s| s.episode(&self.src).id.clone())
+            .collect()
+    }
+
+    /// Run seed of every sub-environment.
+    fn seeds(&self) -> Vec<u64> {
+        self.slots.iter().map(|s| s.seed).collect()
+    }
+
+    /// Sub-environment `i`'s finished episode: its VLN-CE metrics (see `NativeEnv.metrics`).
+    fn metrics<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        metrics_dict(py, &finished_of(self.slot(i)?)?.metrics)
+    }
+
+    /// Sub-environment `i`'s finished episode: its true poses (see `NativeEnv.true_poses`).
+    fn true_poses(&self, i: usize) -> PyResult<Vec<[f64; 3]>> {
+        Ok(finished_of(self.slot(i)?)?.rollout.poses.clone())
+    }
+
+    /// Sub-environment `i`'s finished episode: the recorded estimates, one per action.
+    fn estimated_poses(&self, i: usize) -> PyResult<Vec<Option<[f64; 3]>>> {
+        Ok(estimates_of(finished_of(self.slot(i)?)?))
+    }
+
+    /// Writes sub-environment `i`'s finished episode's TUM files into `dir` (as
+    /// `NativeEnv.write_tum`).
+    fn write_tum(&self, i: usize, dir: PathBuf) -> PyResult<(String, String)> {
+        let slot = self.slot(i)?;
+        write_tum_of(&dir, &slot.episode(&self.src).id, &finished_of(slot)?.rollout)
+    }
+
+    /// Rays per scan.
+    fn scan_rays(&self) -> usize {
+        self.src.config.sim.range.ray_layout().2
+    }
+
+    /// See `NativeEnv.scan_geometry`.
+    fn scan_geometry(&self) -> ScanGeometry {
+        self.src.scan_geometry()
+    }
+
+    /// See `NativeEnv.has_pose_sensor`.
+    fn has_pose_sensor(&self) -> bool {
+        self.src.config.sim.pose_sensor.mode != nlslam_sim::PoseSensorMode::None
+    }
+}
+
+/// The config keys that make the NL-SLAM method read the ground truth, as `KEY = VALUE`.
+fn privileged_keys(config: &RunConfig) -> Vec<&'static str> {
+    let mut keys = Vec::new();
+    if config.agent.navigator == nlslam_agent::NavigatorKind::Oracle {
+        keys.push("agent.navigator = oracle");
+    }
+    if config.navigation.map == nlslam_agent::MapSetting::Known {
+        keys.push("navigation.map = known");
+    }
+    if config.eval.inferred_graph == GraphSource::Gold {
+        keys.push("eval.inferred_graph = gold");
+    }
+    keys
+}
+
+/// Refuses a privileged configuration unless `privileged` was asked for.
+fn check_privileges(method: &NlSlam, config: &RunConfig, privileged: bool) -> PyResult<()> {
+    if method.privileges() && !privileged {
+        return Err(PyValueError::new_err(format!(
+            "config: {} reads the ground truth; pass privileged=True to ask for an oracle",
+            privileged_keys(config).join(", ")
+        )));
+    }
+    Ok(())
 }
 
 /// The NL-SLAM agent (our estimator, policy and navigator) as a policy over the environment's
@@ -412,63 +914,180 @@ impl NativeEnv {
 #[pyclass(unsendable)]
 struct NativeAgent {
     method: NlSlam,
+    /// Whether the method reads the ground truth (an oracle configuration, asked for).
     privileged: bool,
     agent: Option<NlSlamAgent>,
+    env: Option<Py<NativeEnv>>,
     scan: ScanGeometry,
 }
 
 #[pymethods]
 impl NativeAgent {
-    /// The agent with the run configuration of `overrides` (`KEY=VALUE`, as `nlslam run`).
+    /// The agent with the run configuration of `overrides` (`KEY=VALUE`, as `nlslam run`). A
+    /// configuration that reads the ground truth (oracle navigator, known map, gold graph) is
+    /// refused unless `privileged`.
     #[new]
-    fn new(overrides: Vec<String>) -> PyResult<Self> {
+    #[pyo3(signature = (overrides, privileged=false))]
+    fn new(overrides: Vec<String>, privileged: bool) -> PyResult<Self> {
         let config = resolve_config(overrides)?;
         let text = load_text(&config)?;
         let method = NlSlam::new(&config, text);
+        check_privileges(&method, &config, privileged)?;
         let (a, inc, _) = config.sim.range.ray_layout();
         Ok(NativeAgent {
             privileged: method.privileges(),
             method,
             agent: None,
+            env: None,
             scan: (a, inc, config.sim.range.max_range_m),
         })
     }
 
+    /// Whether this agent reads the ground truth.
+    fn privileged(&self) -> bool {
+        self.privileged
+    }
+
     /// A fresh agent for `env`'s current episode (after `env.reset`), built as `nlslam run`
-    /// builds it: from what a robot has (instruction, start pose, the map frame).
-    fn reset(&mut self, env: &NativeEnv) -> PyResult<()> {
-        if self.privileged {
+    /// builds it: from what a robot has (instruction, start pose, the map frame), and the
+    /// ground truth only for a privileged agent in a privileged environment.
+    fn reset(&mut self, env: Bound<'_, NativeEnv>) -> PyResult<()> {
+        let e = env.borrow();
+        if self.privileged && !e.privileged {
             return Err(PyValueError::new_err(
-                "config: agent.navigator = oracle reads the true pose, which a Python policy is never given",
+                "privileged: this agent reads the ground truth; make the env with privileged=True",
             ));
         }
-        let runner = env
+        let runner = e
+            .slot
             .runner
             .as_ref()
             .ok_or_else(|| PyRuntimeError::new_err("reset: call env.reset() first"))?;
-        let ctx = runner.context(false);
+        let ctx = runner.context(self.privileged);
         let agent = self
             .method
             .build(&ctx)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        drop(e);
         self.agent = Some(agent);
+        self.env = Some(env.unbind());
         Ok(())
     }
 
-    /// The action (0 stop, 1 forward, 2 left, 3 right) for observation `obs`.
-    fn act(&mut self, obs: &Bound<'_, PyDict>) -> PyResult<i64> {
+    /// The action (0 stop, 1 forward, 2 left, 3 right) for observation `obs`; the agent's pose
+    /// estimate after deciding is recorded with the action in the env it was reset with (as
+    /// the episode loop records it).
+    fn act(&mut self, py: Python<'_>, obs: &Bound<'_, PyDict>) -> PyResult<i64> {
         let o = observation_of(obs, self.scan)?;
-        let agent = self
-            .agent
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("act: call reset(env) first"))?;
-        Ok(index_of(agent.act(&o)))
+        let (agent, env) = match (self.agent.as_mut(), self.env.as_ref()) {
+            (Some(a), Some(e)) => (a, e.bind(py)),
+            _ => return Err(PyRuntimeError::new_err("act: call reset(env) first")),
+        };
+        if self.privileged {
+            let e = env.borrow();
+            let runner =
+                e.slot.runner.as_ref().ok_or_else(|| {
+                    PyRuntimeError::new_err("act: the episode is over; call reset()")
+                })?;
+            agent.observe_truth(runner.truth());
+        }
+        let action = agent.act(&o);
+        let mut e = env.borrow_mut();
+        if e.slot.runner.is_some() {
+            e.slot.record_estimate(agent.estimated_pose())?;
+        }
+        Ok(index_of(action))
     }
 
     /// The agent's SLAM estimate of its current pose `[x_m, y_m, theta_rad]`.
     fn estimated_pose(&self) -> Option<[f64; 3]> {
         self.agent.as_ref().and_then(|a| a.estimated_pose())
     }
+}
+
+/// One NL-SLAM episode of a batch rollout, as Python receives it.
+type RolloutRow = (
+    String,
+    Vec<i64>,
+    Vec<[f64; 3]>,
+    Vec<Option<[f64; 3]>>,
+    bool,
+    Option<String>,
+);
+
+/// Runs the NL-SLAM agent over episodes `ids` of `episodes` (default all, in file order) with
+/// run seed `seed`, in parallel on `num_threads` threads (default rayon's count) with the GIL
+/// released, each episode exactly as `nlslam run` / `nlslam eval` runs it. Per episode:
+/// `(id, actions, true poses, estimated poses, called_stop, setup error)` and its metrics.
+/// `tum`: also write each episode's TUM files there (as `nlslam run --tum`).
+#[pyfunction]
+#[pyo3(signature = (episodes, overrides, ids=None, seed=0, worlds=None, num_threads=None, tum=None, privileged=false))]
+#[allow(clippy::too_many_arguments)]
+fn rollout_nlslam<'py>(
+    py: Python<'py>,
+    episodes: PathBuf,
+    overrides: Vec<String>,
+    ids: Option<Vec<String>>,
+    seed: u64,
+    worlds: Option<PathBuf>,
+    num_threads: Option<usize>,
+    tum: Option<PathBuf>,
+    privileged: bool,
+) -> PyResult<Vec<(RolloutRow, Bound<'py, PyDict>)>> {
+    let src = Source::new(&episodes, overrides, worlds)?;
+    let text = load_text(&src.config)?;
+    let method = NlSlam::new(&src.config, text.clone());
+    check_privileges(&method, &src.config, privileged)?;
+    let which: Vec<usize> = match ids {
+        None => (0..src.episodes.len()).collect(),
+        Some(ids) => ids
+            .iter()
+            .map(|id| src.index_of(id))
+            .collect::<PyResult<_>>()?,
+    };
+    let worlds = which
+        .iter()
+        .map(|&i| src.world_of(i))
+        .collect::<PyResult<Vec<_>>>()?;
+    let pool = thread_pool(num_threads)?;
+    let (src_ref, method_ref) = (&src, &method);
+    let outcomes: Vec<Result<EpisodeOutcome, String>> = py.detach(|| {
+        pool.install(|| {
+            which
+                .par_iter()
+                .zip(worlds.par_iter())
+                .map(|(&i, &w)| {
+                    let ep = &src_ref.episodes[i];
+                    run_episode(ep, w, method_ref, src_ref.settings(), seed)
+                        .map_err(|e| e.to_string())
+                })
+                .collect()
+        })
+    });
+    if let Some(line) = text.flush_encoder() {
+        eprintln!("text encoder: {line}");
+    }
+    let mut out = Vec::with_capacity(outcomes.len());
+    for (&i, o) in which.iter().zip(outcomes) {
+        let o = o.map_err(PyValueError::new_err)?;
+        let id = src.episodes[i].id.clone();
+        if let Some(dir) = &tum {
+            write_tum_of(dir, &id, &o.rollout)?;
+        }
+        let r = &o.rollout;
+        out.push((
+            (
+                id,
+                r.actions.iter().map(|&a| index_of(a)).collect(),
+                r.poses.clone(),
+                r.estimated.clone(),
+                r.called_stop,
+                o.setup_failure.as_ref().map(|e| e.to_string()),
+            ),
+            metrics_dict(py, &o.metrics)?,
+        ));
+    }
+    Ok(out)
 }
 
 /// The language-inferred graph of `text` (the rule parser), as JSON with `warnings`.
@@ -563,6 +1182,10 @@ fn solve(
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
     m.add_class::<NativeAgent>()?;
+    m.add_class::<NativeVecEnv>()?;
+    m.add_function(wrap_pyfunction!(rollout_nlslam, m)?)?;
+    // faer sequential process-wide, as `nlslam run` and `nlslam eval` set it.
+    nlslam_solver::set_sequential();
     m.add_function(wrap_pyfunction!(parse, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     Ok(())

@@ -291,10 +291,14 @@ enum AgentSlot<'a, 'b> {
 /// at the end. [`run_episode`] and [`run_with_agent`] drive it with an agent through the one
 /// loop ([`EpisodeRunner::run_agent`]); a caller that picks the actions itself (the Python
 /// environment) calls [`EpisodeRunner::step`].
+///
+/// A runner is `Send`: the Python package's vectorised environment steps many of them at once
+/// on a thread pool (each draws only from its own episode's streams, so the thread that steps
+/// it changes nothing).
 pub struct EpisodeRunner<'a> {
     episode: &'a Episode,
     world: &'a dyn EnvWorld,
-    sim: Simulator<'a, dyn Geometry + 'a>,
+    sim: Simulator<'a, dyn Geometry + Sync + 'a>,
     geodesic: GeodesicFn<'a>,
     geodesic_ns: u64,
     state: LoopState,
@@ -457,6 +461,12 @@ fn run_built<'a, 'b>(
         agent_stages_ns,
     })
 }
+
+/// A runner moves between threads (checked at compile time).
+const _: fn() = || {
+    fn is_send<T: Send>() {}
+    is_send::<EpisodeRunner<'static>>();
+};
 
 /// Nanoseconds since `t` (saturating at `u64::MAX`, about 584 years).
 pub fn elapsed_ns(t: Instant) -> u64 {

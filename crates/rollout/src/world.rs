@@ -36,8 +36,9 @@ pub type GeodesicFn<'a> = Box<dyn Fn(Point) -> f64 + Send + Sync + 'a>;
 pub trait EnvWorld: Send + Sync {
     /// The world's name (the episode's `world` field).
     fn name(&self) -> &str;
-    /// Collision and line-of-sight geometry for the simulator.
-    fn geometry(&self) -> &dyn Geometry;
+    /// Collision and line-of-sight geometry for the simulator (`Sync`, as the world is, so that
+    /// an [`crate::EpisodeRunner`] can be stepped from another thread).
+    fn geometry(&self) -> &(dyn Geometry + Sync);
     /// The world's objects: what the detector can see (its landmarks; ground truth, not the
     /// agent's SLAM landmarks).
     fn landmarks(&self) -> &[WorldObject];
@@ -150,7 +151,7 @@ impl EnvWorld for RoomWorld {
     fn name(&self) -> &str {
         &self.name
     }
-    fn geometry(&self) -> &dyn Geometry {
+    fn geometry(&self) -> &(dyn Geometry + Sync) {
         &self.scene
     }
     fn landmarks(&self) -> &[WorldObject] {
@@ -269,7 +270,7 @@ impl EnvWorld for FileWorld {
     fn name(&self) -> &str {
         &self.name
     }
-    fn geometry(&self) -> &dyn Geometry {
+    fn geometry(&self) -> &(dyn Geometry + Sync) {
         &self.scene
     }
     fn landmarks(&self) -> &[WorldObject] {
