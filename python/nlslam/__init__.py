@@ -170,6 +170,8 @@ class Env(gym.Env):
         self.action_space = spaces.Discrete(len(ACTIONS))
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            seed = _seed(seed)
         super().reset(seed=seed)
         options = dict(options or {})
         episode = options.pop("episode", None)
@@ -204,6 +206,15 @@ class Env(gym.Env):
         y z qx qy qz qw``, the steps with an estimate) into ``directory``, byte for byte as
         ``nlslam run --tum``; returns their paths."""
         return self._native.write_tum(str(directory))
+
+
+def _seed(s, what: str = "seed") -> int:
+    """A run seed (an integer in 0..2**64), or a ValueError naming ``what``."""
+    if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)):
+        raise ValueError(f"{what} {s!r}: expected an integer in 0..2**64")
+    if not 0 <= int(s) < 2**64:
+        raise ValueError(f"{what} {s}: expected an integer in 0..2**64")
+    return int(s)
 
 
 def _action(a, what: str) -> int:
@@ -310,10 +321,10 @@ class VecEnv(gym.vector.VectorEnv):
         if seed is None:
             seeds = None
         elif isinstance(seed, (int, np.integer)):
-            super().reset(seed=int(seed))
+            super().reset(seed=_seed(seed))
             seeds = [int(seed)] * self.num_envs
         else:
-            seeds = [int(s) for s in seed]
+            seeds = [_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
         raws, ids = self._native.reset(seeds)
         return self._batch(raws), self._infos(ids)
 
@@ -425,7 +436,7 @@ def rollout(
         str(episodes),
         _overrides(config),
         None if episode_ids is None else [str(e) for e in episode_ids],
-        int(seed),
+        _seed(seed),
         worlds,
         num_threads,
         None if tum is None else str(tum),

@@ -85,6 +85,8 @@ def test_bad_input_is_a_python_exception():
     env.reset(seed=0, options={"episode": EPISODE})
     with pytest.raises(ValueError, match="action 7"):
         env.step(7)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=-1)
     with pytest.raises(OSError, match="missing.jsonl"):
         nlslam.Env(episodes="missing.jsonl", config=CONFIG)
 

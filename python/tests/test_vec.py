@@ -193,9 +193,37 @@ def test_vec_env_bad_input_is_a_python_exception():
         envs.step(np.array([1.5, 1.0]))
     with pytest.raises(ValueError, match="seed"):
         envs.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match=r"seed\[1\] -2"):
+        envs.reset(seed=[1, -2])
+    with pytest.raises(ValueError, match="seed"):
+        nlslam.rollout(str(EPISODES), CONFIG, ["oc2d-00001"], seed=-1)
     with pytest.raises(KeyError, match="options"):
         envs.reset(seed=0, options={"episode": "oc2d-00001"})
     with pytest.raises(ValueError, match="estimate"):
         envs.record_estimates([[0.0, float("nan"), 0.0], None])
     with pytest.raises(KeyError, match="no-such-episode"):
         nlslam.rollout(str(EPISODES), CONFIG, ["no-such-episode"])
+
+
+def test_the_gil_is_released_while_rust_steps():
+    """A Python thread keeps running while `rollout` and `VecEnv.step` run in Rust: with the GIL
+    held it could not tick at all during the calls."""
+    import threading
+
+    ticks = [0]
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks[0] += 1
+
+    t = threading.Thread(target=ticker, daemon=True)
+    t.start()
+    try:
+        before = ticks[0]
+        nlslam.rollout(str(EPISODES), CONFIG, IDS, seed=1, num_threads=1)
+        during = ticks[0] - before
+    finally:
+        stop.set()
+        t.join()
+    assert during > 1000, during
