@@ -10,6 +10,8 @@
 - ``nlslam.NlSlamAgent``: the NL-SLAM agent (language-inferred graph + landmark SLAM) as a
   policy over those observations; it records its pose estimate with the env, which writes the
   true and estimated trajectories as TUM files (``env.unwrapped.write_tum(dir)``).
+- ``nlslam.VecNlSlamAgent``: the NL-SLAM agents of a ``VecEnv``'s sub-environments, acting
+  in parallel in Rust on batched observations.
 - ``nlslam.rollout``: the NL-SLAM agent over many episodes, each stepped in Rust, episodes in
   parallel (rayon): what ``nlslam eval`` runs, from Python.
 - ``nlslam.parse(text)``: the language-inferred graph of an instruction, as a dict.
@@ -39,7 +41,9 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from . import _native
 
-__all__ = ["Env", "VecEnv", "NlSlamAgent", "rollout", "parse", "solve", "ACTIONS"]
+__all__ = [
+    "Env", "VecEnv", "NlSlamAgent", "VecNlSlamAgent", "rollout", "parse", "solve", "ACTIONS"
+]
 
 #: The discrete actions, in VLN-CE / Habitat order.
 ACTIONS = ("stop", "move_forward", "turn_left", "turn_right")
@@ -407,6 +411,30 @@ class NlSlamAgent:
         """The SLAM estimate of the current pose ``(x_m, y_m, theta_rad)``, world frame."""
         p = self._native.estimated_pose()
         return None if p is None else np.asarray(p, dtype=np.float64)
+
+
+class VecNlSlamAgent:
+    """The NL-SLAM agent of every sub-environment of ``envs`` (a ``VecEnv``):
+    ``act(obs)`` takes the batched observation and returns the ``(num_envs,)`` actions, the
+    agents acting in parallel in Rust on ``envs``' pool with the GIL released. Each agent is
+    built (as ``nlslam run`` builds it) when its sub-environment starts an episode, after
+    ``envs.reset`` or an autoreset; a sub-environment whose episode just ended gets action 0,
+    which the ``NextStep`` autoreset ignores. Each agent's pose estimate is recorded with its
+    action in ``envs``. ``config`` and ``privileged`` as for ``NlSlamAgent``."""
+
+    def __init__(
+        self,
+        envs: VecEnv,
+        config: Optional[Mapping[str, Any]] = None,
+        privileged: bool = False,
+    ):
+        self.envs = envs.unwrapped if hasattr(envs, "unwrapped") else envs
+        self._native = _native.NativeVecAgent(_overrides(config), bool(privileged))
+
+    def act(self, obs: Mapping[str, Any]) -> np.ndarray:
+        n = self.envs.num_envs
+        raws = [_raw_obs({k: v[i] for k, v in obs.items()}, 0) for i in range(n)]
+        return np.asarray(self._native.act(self.envs._native, raws), dtype=np.int64)
 
 
 def rollout(

@@ -73,3 +73,19 @@ def test_asked_for_oracle_is_recorded_and_reproduces_nlslam_run(tmp_path: pathli
     for kind in ("true", "est"):
         name = f"{EPISODE}.{kind}.tum"
         assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
+
+
+def test_vec_agent_privileges():
+    envs = nlslam.VecEnv(episodes=str(EPISODES), config=CONFIG, num_envs=2)
+    with pytest.raises(ValueError, match="agent.navigator = oracle.*privileged=True"):
+        nlslam.VecNlSlamAgent(envs, ORACLE)
+    agents = nlslam.VecNlSlamAgent(envs, ORACLE, privileged=True)
+    obs, _ = envs.reset(seed=0)
+    with pytest.raises(ValueError, match="privileged=True"):
+        agents.act(obs)
+    penvs = nlslam.VecEnv(episodes=str(EPISODES), config=ORACLE, num_envs=2, privileged=True)
+    agents = nlslam.VecNlSlamAgent(penvs, ORACLE, privileged=True)
+    obs, infos = penvs.reset(seed=0)
+    assert infos["privileged"].all() and "true_pose" in obs
+    obs, _, _, _, infos = penvs.step(agents.act(obs))
+    assert infos["privileged"].all()

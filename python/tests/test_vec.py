@@ -227,3 +227,36 @@ def test_the_gil_is_released_while_rust_steps():
         stop.set()
         t.join()
     assert during > 1000, during
+
+
+def vec_agent_episodes(num_threads: int, tmp_path: pathlib.Path) -> dict:
+    envs = nlslam.VecEnv(
+        episodes=str(EPISODES), config=CONFIG, num_envs=3, episode_ids=IDS,
+        num_threads=num_threads,
+    )
+    agents = nlslam.VecNlSlamAgent(envs, CONFIG)
+    obs, infos = envs.reset(seed=6)
+    out = {}
+    while len(out) < len(IDS):
+        obs, _, term, trunc, infos = envs.step(agents.act(obs))
+        for i in np.flatnonzero(term | trunc):
+            eid = infos["episode"][i]
+            if eid not in out:
+                out[eid] = (infos["true_poses"][i], infos["estimated_poses"][i])
+                envs.write_tum(i, tmp_path / f"vec{num_threads}")
+    return out
+
+
+def test_vec_agent_is_the_rollout_whatever_the_thread_count(tmp_path: pathlib.Path):
+    batch = {r["episode"]: r for r in nlslam.rollout(str(EPISODES), CONFIG, IDS, seed=6,
+                                                     tum=tmp_path / "batch")}
+    for threads in (1, 2):
+        got = vec_agent_episodes(threads, tmp_path)
+        assert set(got) == set(IDS)
+        for eid, (poses, est) in got.items():
+            assert poses.tobytes() == batch[eid]["true_poses"].tobytes(), (threads, eid)
+            assert est.tobytes() == batch[eid]["estimated_poses"].tobytes(), (threads, eid)
+            for kind in ("true", "est"):
+                name = f"{eid}.{kind}.tum"
+                want = (tmp_path / "batch" / name).read_bytes()
+                assert (tmp_path / f"vec{threads}" / name).read_bytes() == want

@@ -341,6 +341,8 @@ struct Slot {
     /// The deciding policy's pose estimate `[x_m, y_m, theta_rad]` (world frame) for the next
     /// action, recorded with it by the next `step` (then cleared).
     estimate: Option<[f64; 3]>,
+    /// Episodes started so far: a policy built for one episode knows when a new one began.
+    epoch: u64,
 }
 
 impl Slot {
@@ -350,6 +352,7 @@ impl Slot {
         self.runner = None;
         self.finished = None;
         self.estimate = None;
+        self.epoch += 1;
         let ep: &'static Episode = &src.episodes[self.current];
         let runner = EpisodeRunner::start(ep, world, src.settings(), self.seed)
             .map_err(|e| e.to_string())?;
@@ -1005,6 +1008,117 @@ impl NativeAgent {
     }
 }
 
+/// The NL-SLAM agent of every sub-environment of a [`NativeVecEnv`]: the agents act in parallel
+/// on the environment's pool with the GIL released; each is built, as `nlslam run` builds it,
+/// when its sub-environment starts an episode.
+#[pyclass(unsendable)]
+struct NativeVecAgent {
+    method: NlSlam,
+    privileged: bool,
+    scan: ScanGeometry,
+    /// Per sub-environment: the episode (`Slot::epoch`) its agent was built for, and the agent.
+    agents: Vec<Option<(u64, NlSlamAgent)>>,
+}
+
+#[pymethods]
+impl NativeVecAgent {
+    /// As `NativeAgent.new`.
+    #[new]
+    #[pyo3(signature = (overrides, privileged=false))]
+    fn new(overrides: Vec<String>, privileged: bool) -> PyResult<Self> {
+        let config = resolve_config(overrides)?;
+        let text = load_text(&config)?;
+        let method = NlSlam::new(&config, text);
+        check_privileges(&method, &config, privileged)?;
+        let (a, inc, _) = config.sim.range.ray_layout();
+        Ok(NativeVecAgent {
+            privileged: method.privileges(),
+            method,
+            scan: (a, inc, config.sim.range.max_range_m),
+            agents: Vec::new(),
+        })
+    }
+
+    /// The actions for `obs` (one observation dict per sub-environment of `envs`); a finished
+    /// sub-environment (reset at the next step, its action ignored) gets 0. Each agent's pose
+    /// estimate is recorded with its action in `envs`.
+    fn act(
+        &mut self,
+        py: Python<'_>,
+        envs: Bound<'_, NativeVecEnv>,
+        obs: Vec<Bound<'_, PyDict>>,
+    ) -> PyResult<Vec<i64>> {
+        let mut v = envs.borrow_mut();
+        if self.privileged && !v.privileged {
+            return Err(PyValueError::new_err(
+                "privileged: this agent reads the ground truth; make the VecEnv with privileged=True",
+            ));
+        }
+        let n = v.slots.len();
+        if obs.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "obs: {} observations for {n} sub-environments",
+                obs.len()
+            )));
+        }
+        let mut observations = Vec::with_capacity(n);
+        for (i, d) in obs.iter().enumerate() {
+            let mut o = observation_of(d, self.scan)
+                .map_err(|e| PyValueError::new_err(format!("obs[{i}]: {}", e.value(py))))?;
+            // The step counter is the environment's (the batched observation has none).
+            if let Some(r) = &v.slots[i].runner {
+                o.step = r.observation().step;
+            }
+            observations.push(o);
+        }
+        self.agents.resize_with(n, || None);
+        let mut truths: Vec<Option<nlslam_sim::Truth>> = vec![None; n];
+        for (i, slot) in v.slots.iter().enumerate() {
+            let Some(runner) = &slot.runner else { continue };
+            if self.agents[i].as_ref().map(|(e, _)| *e) != Some(slot.epoch) {
+                let ctx = runner.context(self.privileged);
+                let agent = self
+                    .method
+                    .build(&ctx)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                self.agents[i] = Some((slot.epoch, agent));
+            }
+            if self.privileged {
+                truths[i] = Some(runner.truth().clone());
+            }
+        }
+        let active: Vec<bool> = v.slots.iter().map(|s| s.runner.is_some()).collect();
+        let (agents, pool) = (&mut self.agents, &v.pool);
+        let decided: Vec<(i64, Option<[f64; 3]>)> = py.detach(|| {
+            pool.install(|| {
+                agents
+                    .par_iter_mut()
+                    .zip(observations.par_iter())
+                    .zip(truths.par_iter().zip(active.par_iter()))
+                    .map(|((a, o), (t, &on))| match a {
+                        Some((_, agent)) if on => {
+                            if let Some(t) = t {
+                                agent.observe_truth(t);
+                            }
+                            let action = agent.act(o);
+                            (index_of(action), agent.estimated_pose())
+                        }
+                        _ => (0, None),
+                    })
+                    .collect()
+            })
+        });
+        let mut actions = Vec::with_capacity(n);
+        for (slot, (a, est)) in v.slots.iter_mut().zip(decided) {
+            if slot.runner.is_some() {
+                slot.record_estimate(est)?;
+            }
+            actions.push(a);
+        }
+        Ok(actions)
+    }
+}
+
 /// One NL-SLAM episode of a batch rollout, as Python receives it.
 type RolloutRow = (
     String,
@@ -1183,6 +1297,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
     m.add_class::<NativeAgent>()?;
     m.add_class::<NativeVecEnv>()?;
+    m.add_class::<NativeVecAgent>()?;
     m.add_function(wrap_pyfunction!(rollout_nlslam, m)?)?;
     // faer sequential process-wide, as `nlslam run` and `nlslam eval` set it.
     nlslam_solver::set_sequential();
