@@ -252,7 +252,8 @@ class VecEnv(gym.vector.VectorEnv):
     ``reset(seed=S)``: ``S`` is the run seed of every sub-environment (an int: the noise streams
     are keyed by (run seed, episode id), as in ``nlslam eval``, so the sub-environments need no
     distinct seeds; unlike gymnasium's ``seed + i``), or a sequence of ``num_envs`` seeds;
-    default the previous ones, 0 at first. It restarts the schedule. No ``options``.
+    default the previous ones, 0 at first. It restarts the schedule; ``options={"episode_ids":
+    [...]}`` first replaces it (the constructor's ``episode_ids``).
 
     ``step(actions)``: ``actions`` of shape ``(num_envs,)``; returns batched observations (the
     ``batch_space`` of ``single_observation_space``), rewards, terminations, truncations and
@@ -320,8 +321,16 @@ class VecEnv(gym.vector.VectorEnv):
         return infos
 
     def reset(self, *, seed=None, options: Optional[dict] = None):
+        options = dict(options or {})
+        schedule = options.pop("episode_ids", None)
         if options:
-            raise KeyError(f"reset options: unknown key(s) {sorted(options)}; VecEnv takes none")
+            raise KeyError(
+                f"reset options: unknown key(s) {sorted(options)}; expected 'episode_ids'"
+            )
+        if isinstance(schedule, str):
+            raise ValueError("options episode_ids: expected a list of episode ids, not one string")
+        if schedule is not None:
+            schedule = [str(e) for e in schedule]
         if seed is None:
             seeds = None
         elif isinstance(seed, (int, np.integer)):
@@ -329,7 +338,7 @@ class VecEnv(gym.vector.VectorEnv):
             seeds = [int(seed)] * self.num_envs
         else:
             seeds = [_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
-        raws, ids = self._native.reset(seeds)
+        raws, ids = self._native.reset(seeds, schedule)
         return self._batch(raws), self._infos(ids)
 
     def step(self, actions):

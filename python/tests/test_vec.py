@@ -199,6 +199,10 @@ def test_vec_env_bad_input_is_a_python_exception():
         nlslam.rollout(str(EPISODES), CONFIG, ["oc2d-00001"], seed=-1)
     with pytest.raises(KeyError, match="options"):
         envs.reset(seed=0, options={"episode": "oc2d-00001"})
+    with pytest.raises(KeyError, match="no-such-episode"):
+        envs.reset(seed=0, options={"episode_ids": ["no-such-episode"]})
+    _, infos = envs.reset(seed=0, options={"episode_ids": ["oc2d-00007"]})
+    assert list(infos["episode"]) == ["oc2d-00007", "oc2d-00007"]
     with pytest.raises(ValueError, match="estimate"):
         envs.record_estimates([[0.0, float("nan"), 0.0], None])
     with pytest.raises(KeyError, match="no-such-episode"):

@@ -721,14 +721,24 @@ impl NativeVecEnv {
     }
 
     /// Restarts the schedule (sub-environment `i` at entry `i`) with run seeds `seeds` (one per
-    /// sub-environment; default the previous ones, 0 at first): the observations and the
-    /// episode ids.
-    #[pyo3(signature = (seeds=None))]
+    /// sub-environment; default the previous ones, 0 at first), first replacing it by
+    /// `schedule` (episode ids) when given: the observations and the episode ids.
+    #[pyo3(signature = (seeds=None, schedule=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seeds: Option<Vec<u64>>,
+        schedule: Option<Vec<String>>,
     ) -> PyResult<(Vec<Bound<'py, PyDict>>, Vec<String>)> {
+        if let Some(ids) = schedule {
+            if ids.is_empty() {
+                return Err(PyValueError::new_err("options episode_ids: empty"));
+            }
+            self.schedule = ids
+                .iter()
+                .map(|id| self.src.index_of(id))
+                .collect::<PyResult<Vec<_>>>()?;
+        }
         if let Some(s) = &seeds
             && s.len() != self.slots.len()
         {
