@@ -246,8 +246,8 @@ fn an_invalid_episode_is_recorded_counted_and_fails_the_run_unless_allowed() {
     let mut eps = nlslam_eval::fixture::room_episodes(9.0, 7.0, 5, 23);
     // Episode 2, moved west as a whole so that its start is inside the room's west wall (a
     // well-formed record that cannot be run).
-    let dx = -0.05 - eps[2].start[0];
-    eps[2].start[0] += dx;
+    let dx = -0.05 - eps[2].start.x_m;
+    eps[2].start.x_m += dx;
     for p in &mut eps[2].reference_path {
         p[0] += dx;
     }

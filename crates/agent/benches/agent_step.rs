@@ -37,7 +37,7 @@ fn setup(association: AssociationMode) -> (NlSlamAgent, Observation) {
         association,
         ..Default::default()
     };
-    let mut agent = NlSlamAgent::new(config, spec, start, &grid, 0, "bench").unwrap();
+    let mut agent = NlSlamAgent::new(config, spec, start.into(), &grid, 0, "bench").unwrap();
     let iso = nalgebra::Isometry2::new(nalgebra::Vector2::new(start[0], start[1]), start[2]);
     let mut sim =
         Simulator::from_parts(&scene, lms, Vocabulary::builtin(), iso, &sc, 0, "bench").unwrap();

@@ -25,7 +25,7 @@ use nlslam_language::{InferredGraph, ValidGraph};
 use nlslam_nav::MapSetting;
 use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
 use nlslam_seed::{Purpose, Rng, Stream};
-use nlslam_sim::{Action, Agent, Detection, Observation};
+use nlslam_sim::{Action, Agent, Detection, Observation, Pose2};
 use nlslam_solver::{Key, RobustKernel};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -97,7 +97,7 @@ struct StageClock {
 pub struct NlSlamAgent {
     /// The true pose behind the current observation, when the episode loop hands it over
     /// (the oracle navigator's method declares privileges; `nlslam run --trace` records it).
-    truth: Option<[f64; 3]>,
+    truth: Option<Pose2>,
     config: AgentConfig,
     spec: ValidGraph,
     embeddings: Arc<TextEmbeddings>,
@@ -125,12 +125,12 @@ pub struct NlSlamAgent {
 
 impl NlSlamAgent {
     /// An agent for one episode: `spec` is the parsed instruction, `start` the start pose
-    /// `[x_m, y_m, θ_rad]` (world frame), `grid` the world's navigable grid (inflated by the
+    /// `T_world_robot`, `grid` the world's navigable grid (inflated by the
     /// robot radius); target draws come from `Stream(run_seed, episode_id, Purpose::Policy)`.
     pub fn new(
         config: AgentConfig,
         spec: InferredGraph,
-        start: [f64; 3],
+        start: Pose2,
         grid: &PlanningGrid,
         run_seed: u64,
         episode_id: &str,
@@ -490,7 +490,7 @@ impl NlSlamAgent {
             let t = Instant::now();
             let est = &self.estimator;
             self.navigator
-                .relocalise(|k| est.keyframe_pose(k).map(|p| [p.x, p.y, p.theta]));
+                .relocalise(|k| est.keyframe_pose(k).map(Pose2::from));
             self.clock.map_rebuild_ns += ns_since(t);
         }
         let t = Instant::now();
@@ -500,12 +500,7 @@ impl NlSlamAgent {
                 let kf = self.estimator.keyframes() as u64 - 1;
                 let at = self.estimator.keyframe_pose(kf).unwrap_or_default();
                 let rel = self.estimator.pose_since_keyframe();
-                self.navigator.observe(
-                    kf,
-                    [at.x, at.y, at.theta],
-                    [rel.x, rel.y, rel.theta],
-                    &obs.scan,
-                );
+                self.navigator.observe(kf, at.into(), rel.into(), &obs.scan);
             }
         }
         self.clock.mapping_ns += ns_since(t);
@@ -518,18 +513,15 @@ impl NlSlamAgent {
 
     /// The true pose handed over by the episode loop (the oracle navigator only; checked at
     /// the top of [`Agent::act`]).
-    fn true_pose(&self) -> [f64; 3] {
-        self.truth.unwrap_or([f64::NAN; 3])
+    fn true_pose(&self) -> Pose2 {
+        self.truth.unwrap_or(Pose2::from([f64::NAN; 3]))
     }
 
     /// The pose the policy and navigator use: the estimate, or the truth for the oracle.
-    fn nav_pose(&self, _obs: &Observation) -> [f64; 3] {
+    fn nav_pose(&self, _obs: &Observation) -> Pose2 {
         match self.config.navigator {
             NavigatorKind::Oracle => self.true_pose(),
-            NavigatorKind::Planner => {
-                let p = self.estimator.current_pose();
-                [p.x, p.y, p.theta]
-            }
+            NavigatorKind::Planner => self.estimator.current_pose().into(),
         }
     }
 
@@ -569,7 +561,7 @@ impl NlSlamAgent {
     }
 
     /// One navigator call, timed.
-    fn nav_step(&mut self, pose: [f64; 3], target: [f64; 2], collided: bool) -> NavDecision {
+    fn nav_step(&mut self, pose: Pose2, target: [f64; 2], collided: bool) -> NavDecision {
         let t = Instant::now();
         let d = self.navigator.step(pose, target, collided);
         self.clock.navigation_ns += ns_since(t);
@@ -593,7 +585,7 @@ impl NlSlamAgent {
             return (Action::Stop, None);
         }
         let pose = self.nav_pose(obs);
-        let xy = [pose[0], pose[1]];
+        let xy = pose.position();
         // Reached the chosen waypoint?
         if let Some(j) = self.chosen
             && let Some(w) = self.estimator.waypoint(j)
@@ -721,7 +713,7 @@ impl NlSlamAgent {
         let step = StepTrace {
             step: obs.step,
             true_pose: self.truth,
-            estimated_pose: [est.x, est.y, est.theta],
+            estimated_pose: est.into(),
             pose_cov: [
                 [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)]],
                 [cov[(1, 0)], cov[(1, 1)], cov[(1, 2)]],
@@ -803,9 +795,8 @@ impl Agent for NlSlamAgent {
 
     /// The SLAM estimate of the current pose (the latest keyframe's estimate ⊕ the odometry
     /// since), the pose the trace records as `estimated_pose`.
-    fn estimated_pose(&self) -> Option<[f64; 3]> {
-        let p = self.estimator.current_pose();
-        Some([p.x, p.y, p.theta])
+    fn estimated_pose(&self) -> Option<Pose2> {
+        Some(self.estimator.current_pose().into())
     }
 
     fn stage_times_ns(&self) -> Vec<(&'static str, u64)> {

@@ -187,21 +187,17 @@ fn gaussian(sigmas: &[f64]) -> Result<Gaussian, EstimatorError> {
     Ok(Gaussian::from_sigmas(sigmas)?)
 }
 
-fn pose_of(a: [f64; 3]) -> Pose2 {
-    Pose2::new(a[0], a[1], a[2])
-}
-
 impl Estimator {
-    /// Builds the language-inferred graph tied to `start` (`[x_m, y_m, θ_rad]`, world frame),
+    /// Builds the language-inferred graph tied to `start` (`T_world_robot`),
     /// initialises every variable by composing factor means, and computes the first marginals.
     pub fn new(
         spec: &ValidGraph,
         table: &FactorTable,
-        start: [f64; 3],
+        start: nlslam_sim::Pose2,
         config: &AgentConfig,
     ) -> Result<Estimator, EstimatorError> {
-        if !start.iter().all(|v| v.is_finite()) {
-            return Err(EstimatorError::StartPose(start));
+        if !start.is_finite() {
+            return Err(EstimatorError::StartPose(start.to_array()));
         }
         let n = spec.waypoints.len();
         if n == 0 {
@@ -211,7 +207,7 @@ impl Estimator {
         // start prior and the tie of w0 to x0 are added per mode below.
         let mut graph = FactorGraph::new();
         let mut values = Values::new();
-        let x0 = pose_of(start);
+        let x0 = Pose2::from(start);
         values.insert_pose(Key::waypoint(0), x0)?;
         // Transitions: the incoming transition of each waypoint (a valid graph has at most one,
         // from the waypoint before it).
@@ -225,7 +221,8 @@ impl Estimator {
             // previous one (documented in the README).
             let (a, action) = inc.unwrap_or((b - 1, nlslam_language::ActionKind::GoTo));
             let g = table.action(action);
-            let m = pose_of(g.mean());
+            let [mx, my, mt] = g.mean();
+            let m = Pose2::new(mx, my, mt);
             graph.add(Factor::between_pose2(
                 Key::waypoint(a as u64),
                 Key::waypoint(b as u64),
@@ -396,12 +393,12 @@ impl Estimator {
     /// pose for the oracle ablation (tight σ), or a pose-sensor reading. Returns its key.
     pub fn add_keyframe(
         &mut self,
-        anchor: Option<([f64; 3], &[f64; 3])>,
+        anchor: Option<(nlslam_sim::Pose2, &[f64; 3])>,
     ) -> Result<Key, EstimatorError> {
         let prev = self.last_keyframe();
         let key = Key::pose(self.keyframes as u64);
         let init = match anchor {
-            Some((p, _)) => pose_of(p),
+            Some((p, _)) => p.into(),
             None => self.current_pose(),
         };
         let cov = self.since_kf_cov + Matrix3::from_diagonal(&Vector3::new(1e-10, 1e-10, 1e-10));
@@ -410,7 +407,7 @@ impl Estimator {
         odo.validate(self.pending.len())?;
         let prior = match anchor {
             Some((p, sigma)) => {
-                let f = Factor::prior_pose2(key, pose_of(p), gaussian(sigma)?);
+                let f = Factor::prior_pose2(key, p.into(), gaussian(sigma)?);
                 f.validate(self.pending.len())?;
                 Some(f)
             }
@@ -722,7 +719,13 @@ mod tests {
             estimation,
             ..Default::default()
         };
-        let mut e = Estimator::new(&spec, &config.factor_table, [0.0, 0.0, 0.0], &config).unwrap();
+        let mut e = Estimator::new(
+            &spec,
+            &config.factor_table,
+            nlslam_sim::Pose2::IDENTITY,
+            &config,
+        )
+        .unwrap();
         let chair = (0..spec.landmarks.len())
             .find(|&j| e.has_landmark(j))
             .unwrap();

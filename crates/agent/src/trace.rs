@@ -3,7 +3,7 @@
 
 use crate::policy::TargetSource;
 use nlslam_language::InferredGraph;
-use nlslam_sim::Action;
+use nlslam_sim::{Action, Pose2};
 use serde::{Deserialize, Serialize};
 
 /// A whole episode's trace.
@@ -20,12 +20,12 @@ pub struct Trace {
 pub struct StepTrace {
     /// Step index (the observation's).
     pub step: usize,
-    /// True pose `[x_m, y_m, θ_rad]`, world frame, when the agent was handed the ground truth
+    /// True pose `T_world_robot`, when the agent was handed the ground truth
     /// (the oracle navigator, or `nlslam run --trace`, which records it beside the estimate;
     /// the planner navigator never reads it).
-    pub true_pose: Option<[f64; 3]>,
-    /// Estimated pose `[x_m, y_m, θ_rad]`, world frame.
-    pub estimated_pose: [f64; 3],
+    pub true_pose: Option<Pose2>,
+    /// Estimated pose `T_world_robot`.
+    pub estimated_pose: Pose2,
     /// Covariance of the estimated pose in its body tangent (x, y, θ; m², rad²).
     pub pose_cov: [[f64; 3]; 3],
     /// Every waypoint's estimate.

@@ -48,7 +48,7 @@ fn run(
         PlanningGrid::from_geometry(&w.scene, [0.0, 0.0], [10.0, 8.0], 0.05, sc.robot.radius_m)
             .unwrap();
     let spec = nlslam_language::parse(instruction).unwrap().graph;
-    let mut agent = NlSlamAgent::new(config, spec, start, &grid, seed, "ep").unwrap();
+    let mut agent = NlSlamAgent::new(config, spec, start.into(), &grid, seed, "ep").unwrap();
     let iso = nalgebra::Isometry2::new(nalgebra::Vector2::new(start[0], start[1]), start[2]);
     let mut sim = Simulator::from_parts(
         &w.scene,
@@ -189,7 +189,7 @@ fn waypoint_covariance_traces_shrink_as_landmarks_are_observed() {
     let text = "go forward to the red chair. turn left. stop at the blue sofa.";
     let spec = nlslam_language::parse(text).unwrap().graph;
     let start = [1.0, 2.0, 0.0];
-    let mut agent = NlSlamAgent::new(AgentConfig::default(), spec, start, &grid, 4, "cov")
+    let mut agent = NlSlamAgent::new(AgentConfig::default(), spec, start.into(), &grid, 4, "cov")
         .unwrap()
         .with_trace();
     let iso = nalgebra::Isometry2::new(nalgebra::Vector2::new(start[0], start[1]), start[2]);

@@ -70,7 +70,7 @@ fn debug_objectnav_on_a_world_episode(spec: &str) {
         Arc::new(EmbeddingSimilarity),
     )
     .unwrap();
-    let s = ep.start;
+    let s = ep.start.to_array();
     let start = nalgebra::Isometry2::new(nalgebra::Vector2::new(s[0], s[1]), s[2]);
     let mut sim = Simulator::new(&world, &scene, start, &sim_cfg, 1, &ep.id).unwrap();
     let mut obs = sim.observe();
@@ -80,7 +80,7 @@ fn debug_objectnav_on_a_world_episode(spec: &str) {
         agent.observe_truth(sim.truth());
         let a = agent.act(&obs);
         if step % 10 == 0 || a == Action::Stop {
-            let p = sim.truth().pose;
+            let p = sim.truth().pose.to_array();
             eprintln!(
                 "{step:3} target {} pose ({:.2},{:.2}) {:?} dets {:?} mem {}",
                 agent.current_target(),
@@ -151,13 +151,13 @@ fn debug_planner_on_a_world_episode(spec: &str) {
     struct Tracing<'a>(&'a mut PlannerAgent, [f64; 3]);
     impl Agent for Tracing<'_> {
         fn observe_truth(&mut self, t: &nlslam_sim::Truth) {
-            self.1 = t.pose;
+            self.1 = t.pose.to_array();
             self.0.observe_truth(t);
         }
         fn act(&mut self, o: &Observation) -> Action {
             let a = self.0.act(o);
             let p = self.1;
-            let e = self.0.estimated_pose();
+            let e = self.0.estimated_pose().to_array();
             let nav = self.0.navigator();
             let used = if std::env::var("LOC").is_ok_and(|v| v == "true") {
                 p

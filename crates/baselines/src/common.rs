@@ -1,7 +1,7 @@
 //! Pieces both baselines share: dead reckoning, the object memory, the view footprint, the
 //! text-similarity adapter, and helpers on the agent crate's [`PlanningGrid`].
 
-use nlslam_geometry::wrap_angle;
+use nlslam_geometry::Pose2;
 use nlslam_nav::PlanningGrid;
 use nlslam_sim::{Detection, DetectorConfig, Observation, Odometry};
 use serde::{Deserialize, Serialize};
@@ -37,21 +37,21 @@ pub enum BaselineError {
 /// every reported [`Odometry`] increment (each in the frame of the previous estimate).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeadReckoning {
-    pose: [f64; 3],
+    pose: Pose2,
     rejected: usize,
 }
 
 impl DeadReckoning {
     /// Start at `start` = `[x_m, y_m, theta_rad]` in the world frame.
-    pub fn new(start: [f64; 3]) -> Self {
+    pub fn new(start: Pose2) -> Self {
         DeadReckoning {
-            pose: [start[0], start[1], wrap_angle(start[2])],
+            pose: Pose2::new(start.x_m, start.y_m, start.theta_rad),
             rejected: 0,
         }
     }
 
     /// Compose one odometry increment; a non-finite increment is ignored (and counted).
-    pub fn update(&mut self, odometry: &Odometry) -> [f64; 3] {
+    pub fn update(&mut self, odometry: &Odometry) -> Pose2 {
         let Odometry {
             dx_m,
             dy_m,
@@ -61,18 +61,16 @@ impl DeadReckoning {
             self.rejected += 1;
             return self.pose;
         }
-        let [x, y, th] = self.pose;
-        let (s, c) = th.sin_cos();
-        self.pose = [
-            x + c * dx_m - s * dy_m,
-            y + s * dx_m + c * dy_m,
-            wrap_angle(th + dtheta_rad),
-        ];
+        self.pose = self.pose.compose(&Pose2 {
+            x_m: dx_m,
+            y_m: dy_m,
+            theta_rad: dtheta_rad,
+        });
         self.pose
     }
 
     /// The current estimate `[x_m, y_m, theta_rad]`.
-    pub fn pose(&self) -> [f64; 3] {
+    pub fn pose(&self) -> Pose2 {
         self.pose
     }
 
@@ -107,8 +105,8 @@ impl Localization {
         self,
         dead_reckoning: &mut DeadReckoning,
         observation: &Observation,
-        truth: Option<[f64; 3]>,
-    ) -> [f64; 3] {
+        truth: Option<Pose2>,
+    ) -> Pose2 {
         let estimate = dead_reckoning.update(&observation.odometry);
         match self {
             Localization::DeadReckoning => estimate,
@@ -151,13 +149,13 @@ pub fn match_text(
 }
 
 /// World position `[x_m, y_m]` of a range/bearing detection seen from `pose`.
-pub fn detection_position(pose: [f64; 3], detection: &Detection) -> Option<[f64; 2]> {
+pub fn detection_position(pose: Pose2, detection: &Detection) -> Option<[f64; 2]> {
     let (r, b) = (detection.range_m, detection.bearing_rad);
     if !(r.is_finite() && b.is_finite()) || r < 0.0 {
         return None;
     }
-    let a = pose[2] + b;
-    Some([pose[0] + r * a.cos(), pose[1] + r * a.sin()])
+    let a = pose.theta_rad + b;
+    Some([pose.x_m + r * a.cos(), pose.y_m + r * a.sin()])
 }
 
 /// The text a detection is compared with: its attributes, then its label (`"blue chair"`).
@@ -350,7 +348,7 @@ impl ObjectMemory {
 
     /// Add a detection seen from the estimated `pose`; returns the index of the object it was
     /// merged into (or created), `None` when its range/bearing are not finite.
-    pub fn add(&mut self, pose: [f64; 3], detection: &Detection) -> Option<usize> {
+    pub fn add(&mut self, pose: Pose2, detection: &Detection) -> Option<usize> {
         let p = detection_position(pose, detection)?;
         let text = detection_text(detection);
         let near = self
@@ -431,13 +429,13 @@ mod tests {
 
     #[test]
     fn dead_reckoning_composes_in_body_frame() {
-        let mut dr = DeadReckoning::new([1.0, 2.0, PI / 2.0]);
+        let mut dr = DeadReckoning::new(Pose2::new(1.0, 2.0, PI / 2.0));
         dr.update(&Odometry {
             dx_m: 1.0,
             dy_m: 0.5,
             dtheta_rad: PI / 2.0,
         });
-        let p = dr.pose();
+        let p = dr.pose().to_array();
         assert!((p[0] - 0.5).abs() < 1e-12, "{p:?}");
         assert!((p[1] - 3.0).abs() < 1e-12, "{p:?}");
         assert!((p[2] - PI).abs() < 1e-12, "{p:?}");
@@ -446,7 +444,7 @@ mod tests {
             dy_m: 0.0,
             dtheta_rad: 0.0,
         });
-        assert_eq!(dr.pose(), p);
+        assert_eq!(dr.pose().to_array(), p);
         assert_eq!(dr.rejected(), 1);
     }
 
@@ -492,7 +490,7 @@ mod tests {
     #[test]
     fn memory_merges_same_text_nearby() {
         let mut m = ObjectMemory::new(0.5);
-        let pose = [0.0, 0.0, 0.0];
+        let pose = Pose2::IDENTITY;
         assert_eq!(m.add(pose, &det("chair", 2.0, 0.0)), Some(0));
         assert_eq!(m.add(pose, &det("chair", 2.2, 0.0)), Some(0));
         assert_eq!(m.add(pose, &det("table", 2.0, 0.0)), Some(1));

@@ -22,6 +22,7 @@
 //! `c_old ← (c_old² + c²)/(c_old + c)`.
 
 use crate::common::ViewConfig;
+use nlslam_geometry::Pose2;
 use nlslam_nav::{Cell, DistanceField, PlanningGrid, SensedMap};
 use std::f64::consts::PI;
 
@@ -218,21 +219,21 @@ impl ExplorationMap {
     pub fn observe(
         &mut self,
         space: &PlanningGrid,
-        pose: [f64; 3],
+        pose: Pose2,
         view: &ViewConfig,
         score: f64,
     ) -> usize {
         if !self.fits(space) {
             *self = ExplorationMap::new(space);
         }
-        if !pose.iter().all(|v| v.is_finite()) {
+        if !pose.is_finite() {
             return 0;
         }
         let res = self.resolution_m;
         let (w, h) = (self.width as i64, self.height as i64);
         // The pose in cells from the grid origin, and its cell.
-        let px = (pose[0] - self.origin_m[0]) / res;
-        let py = (pose[1] - self.origin_m[1]) / res;
+        let px = (pose.x_m - self.origin_m[0]) / res;
+        let py = (pose.y_m - self.origin_m[1]) / res;
         let (ci, cj) = (px.floor(), py.floor());
         if ci < 0.0 || cj < 0.0 || ci >= w as f64 || cj >= h as f64 {
             return 0;
@@ -244,7 +245,7 @@ impl ExplorationMap {
         let own = cj as usize * self.width + ci as usize;
         newly += usize::from(!self.seen[own]);
         self.seen[own] = true;
-        let (sin_h, cos_h) = pose[2].sin_cos();
+        let (sin_h, cos_h) = pose.theta_rad.sin_cos();
         for &(cos_r, sin_r, conf) in &self.fan.rays {
             // The ray's direction in the world frame.
             let c = cos_h * cos_r - sin_h * sin_r;
@@ -509,10 +510,10 @@ mod tests {
     }
 
     /// Bearing (rad, off the heading) and distance (m) of a cell centre from a pose.
-    fn bearing(space: &PlanningGrid, pose: [f64; 3], c: Cell) -> (f64, f64) {
+    fn bearing(space: &PlanningGrid, pose: Pose2, c: Cell) -> (f64, f64) {
         let m = space.center(c);
-        let (dx, dy) = (m[0] - pose[0], m[1] - pose[1]);
-        let b = nlslam_geometry::wrap_angle(dy.atan2(dx) - pose[2]);
+        let (dx, dy) = (m[0] - pose.x_m, m[1] - pose.y_m);
+        let b = nlslam_geometry::wrap_angle(dy.atan2(dx) - pose.theta_rad);
         (b, dx.hypot(dy))
     }
 
@@ -521,7 +522,7 @@ mod tests {
         let space = corridor();
         let mut m = ExplorationMap::new(&space);
         let v = view(8.0, 60.0);
-        let newly = m.observe(&space, [2.0, 2.0, 0.0], &v, 0.5);
+        let newly = m.observe(&space, Pose2::new(2.0, 2.0, 0.0), &v, 0.5);
         assert!(newly > 100);
         // Behind the robot: unseen. Ahead before the wall: seen. Behind the wall off the door: unseen.
         assert!(!m.is_seen((5, 20)));
@@ -534,7 +535,7 @@ mod tests {
             assert!(space.is_navigable(fr.cell) && m.is_seen(fr.cell));
         }
         // A second observation with a different score fuses towards it.
-        m.observe(&space, [2.0, 2.0, 0.0], &v, 1.0);
+        m.observe(&space, Pose2::new(2.0, 2.0, 0.0), &v, 1.0);
         let v = m.value((40, 20));
         assert!(v > 0.7 && v < 1.0, "{v}");
     }
@@ -548,6 +549,7 @@ mod tests {
             ([0.0, 0.0, 1.0], 60.0),
             ([0.12, 0.05, 0.0], 360.0),
         ] {
+            let pose = Pose2::from(pose);
             let v = view(5.0, fov);
             let half = f64::to_radians(fov) / 2.0;
             let mut m = ExplorationMap::new(&space);
@@ -587,7 +589,7 @@ mod tests {
         // crossing the cell, as rays crowd near the robot) would not.
         let space = open();
         let mut m = ExplorationMap::new(&space);
-        let pose = [0.04, 0.07, 0.4];
+        let pose = Pose2::new(0.04, 0.07, 0.4);
         let v = view(5.0, 90.0);
         m.observe(&space, pose, &v, 1.0);
         m.observe(&space, pose, &v, 0.0);
@@ -605,12 +607,12 @@ mod tests {
     fn a_grid_of_another_shape_starts_the_map_over() {
         let space = corridor();
         let mut m = ExplorationMap::new(&space);
-        m.observe(&space, [2.0, 2.0, 0.0], &view(8.0, 60.0), 0.5);
+        m.observe(&space, Pose2::new(2.0, 2.0, 0.0), &view(8.0, 60.0), 0.5);
         assert!(m.seen_count() > 100);
         let other = open();
         assert!(!m.fits(&other));
         assert!(m.frontiers(&other, 1).is_empty());
-        m.observe(&other, [-5.0, -5.0, PI], &view(8.0, 60.0), 0.5);
+        m.observe(&other, Pose2::new(-5.0, -5.0, PI), &view(8.0, 60.0), 0.5);
         assert!(m.fits(&other));
         // (40, 20) was seen on the corridor; on the new grid it lies behind the robot.
         assert!(!m.is_seen((40, 20)));

@@ -23,7 +23,7 @@ use crate::explore::{ExplorationMap, FrontierDistances};
 use crate::prior::CooccurrencePrior;
 use nlslam_language::{InferredGraph, LandmarkSpec, RelationKind};
 use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
-use nlslam_sim::{Action, Agent, Observation};
+use nlslam_sim::{Action, Agent, Observation, Pose2};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
@@ -214,7 +214,7 @@ fn ns_since(t: Instant) -> u64 {
 pub struct ObjectNavAgent {
     /// The true pose behind the current observation, when the method declared privileges
     /// (`localization = true_pose`); `None` otherwise.
-    truth: Option<[f64; 3]>,
+    truth: Option<Pose2>,
     config: ObjectNavConfig,
     targets: Vec<LandmarkSpec>,
     phrases: Vec<String>,
@@ -222,7 +222,7 @@ pub struct ObjectNavAgent {
     skipped: usize,
     dead_reckoning: DeadReckoning,
     /// The pose the last step acted on (per `localization`), for [`Agent::estimated_pose`].
-    acted_pose: Option<[f64; 3]>,
+    acted_pose: Option<Pose2>,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     map: ExplorationMap,
@@ -264,7 +264,7 @@ impl ObjectNavAgent {
     pub fn new(
         config: ObjectNavConfig,
         episode_id: &str,
-        start: [f64; 3],
+        start: Pose2,
         graph: &InferredGraph,
         grid: Arc<PlanningGrid>,
         navigator: Navigator,
@@ -278,11 +278,10 @@ impl ObjectNavAgent {
                 episode: episode_id.to_string(),
             });
         }
-        let s = start;
-        if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
+        if !start.is_finite() || grid.cell_of(start.position()).is_none() {
             return Err(BaselineError::BadStart {
                 episode: episode_id.to_string(),
-                pose: s,
+                pose: start.to_array(),
             });
         }
         let phrases = targets.iter().map(|t| t.similarity_phrase()).collect();
@@ -310,7 +309,7 @@ impl ObjectNavAgent {
             targets,
             current: 0,
             skipped: 0,
-            dead_reckoning: DeadReckoning::new(s),
+            dead_reckoning: DeadReckoning::new(start),
             acted_pose: None,
             banned_objects: Vec::new(),
             map,
@@ -346,7 +345,7 @@ impl ObjectNavAgent {
         self.skipped
     }
     /// The dead-reckoned pose `[x_m, y_m, theta_rad]`.
-    pub fn estimated_pose(&self) -> [f64; 3] {
+    pub fn estimated_pose(&self) -> Pose2 {
         self.dead_reckoning.pose()
     }
     /// Why the agent stopped, once it has.
@@ -374,7 +373,7 @@ impl ObjectNavAgent {
         &self.memory
     }
 
-    fn matched_target(&mut self, pose: [f64; 3]) -> Option<usize> {
+    fn matched_target(&mut self, pose: Pose2) -> Option<usize> {
         let phrase = &self.phrases[self.current];
         let named = &self.targets[self.current].attributes;
         let mode = self.config.attribute_match;
@@ -388,7 +387,7 @@ impl ObjectNavAgent {
             if s.is_nan() || s < self.config.similarity_threshold {
                 continue;
             }
-            let d = dist(o.position_m, [pose[0], pose[1]]);
+            let d = dist(o.position_m, pose.position());
             if best.is_none_or(|(_, bs, bd)| s > bs || (s == bs && d < bd)) {
                 best = Some((k, s, d));
             }
@@ -410,14 +409,14 @@ impl ObjectNavAgent {
         None
     }
 
-    fn rank_frontiers(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+    fn rank_frontiers(&mut self, pose: Pose2) -> Option<[f64; 2]> {
         let t = Instant::now();
         let goal = self.rank_frontiers_untimed(pose);
         self.clock.frontiers_ns += ns_since(t);
         goal
     }
 
-    fn rank_frontiers_untimed(&mut self, pose: [f64; 3]) -> Option<[f64; 2]> {
+    fn rank_frontiers_untimed(&mut self, pose: Pose2) -> Option<[f64; 2]> {
         self.stats.rankings += 1;
         if let Some(m) = self.navigator.sensed_map() {
             // Real frontiers: free sensed cells next to cells the robot has no evidence about.
@@ -445,7 +444,7 @@ impl ObjectNavAgent {
         let cost = self.config.distance_cost_per_m;
         let d = self.distances.for_ranking(
             space,
-            [pose[0], pose[1]],
+            pose.position(),
             self.config.approach_radius_m,
             &cells,
             &upper,
@@ -463,16 +462,16 @@ impl ObjectNavAgent {
     }
 
     /// [`Navigator::step`], timed as navigation.
-    fn navigate(&mut self, pose: [f64; 3], goal: [f64; 2]) -> NavDecision {
+    fn navigate(&mut self, pose: Pose2, goal: [f64; 2]) -> NavDecision {
         let t = Instant::now();
         let d = self.navigator.step(pose, goal, self.collided);
         self.clock.navigation_ns += ns_since(t);
         d
     }
 
-    fn decide(&mut self, pose: [f64; 3]) -> Action {
+    fn decide(&mut self, pose: Pose2) -> Action {
         for _ in 0..self.config.max_decisions_per_step {
-            let here = [pose[0], pose[1]];
+            let here = pose.position();
             if let Some(k) = self.matched_target(pose) {
                 self.scanning = false;
                 let obj = self.memory.objects()[k].position_m;
@@ -613,7 +612,7 @@ impl Agent for ObjectNavAgent {
         action
     }
 
-    fn estimated_pose(&self) -> Option<[f64; 3]> {
+    fn estimated_pose(&self) -> Option<Pose2> {
         self.acted_pose
     }
 

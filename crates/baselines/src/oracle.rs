@@ -16,7 +16,7 @@
 //!
 //! Frames: world frame, metres, radians counter-clockwise from +x.
 
-use nlslam_geometry::wrap_angle;
+use nlslam_geometry::{Pose2, wrap_angle};
 use nlslam_nav::{NavDecision, Navigator};
 use nlslam_sim::{Action, Agent, Observation};
 use serde::{Deserialize, Serialize};
@@ -83,7 +83,7 @@ impl OracleConfig {
 #[derive(Debug, Clone)]
 pub struct OracleAgent {
     /// The true pose, handed over by the episode loop before every step.
-    truth: Option<[f64; 3]>,
+    truth: Option<Pose2>,
     config: OracleConfig,
     navigator: Option<Navigator>,
     path: Vec<[f64; 2]>,
@@ -127,8 +127,8 @@ impl OracleAgent {
 
     /// The decision at true pose `[x_m, y_m, theta_rad]`; `collided` is the bump sensor of the
     /// last action.
-    pub fn decide(&mut self, pose: [f64; 3], collided: bool) -> Action {
-        let p = [pose[0], pose[1]];
+    pub fn decide(&mut self, pose: Pose2, collided: bool) -> Action {
+        let p = pose.position();
         // Advance progress over every later point already within reach (the path may loop, so
         // only look a bounded window ahead: points within a lookahead of arc length).
         let last = self.path.len() - 1;
@@ -178,7 +178,7 @@ impl OracleAgent {
             k += 1;
         }
         let target = self.path[k];
-        let err = wrap_angle((target[1] - p[1]).atan2(target[0] - p[0]) - pose[2]);
+        let err = wrap_angle((target[1] - p[1]).atan2(target[0] - p[0]) - pose.theta_rad);
         let half_turn = (self.config.turn_deg / 2.0).to_radians();
         if err > half_turn {
             Action::TurnLeft
@@ -205,7 +205,7 @@ impl Agent for OracleAgent {
     }
 
     /// The oracle's pose is the truth it was handed.
-    fn estimated_pose(&self) -> Option<[f64; 3]> {
+    fn estimated_pose(&self) -> Option<Pose2> {
         self.truth
     }
 }
@@ -216,21 +216,17 @@ mod tests {
     use std::f64::consts::PI;
 
     /// Kinematic roll-out with exact VLN-CE actions (0.25 m, 15°).
-    fn rollout(
-        agent: &mut OracleAgent,
-        mut pose: [f64; 3],
-        max_steps: usize,
-    ) -> (Vec<[f64; 3]>, bool) {
+    fn rollout(agent: &mut OracleAgent, mut pose: Pose2, max_steps: usize) -> (Vec<Pose2>, bool) {
         let mut poses = vec![pose];
         for _ in 0..max_steps {
             match agent.decide(pose, false) {
                 Action::Stop => return (poses, true),
                 Action::Forward => {
-                    pose[0] += 0.25 * pose[2].cos();
-                    pose[1] += 0.25 * pose[2].sin();
+                    pose.x_m += 0.25 * pose.theta_rad.cos();
+                    pose.y_m += 0.25 * pose.theta_rad.sin();
                 }
-                Action::TurnLeft => pose[2] += 15f64.to_radians(),
-                Action::TurnRight => pose[2] -= 15f64.to_radians(),
+                Action::TurnLeft => pose.theta_rad += 15f64.to_radians(),
+                Action::TurnRight => pose.theta_rad -= 15f64.to_radians(),
             }
             poses.push(pose);
         }
@@ -244,15 +240,15 @@ mod tests {
         let goal = [5.0, 4.0];
         // Start facing away from the path: it must turn around first.
         let mut a = OracleAgent::new(&path, goal, OracleConfig::default());
-        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, PI], 300);
+        let (poses, stopped) = rollout(&mut a, Pose2::new(0.0, 0.0, PI), 300);
         assert!(stopped);
         let end = poses.last().unwrap();
-        assert!(dist([end[0], end[1]], goal) <= 0.3, "{end:?}");
+        assert!(dist(end.position(), goal) <= 0.3, "{end:?}");
         // It stayed close to the path: every pose within 0.5 m of some reference point.
         for q in &poses {
             let d = path
                 .iter()
-                .map(|r| dist(*r, [q[0], q[1]]))
+                .map(|r| dist(*r, q.position()))
                 .fold(f64::INFINITY, f64::min);
             assert!(d < 0.5, "strayed {d} m at {q:?}");
         }
@@ -269,9 +265,9 @@ mod tests {
         path.extend((1..=8).map(|i| [4.0 - i as f64 * 0.25, 2.0])); // left to (2,2)
         path.extend((1..=8).map(|i| [2.0, 2.0 - i as f64 * 0.25])); // down to the goal
         let mut a = OracleAgent::new(&path, goal, OracleConfig::default());
-        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, 0.0], 400);
+        let (poses, stopped) = rollout(&mut a, Pose2::IDENTITY, 400);
         assert!(stopped);
-        let max_x = poses.iter().map(|p| p[0]).fold(f64::MIN, f64::max);
+        let max_x = poses.iter().map(|p| p.x_m).fold(f64::MIN, f64::max);
         assert!(
             max_x > 3.5,
             "it must follow the loop, not stop at the first pass"
@@ -282,7 +278,7 @@ mod tests {
     #[test]
     fn empty_path_goes_straight_to_the_goal() {
         let mut a = OracleAgent::new(&[], [1.0, 1.0], OracleConfig::default());
-        let (poses, stopped) = rollout(&mut a, [0.0, 0.0, 0.0], 100);
+        let (poses, stopped) = rollout(&mut a, Pose2::IDENTITY, 100);
         assert!(stopped && poses.len() < 20);
     }
 }

@@ -19,7 +19,7 @@ use crate::common::{
 };
 use nlslam_language::{ActionKind, InferredGraph, RelationKind};
 use nlslam_nav::{NavDecision, Navigator, PlanningGrid};
-use nlslam_sim::{Action, Agent, Observation};
+use nlslam_sim::{Action, Agent, Observation, Pose2};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
@@ -228,14 +228,14 @@ pub struct PlannerStats {
 pub struct PlannerAgent {
     /// The true pose behind the current observation, when the method declared privileges
     /// (`localization = true_pose`); `None` otherwise.
-    truth: Option<[f64; 3]>,
+    truth: Option<Pose2>,
     config: PlannerConfig,
     plan: Vec<PlanStep>,
     current: usize,
     phase: Phase,
     dead_reckoning: DeadReckoning,
     /// The pose the last step acted on (per `localization`), for [`Agent::estimated_pose`].
-    acted_pose: Option<[f64; 3]>,
+    acted_pose: Option<Pose2>,
     memory: ObjectMemory,
     banned_objects: Vec<usize>,
     /// Where to stand for remembered object `.0` when its nearest approach point proved cut off
@@ -258,18 +258,17 @@ impl PlannerAgent {
     pub fn new(
         config: PlannerConfig,
         episode_id: &str,
-        start: [f64; 3],
+        start: Pose2,
         graph: &InferredGraph,
         grid: Arc<PlanningGrid>,
         navigator: Navigator,
         similarity: Arc<dyn TextSimilarity>,
     ) -> Result<Self, BaselineError> {
         config.validate()?;
-        let s = start;
-        if !s.iter().all(|v| v.is_finite()) || grid.cell_of([s[0], s[1]]).is_none() {
+        if !start.is_finite() || grid.cell_of(start.position()).is_none() {
             return Err(BaselineError::BadStart {
                 episode: episode_id.to_string(),
-                pose: s,
+                pose: start.to_array(),
             });
         }
         let plan = compile_plan(graph, &config);
@@ -280,7 +279,7 @@ impl PlannerAgent {
             plan,
             current: 0,
             phase: Phase::Start,
-            dead_reckoning: DeadReckoning::new(s),
+            dead_reckoning: DeadReckoning::new(start),
             acted_pose: None,
             banned_objects: Vec::new(),
             approach_override: None,
@@ -303,7 +302,7 @@ impl PlannerAgent {
         self.stats
     }
     /// The dead-reckoned pose `[x_m, y_m, theta_rad]`.
-    pub fn estimated_pose(&self) -> [f64; 3] {
+    pub fn estimated_pose(&self) -> Pose2 {
         self.dead_reckoning.pose()
     }
     /// The navigator (diagnostics: its map and planning grid).
@@ -335,26 +334,26 @@ impl PlannerAgent {
 
     /// The goal of a straight move of `distance_m` from `pose`: the farthest free point along the
     /// heading, backed off by the wall margin.
-    fn straight_goal(&self, pose: [f64; 3], distance_m: f64) -> [f64; 2] {
+    fn straight_goal(&self, pose: Pose2, distance_m: f64) -> [f64; 2] {
         let step = 0.5 * self.space().resolution_m();
-        let (s, c) = pose[2].sin_cos();
+        let (s, c) = pose.theta_rad.sin_cos();
         let n = (distance_m / step).ceil() as usize;
         let mut reach = 0.0;
         for k in 1..=n {
             let d = (k as f64 * step).min(distance_m);
             if !self
                 .space()
-                .is_navigable_point([pose[0] + d * c, pose[1] + d * s])
+                .is_navigable_point([pose.x_m + d * c, pose.y_m + d * s])
             {
                 reach = (d - step - self.config.wall_margin_m).max(0.0);
                 break;
             }
             reach = d;
         }
-        [pose[0] + reach * c, pose[1] + reach * s]
+        [pose.x_m + reach * c, pose.y_m + reach * s]
     }
 
-    fn matched(&mut self, phrase: &str, named: &[String], pose: [f64; 3]) -> Option<usize> {
+    fn matched(&mut self, phrase: &str, named: &[String], pose: Pose2) -> Option<usize> {
         let mode = self.config.attribute_match;
         let mut best: Option<(usize, f64, f64)> = None;
         for (k, o) in self.memory.objects().iter().enumerate() {
@@ -366,7 +365,7 @@ impl PlannerAgent {
             if s.is_nan() || s < self.config.similarity_threshold {
                 continue;
             }
-            let d = (o.position_m[0] - pose[0]).hypot(o.position_m[1] - pose[1]);
+            let d = (o.position_m[0] - pose.x_m).hypot(o.position_m[1] - pose.y_m);
             if best.is_none_or(|(_, bs, bd)| s > bs || (s == bs && d < bd)) {
                 best = Some((k, s, d));
             }
@@ -382,8 +381,8 @@ impl PlannerAgent {
     }
 
     /// Drive towards `goal`: `Some(action)` while driving, `None` once there (or blocked).
-    fn drive(&mut self, pose: [f64; 3], goal: [f64; 2]) -> Option<Action> {
-        if (goal[0] - pose[0]).hypot(goal[1] - pose[1]) < 0.5 * self.space().resolution_m() {
+    fn drive(&mut self, pose: Pose2, goal: [f64; 2]) -> Option<Action> {
+        if (goal[0] - pose.x_m).hypot(goal[1] - pose.y_m) < 0.5 * self.space().resolution_m() {
             return None;
         }
         self.last_nav_goal = Some(goal);
@@ -393,7 +392,7 @@ impl PlannerAgent {
         }
     }
 
-    fn decide(&mut self, pose: [f64; 3], turned_rad: f64, collided: bool) -> Action {
+    fn decide(&mut self, pose: Pose2, turned_rad: f64, collided: bool) -> Action {
         let mut turned = Some(turned_rad);
         for _ in 0..self.config.max_decisions_per_step {
             let Some(step) = self.plan.get(self.current).cloned() else {
@@ -455,7 +454,7 @@ impl PlannerAgent {
                 (PlanStep::Find { phrase, attributes }, phase) => {
                     if let Some(k) = self.matched(&phrase, &attributes, pose) {
                         let obj = self.memory.objects()[k].position_m;
-                        if (obj[0] - pose[0]).hypot(obj[1] - pose[1]) <= self.config.reach_m {
+                        if (obj[0] - pose.x_m).hypot(obj[1] - pose.y_m) <= self.config.reach_m {
                             self.stats.landmarks_reached += 1;
                             self.next_step();
                             continue;
@@ -482,7 +481,7 @@ impl PlannerAgent {
                                 // robot: stand at the nearest place near it the robot can
                                 // reach; give the object up only when there is none.
                                 let alt = self.navigator.reachable_approach_point(
-                                    [pose[0], pose[1]],
+                                    pose.position(),
                                     obj,
                                     self.config.approach_radius_m,
                                 );
@@ -583,7 +582,7 @@ impl Agent for PlannerAgent {
     }
 
     /// The pose the last step acted on: dead reckoning by default (`localization`).
-    fn estimated_pose(&self) -> Option<[f64; 3]> {
+    fn estimated_pose(&self) -> Option<Pose2> {
         self.acted_pose
     }
 }

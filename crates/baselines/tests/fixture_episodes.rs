@@ -236,7 +236,7 @@ fn construction_errors_are_typed() {
     .unwrap();
     assert!(e.to_string().contains("single-room"), "{e}");
     let mut f = single_room();
-    f.episode.start = [f64::NAN, 0.0, 0.0];
+    f.episode.start = [f64::NAN, 0.0, 0.0].into();
     let e = PlannerAgent::new(
         PlannerConfig::default(),
         &f.episode.id,

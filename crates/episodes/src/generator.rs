@@ -26,7 +26,7 @@ use crate::render::{Clause, Companion, Forward, Step, render_with};
 use crate::route::{
     ActionSpace, Point, dist, heading_at, point_at, polyline_length, resample, string_pull,
 };
-use nlslam_geometry::wrap_angle;
+use nlslam_geometry::{Pose2, wrap_angle};
 use nlslam_language::{ActionKind, RelationKind};
 use nlslam_seed::{Purpose, Rng, Stream};
 use nlslam_world::Vocabulary;
@@ -884,14 +884,14 @@ pub fn generate_episode(
         let episode = round_for_file(Episode {
             id: id.to_string(),
             world: world.name().to_string(),
-            start: start_pose,
+            start: Pose2::from(start_pose),
             goal_object: choice.goal_object,
             goal: choice.goal,
             reference_path,
             instruction: out.text,
             gold: out.gold,
             tags,
-            gold_waypoint_poses: out.waypoint_poses,
+            gold_waypoint_poses: out.waypoint_poses.into_iter().map(Pose2::from).collect(),
             gold_landmark_objects: out.landmark_objects,
         });
         // Rounding may, rarely, move a point off the navigable grid: try again then.
@@ -985,10 +985,10 @@ pub fn round_for_file(mut e: Episode) -> Episode {
     let (sp, sa) = (10f64.powi(POSITION_DECIMALS), 10f64.powi(ANGLE_DECIMALS));
     let rp = |x: f64| (x * sp).round() / sp;
     let ra = |x: f64| (x * sa).round() / sa;
-    let pose = |p: &mut [f64; 3]| {
-        p[0] = rp(p[0]);
-        p[1] = rp(p[1]);
-        p[2] = ra(p[2]);
+    let pose = |p: &mut Pose2| {
+        p.x_m = rp(p.x_m);
+        p.y_m = rp(p.y_m);
+        p.theta_rad = ra(p.theta_rad);
     };
     pose(&mut e.start);
     e.goal = e.goal.map(rp);

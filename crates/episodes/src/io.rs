@@ -141,8 +141,8 @@ pub fn check_episode(e: &Episode) -> Result<(), EpisodeError> {
     if e.id.is_empty() {
         return bad("id", "empty".into());
     }
-    if !finite(&e.start) {
-        return bad("start", format!("not finite: {:?}", e.start));
+    if !e.start.is_finite() {
+        return bad("start", format!("not finite: {:?}", e.start.to_array()));
     }
     if !finite(&e.goal) {
         return bad("goal", format!("not finite: {:?}", e.goal));
@@ -159,10 +159,10 @@ pub fn check_episode(e: &Episode) -> Result<(), EpisodeError> {
         }
     }
     let first = e.reference_path[0];
-    if dist(first, [e.start[0], e.start[1]]) > 1e-6 {
+    if dist(first, e.start.position()) > 1e-6 {
         return bad(
             "reference_path[0]",
-            format!("{first:?} is not the start {:?}", e.start),
+            format!("{first:?} is not the start {:?}", e.start.to_array()),
         );
     }
     let last = e.reference_path[e.reference_path.len() - 1];
@@ -192,7 +192,7 @@ pub fn check_episode(e: &Episode) -> Result<(), EpisodeError> {
             ),
         );
     }
-    if e.gold_waypoint_poses.iter().any(|p| !finite(p)) {
+    if e.gold_waypoint_poses.iter().any(|p| !p.is_finite()) {
         return bad("gold_waypoint_poses", "not finite".into());
     }
     if !e.gold_landmark_objects.is_empty()
@@ -294,7 +294,7 @@ pub fn validate_in_world_with(
             format!("{:?} checked against world {:?}", e.world, world.name()),
         );
     }
-    let start = [e.start[0], e.start[1]];
+    let start = e.start.position();
     if !world.is_navigable(start) {
         return bad("start", format!("{start:?} is not navigable"));
     }

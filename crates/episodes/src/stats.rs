@@ -47,7 +47,9 @@ impl DatasetStats {
             episodes: episodes.len(),
             worlds: worlds.len(),
             path_length_m: mean(&|e| polyline_length(&e.reference_path)),
-            actions: mean(&|e| vlnce_action_count(&e.reference_path, e.start[2], space) as f64),
+            actions: mean(&|e| {
+                vlnce_action_count(&e.reference_path, e.start.theta_rad, space) as f64
+            }),
             words: mean(&|e| e.instruction.split_whitespace().count() as f64),
             objects: mean(&|e| e.gold.landmarks.len() as f64),
             turns: mean(&|e| {
@@ -158,7 +160,7 @@ impl AmbiguityStats {
             let before = e.reference_path[e.reference_path.len().saturating_sub(2)];
             let end_heading = (end[1] - before[1]).atan2(end[0] - before[0]);
             let mut seen = BTreeSet::new();
-            for (p, h) in [([e.start[0], e.start[1]], e.start[2]), (end, end_heading)] {
+            for (p, h) in [(e.start.position(), e.start.theta_rad), (end, end_heading)] {
                 for o in objs {
                     let d = crate::route::dist(o.position, p);
                     let b = nlslam_geometry::wrap_angle(
@@ -203,7 +205,7 @@ impl AmbiguityStats {
                     }
                     let pose = e.gold_waypoint_poses[wi];
                     named += 1;
-                    off += usize::from(!w.visible([pose[0], pose[1]], oid));
+                    off += usize::from(!w.visible(pose.position(), oid));
                 }
             }
         }

@@ -105,7 +105,7 @@ fn inconsistent_episodes_name_the_field() {
             }),
             "gold_waypoint_poses",
         ),
-        (Box::new(|e| e.start[2] = f64::NAN), "start"),
+        (Box::new(|e| e.start.theta_rad = f64::NAN), "start"),
         (Box::new(|e| e.id.clear()), "id"),
     ];
     for (mutate, field) in cases {
@@ -157,8 +157,8 @@ fn world_checks() {
     );
     // A start inside a wall.
     let mut e = good.clone();
-    e.start[0] = 4.0;
-    e.start[1] = 0.5;
+    e.start.x_m = 4.0;
+    e.start.y_m = 0.5;
     e.reference_path[0] = [4.0, 0.5];
     assert!(!w.is_navigable([4.0, 0.5]));
     let s = validate_in_world(&e, &w, 0.3).unwrap_err().to_string();

@@ -50,7 +50,7 @@ fn issue_11_start_inside_obstacle_on_generated_or_imported_world() {
         let scene = &scenes[i % scenes.len()];
         let free = |p: [f64; 2]| !scene.disc_collides(Point2::new(p[0], p[1]), grid.robot_radius_m);
         assert!(
-            free([e.start[0], e.start[1]]),
+            free([e.start.x_m, e.start.y_m]),
             "{}: start {:?}",
             e.id,
             e.start

@@ -83,7 +83,7 @@ fn door_crossings_become_go_through() {
     let eps = set(11, 40);
     let mut crossing = 0;
     for e in &eps {
-        let crosses = (e.start[0] < 4.0) != (e.goal[0] < 4.0);
+        let crosses = (e.start.x_m < 4.0) != (e.goal[0] < 4.0);
         let through = e
             .gold
             .transitions

@@ -139,7 +139,7 @@ pub fn draw_episode(svg: &mut impl Canvas, pic: &EpisodePicture<'_>) {
                 svg.text(m, &l.label, LANDMARK, 9.0);
             }
             let p = st.estimated_pose;
-            svg.pose(Point2::new(p[0], p[1]), p[2], AGENT, 0.4);
+            svg.pose(Point2::new(p.x_m, p.y_m), p.theta_rad, AGENT, 0.4);
         }
     }
 }

@@ -15,17 +15,23 @@
 //! no estimate of its last pose; an agent without an estimate writes none).
 
 use nlslam_rollout::Rollout;
+use nlslam_sim::Pose2;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Seconds per step in the timestamps (one VLN-CE action per step).
 pub const STEP_PERIOD_S: f64 = 1.0;
 
-/// The TUM text of `poses`: one `(step index, [x_m, y_m, theta_rad])` per line. Numbers are
+/// The TUM text of `poses`: one `(step index, T_world_robot)` per line. Numbers are
 /// written in Rust's shortest round-trip form, so a reader gets the same `f64` back.
-pub fn tum_text(poses: &[(usize, [f64; 3])]) -> String {
+pub fn tum_text(poses: &[(usize, Pose2)]) -> String {
     let mut s = String::with_capacity(poses.len() * 96);
-    for (k, [x, y, theta]) in poses {
+    for (k, p) in poses {
+        let Pose2 {
+            x_m: x,
+            y_m: y,
+            theta_rad: theta,
+        } = p;
         let (qz, qw) = (theta / 2.0).sin_cos();
         let t = *k as f64 * STEP_PERIOD_S;
         // `writeln!` into a String cannot fail.
@@ -38,8 +44,8 @@ pub fn tum_text(poses: &[(usize, [f64; 3])]) -> String {
 /// method estimated.
 pub fn tum_pair(rollout: &Rollout) -> (String, String) {
     let pairs = rollout.estimate_pairs();
-    let truth: Vec<(usize, [f64; 3])> = pairs.iter().map(|&(k, _, t)| (k, t)).collect();
-    let est: Vec<(usize, [f64; 3])> = pairs.iter().map(|&(k, e, _)| (k, e)).collect();
+    let truth: Vec<(usize, Pose2)> = pairs.iter().map(|&(k, _, t)| (k, t)).collect();
+    let est: Vec<(usize, Pose2)> = pairs.iter().map(|&(k, e, _)| (k, e)).collect();
     (tum_text(&truth), tum_text(&est))
 }
 
@@ -73,7 +79,10 @@ mod tests {
 
     #[test]
     fn yaw_is_a_rotation_about_z() {
-        let s = tum_text(&[(0, [1.0, 2.0, 0.0]), (3, [0.5, -1.0, std::f64::consts::PI])]);
+        let s = tum_text(&[
+            (0, Pose2::new(1.0, 2.0, 0.0)),
+            (3, Pose2::new(0.5, -1.0, std::f64::consts::PI)),
+        ]);
         let lines: Vec<&str> = s.lines().collect();
         assert_eq!(lines[0], "0.0 1.0 2.0 0.0 0.0 0.0 0.0 1.0");
         let f: Vec<f64> = lines[1].split(' ').map(|v| v.parse().unwrap()).collect();

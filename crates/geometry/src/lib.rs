@@ -1,71 +1,18 @@
 //! # nlslam-geometry: the geometry vocabulary the nlslam crates share
 //!
-//! The crates below the evaluation (world, sim, nav, episodes, solver, baselines) all turn
-//! headings into the half-open interval `(−π, π]`; they do it with this one function, so a
-//! heading computed in one crate is the same bits in another.
+//! Two concepts, each written once for every crate:
+//!
+//! - [`wrap_angle`]: headings into the half-open interval `(−π, π]`, so that a heading computed
+//!   in one crate is the same bits in another;
+//! - [`Pose2`]: a planar pose `T_a_b` (metres, radians) with its composition, relative pose and
+//!   point transforms. It is the pose that crosses crate boundaries (the simulator's truth and
+//!   pose sensor, an agent's estimate, an episode's start, a rollout's trajectory); a crate that
+//!   needs its own representation (the solver's manifold `Pose2`, parry's `Isometry2`) converts
+//!   where it takes the pose in. On disk and in JSON it is `[x_m, y_m, theta_rad]`.
 #![warn(missing_docs)]
 
-use std::f64::consts::PI;
+mod angle;
+mod pose;
 
-/// `a` (rad) wrapped into `(−π, π]`.
-///
-/// An angle already in `(−π, π]` is returned unchanged (bit for bit); others are reduced with
-/// [`f64::rem_euclid`] by `2π`. Non-finite input stays non-finite (NaN).
-///
-/// ```
-/// use nlslam_geometry::wrap_angle;
-/// use std::f64::consts::PI;
-/// assert_eq!(wrap_angle(0.3), 0.3);
-/// assert_eq!(wrap_angle(-PI), PI);
-/// assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-/// assert!((wrap_angle(-2.5 * PI) + 0.5 * PI).abs() < 1e-12);
-/// ```
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let r = a.rem_euclid(2.0 * PI);
-    if r > PI { r - 2.0 * PI } else { r }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wraps_into_the_half_open_interval() {
-        for k in -400..400 {
-            let a = k as f64 * 0.0731;
-            let w = wrap_angle(a);
-            assert!(w > -PI && w <= PI, "{a} -> {w}");
-            // the same direction
-            assert!((w.sin() - a.sin()).abs() < 1e-9 && (w.cos() - a.cos()).abs() < 1e-9);
-        }
-    }
-
-    #[test]
-    fn in_range_angles_are_unchanged_bit_for_bit() {
-        for a in [
-            0.0,
-            -0.0,
-            1e-300,
-            -1e-300,
-            1.0,
-            -1.0,
-            PI,
-            -PI + 1e-15,
-            3.0,
-            -3.0,
-        ] {
-            assert_eq!(wrap_angle(a).to_bits(), a.to_bits(), "{a}");
-        }
-    }
-
-    #[test]
-    fn the_boundary_is_pi_not_minus_pi() {
-        assert_eq!(wrap_angle(-PI), PI);
-        assert_eq!(wrap_angle(PI), PI);
-        assert!(wrap_angle(f64::NAN).is_nan());
-    }
-}
+pub use angle::wrap_angle;
+pub use pose::Pose2;

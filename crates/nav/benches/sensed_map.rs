@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
         };
         poses.push(p);
     }
-    let at = |q: &Pose2| [q.x_m, q.y_m, q.theta_rad];
+    let at = |q: &Pose2| *q;
     let sensor = RangeSensor::new(&RangeSensorConfig::default());
     let mut group = c.benchmark_group(format!("sensed_map/{}", world.name));
     let mut rng = Stream::new(1, "bench", Purpose::RangeSensor);
@@ -100,14 +100,14 @@ fn bench(c: &mut Criterion) {
     // `rebuild_shift_m`), so every call replays all 256 scans.
     let (mut map, mut grid) = SensedMap::new(&extent, SensedMapConfig::default());
     for (q, s) in poses.iter().zip(&scans) {
-        map.integrate(&mut grid, 0, [0.0; 3], at(q), s);
+        map.integrate(&mut grid, 0, Pose2::IDENTITY, at(q), s);
     }
     let mut shifted = false;
     group.bench_function("rebuild_from_256_scans", |b| {
         b.iter(|| {
             shifted = !shifted;
             let x = if shifted { 0.3 } else { 0.0 };
-            black_box(map.relocalise(&mut grid, |_| Some([x, 0.0, 0.0])))
+            black_box(map.relocalise(&mut grid, |_| Some(Pose2::new(x, 0.0, 0.0))))
         })
     });
     group.finish();

@@ -21,7 +21,7 @@
 pub(crate) use crate::grid::{Cell, PlanningGrid};
 use crate::search::Replanner;
 use crate::sensed_map::{MapChange, SensedMap, SensedMapConfig};
-use nlslam_geometry::wrap_angle;
+use nlslam_geometry::{Pose2, wrap_angle};
 use nlslam_sim::{Action, RangeScan};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -194,7 +194,7 @@ pub struct Navigator {
     /// Cells whose navigability flipped, in order; each cached search has repaired a prefix.
     changes: Vec<Cell>,
     /// The anchor (id, pose) of the last scan, which bump marks are stored relative to.
-    bump_anchor: (u64, [f64; 3]),
+    bump_anchor: (u64, Pose2),
 }
 
 impl Navigator {
@@ -239,8 +239,8 @@ impl Navigator {
     pub fn observe(
         &mut self,
         anchor: u64,
-        t_world_anchor: [f64; 3],
-        t_anchor_robot: [f64; 3],
+        t_world_anchor: Pose2,
+        t_anchor_robot: Pose2,
         scan: &RangeScan,
     ) {
         let Some(map) = self.sensed.as_mut() else {
@@ -252,12 +252,12 @@ impl Navigator {
         self.note(change);
     }
     /// [`Navigator::observe`] at a pose without keyframes (dead reckoning, or the true pose).
-    pub fn observe_at(&mut self, pose: [f64; 3], scan: &RangeScan) {
-        self.observe(0, [0.0; 3], pose, scan);
+    pub fn observe_at(&mut self, pose: Pose2, scan: &RangeScan) {
+        self.observe(0, Pose2::IDENTITY, pose, scan);
     }
     /// Loop closure: passes the anchors' current estimates to [`SensedMap::relocalise`];
     /// returns whether the map was rebuilt. No-op on the known map.
-    pub fn relocalise(&mut self, anchor_pose: impl Fn(u64) -> Option<[f64; 3]>) -> bool {
+    pub fn relocalise(&mut self, anchor_pose: impl Fn(u64) -> Option<Pose2>) -> bool {
         let Some(map) = self.sensed.as_mut() else {
             return false;
         };
@@ -293,7 +293,7 @@ impl Navigator {
             fields_computed: 0,
             sensed: None,
             changes: Vec::new(),
-            bump_anchor: (0, [0.0; 3]),
+            bump_anchor: (0, Pose2::IDENTITY),
         }
     }
     /// The planning grid (with the sensed map: its inflated free-or-unknown cells).
@@ -555,19 +555,22 @@ impl Navigator {
     }
     /// Blocks the planning cell `bump_mark_distance_m` ahead of `pose` (never the robot's own
     /// cell); the searches repair around it.
-    fn mark_bump(&mut self, pose: [f64; 3]) {
+    fn mark_bump(&mut self, pose: Pose2) {
         if self.config.bump_memory_steps == 0 {
             return;
         }
         let d = self.config.bump_mark_distance_m;
-        let ahead = [pose[0] + d * pose[2].cos(), pose[1] + d * pose[2].sin()];
+        let ahead = [
+            pose.x_m + d * pose.theta_rad.cos(),
+            pose.y_m + d * pose.theta_rad.sin(),
+        ];
         if let Some(map) = self.sensed.as_mut() {
             let grid = Arc::make_mut(&mut self.grid);
             let change = map.mark_bump(grid, self.bump_anchor.0, self.bump_anchor.1, ahead);
             self.note(change);
             return;
         }
-        let own = self.grid.cell_of([pose[0], pose[1]]);
+        let own = self.grid.cell_of(pose.position());
         let res = self.grid.resolution_m;
         let r = self.config.bump_mark_radius_m;
         let reach = (r / res).ceil() as i64 + 1;
@@ -626,8 +629,8 @@ impl Navigator {
     }
     /// One decision from `pose` (`[x_m, y_m, theta_rad]`, world frame) toward `target`.
     /// `collided` is the bump sensor of the last action.
-    pub fn step(&mut self, pose: [f64; 3], target: [f64; 2], collided: bool) -> NavDecision {
-        let p = [pose[0], pose[1]];
+    pub fn step(&mut self, pose: Pose2, target: [f64; 2], collided: bool) -> NavDecision {
+        let p = pose.position();
         self.steps += 1;
         self.expire_bumps();
         if collided {
@@ -644,7 +647,7 @@ impl Navigator {
             return NavDecision::Unreachable;
         };
         let bearing = (aim[1] - p[1]).atan2(aim[0] - p[0]);
-        let err = wrap_angle(bearing - pose[2]);
+        let err = wrap_angle(bearing - pose.theta_rad);
         let half_turn = self.config.turn_step_deg.to_radians() * 0.5;
         let turn = if err > 0.0 {
             Action::TurnLeft
@@ -719,7 +722,7 @@ mod tests {
             "the nearest approach point is in the pocket: {near:?}"
         );
         assert_eq!(
-            nav.step([robot[0], robot[1], 0.0], near, false),
+            nav.step(Pose2::new(robot[0], robot[1], 0.0), near, false),
             NavDecision::Unreachable
         );
         let alt = nav.reachable_approach_point(robot, object, 0.5).unwrap();
@@ -728,7 +731,7 @@ mod tests {
             "{alt:?}"
         );
         assert!(matches!(
-            nav.step([robot[0], robot[1], 0.0], alt, false),
+            nav.step(Pose2::new(robot[0], robot[1], 0.0), alt, false),
             NavDecision::Act(_)
         ));
         // Nothing reachable within the radius: none.
@@ -752,23 +755,27 @@ mod tests {
         let g = room();
         let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
         // Facing +x, target straight behind: turn.
-        let d = nav.step([1.0, 1.0, 0.0], [0.2, 1.0], false);
+        let d = nav.step(Pose2::from([1.0, 1.0, 0.0]), [0.2, 1.0], false);
         assert!(matches!(
             d,
             NavDecision::Act(Action::TurnLeft | Action::TurnRight)
         ));
         // Facing the target: forward.
         assert_eq!(
-            nav.step([1.0, 1.0, std::f64::consts::PI], [0.2, 1.0], false),
+            nav.step(
+                Pose2::from([1.0, 1.0, std::f64::consts::PI]),
+                [0.2, 1.0],
+                false
+            ),
             NavDecision::Act(Action::Forward)
         );
         // Target 45° left: turn left.
         assert_eq!(
-            nav.step([1.0, 1.0, 0.0], [1.8, 1.8], false),
+            nav.step(Pose2::from([1.0, 1.0, 0.0]), [1.8, 1.8], false),
             NavDecision::Act(Action::TurnLeft)
         );
         assert_eq!(
-            nav.step([1.0, 1.0, 0.0], [1.1, 1.1], false),
+            nav.step(Pose2::from([1.0, 1.0, 0.0]), [1.1, 1.1], false),
             NavDecision::Arrived
         );
         // One field per target cell, reused.
@@ -790,7 +797,7 @@ mod tests {
                 },
             ),
         ] {
-            let mut pose = [1.0, 0.5, 0.0];
+            let mut pose = Pose2::new(1.0, 0.5, 0.0);
             let target = [3.0, 0.5];
             let mut steps = 0;
             loop {
@@ -800,14 +807,22 @@ mod tests {
                     NavDecision::Act(a) => match a {
                         Action::Forward => {
                             let n = [
-                                pose[0] + 0.25 * pose[2].cos(),
-                                pose[1] + 0.25 * pose[2].sin(),
+                                pose.x_m + 0.25 * pose.theta_rad.cos(),
+                                pose.y_m + 0.25 * pose.theta_rad.sin(),
                             ];
                             assert!(g.is_navigable_point(n), "drove into the wall at {n:?}");
-                            pose = [n[0], n[1], pose[2]];
+                            pose = Pose2 {
+                                x_m: n[0],
+                                y_m: n[1],
+                                ..pose
+                            };
                         }
-                        Action::TurnLeft => pose[2] = wrap_angle(pose[2] + 15f64.to_radians()),
-                        Action::TurnRight => pose[2] = wrap_angle(pose[2] - 15f64.to_radians()),
+                        Action::TurnLeft => {
+                            pose.theta_rad = wrap_angle(pose.theta_rad + 15f64.to_radians())
+                        }
+                        Action::TurnRight => {
+                            pose.theta_rad = wrap_angle(pose.theta_rad - 15f64.to_radians())
+                        }
                         Action::Stop => unreachable!(),
                     },
                 }
@@ -829,7 +844,7 @@ mod tests {
         let g = PlanningGrid::new([0.0, 0.0], 0.1, w, h, navv).unwrap();
         let mut nav = Navigator::oracle(&g, NavigatorConfig::default());
         assert_eq!(
-            nav.step([0.5, 0.5, 0.0], [1.5, 0.5], false),
+            nav.step(Pose2::from([0.5, 0.5, 0.0]), [1.5, 0.5], false),
             NavDecision::Unreachable
         );
         assert!(nav.geodesic_m([0.5, 0.5], [1.5, 0.5]).is_infinite());
@@ -844,11 +859,11 @@ mod tests {
             ..NavigatorConfig::default()
         };
         let mut nav = Navigator::oracle(&g, cfg.clone());
-        let a = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], true);
+        let a = nav.step(Pose2::from([1.0, 1.0, 0.0]), [1.9, 1.0], true);
         assert!(matches!(a, NavDecision::Act(Action::TurnLeft)));
-        let b = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], false);
+        let b = nav.step(Pose2::from([1.0, 1.0, 0.0]), [1.9, 1.0], false);
         assert!(matches!(b, NavDecision::Act(Action::TurnLeft)));
-        let c = nav.step([1.0, 1.0, 0.0], [1.9, 1.0], false);
+        let c = nav.step(Pose2::from([1.0, 1.0, 0.0]), [1.9, 1.0], false);
         assert_eq!(c, NavDecision::Act(Action::Forward));
     }
 
@@ -861,7 +876,7 @@ mod tests {
             ..NavigatorConfig::default()
         };
         let mut nav = Navigator::oracle(&g, cfg);
-        let pose = [1.0, 1.0, 0.0];
+        let pose = Pose2::new(1.0, 1.0, 0.0);
         assert_eq!(
             nav.step(pose, [1.6, 1.0], false),
             NavDecision::Act(Action::Forward)
@@ -878,7 +893,11 @@ mod tests {
             nav.lookahead_point([1.0, 1.0], [1.6, 1.0])
         );
         // The robot's own cell is never blocked.
-        nav.step([1.0, 1.0, std::f64::consts::PI], [1.6, 1.0], true);
+        nav.step(
+            Pose2::from([1.0, 1.0, std::f64::consts::PI]),
+            [1.6, 1.0],
+            true,
+        );
         assert!(nav.grid().is_navigable(g.cell_of([1.0, 1.0]).unwrap()));
         for _ in 0..5 {
             nav.step(pose, [1.6, 1.0], false);

@@ -38,6 +38,7 @@
 //! Frames: poses `[x_m, y_m, theta_rad]` in the world frame; scans in the robot frame.
 
 use crate::navigator::{Cell, PlanningGrid};
+use nlslam_geometry::Pose2;
 use nlslam_sim::RangeScan;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -177,7 +178,7 @@ pub enum CellState {
 #[derive(Debug, Clone)]
 struct StoredScan {
     anchor: u64,
-    t_anchor_robot: [f64; 3],
+    t_anchor_robot: Pose2,
     angle_min_rad: f64,
     angle_increment_rad: f64,
     max_range_m: f64,
@@ -233,14 +234,14 @@ pub struct SensedMap {
     disc: Vec<(i32, i32)>,
     scans: Vec<StoredScan>,
     /// Each anchor's pose as the map last used it.
-    anchors: BTreeMap<u64, [f64; 3]>,
+    anchors: BTreeMap<u64, Pose2>,
     /// Bump marks: (anchor, point in the anchor frame).
     bumps: Vec<(u64, [f64; 2])>,
     stats: MapStats,
     /// Whether the first scan (which also frees the robot's footprint) has been taken.
     started: bool,
     /// The pose of the last scan marked for replay (see [`StoredScan::replay`]).
-    last_replayed: Option<[f64; 3]>,
+    last_replayed: Option<Pose2>,
     /// During a rebuild: occupancy-class flips leave `occupied_near` and the planning grid alone
     /// (both are recomputed once at the end).
     deferred: bool,
@@ -482,15 +483,15 @@ impl SensedMap {
         &mut self,
         grid: &mut PlanningGrid,
         anchor: u64,
-        t_world_anchor: [f64; 3],
-        t_anchor_robot: [f64; 3],
+        t_world_anchor: Pose2,
+        t_anchor_robot: Pose2,
         scan: &RangeScan,
     ) -> MapChange {
         let built_with = *self.anchors.entry(anchor).or_insert(t_world_anchor);
-        let at = compose(built_with, t_anchor_robot);
+        let at = built_with.compose(&t_anchor_robot);
         let replay = self.last_replayed.is_none_or(|q| {
-            (at[0] - q[0]).hypot(at[1] - q[1]) >= self.config.rebuild_min_travel_m
-                || nlslam_geometry::wrap_angle(at[2] - q[2]).abs()
+            (at.x_m - q.x_m).hypot(at.y_m - q.y_m) >= self.config.rebuild_min_travel_m
+                || nlslam_geometry::wrap_angle(at.theta_rad - q.theta_rad).abs()
                     >= self.config.rebuild_min_turn_deg.to_radians()
         });
         if replay {
@@ -520,17 +521,17 @@ impl SensedMap {
     pub fn integrate_at(
         &mut self,
         grid: &mut PlanningGrid,
-        pose: [f64; 3],
+        pose: Pose2,
         scan: &RangeScan,
     ) -> MapChange {
-        self.integrate(grid, 0, [0.0; 3], pose, scan)
+        self.integrate(grid, 0, Pose2::IDENTITY, pose, scan)
     }
 
     fn apply(
         &mut self,
         grid: &mut PlanningGrid,
         s: &StoredScan,
-        pose: [f64; 3],
+        pose: Pose2,
         change: &mut MapChange,
     ) {
         self.stats.scans += 1;
@@ -549,7 +550,7 @@ impl SensedMap {
             if r.is_nan() {
                 return [0.0; 2];
             }
-            let a = pose[2] + s.angle_min_rad + k as f64 * s.angle_increment_rad;
+            let a = pose.theta_rad + s.angle_min_rad + k as f64 * s.angle_increment_rad;
             let (sn, cs) = a.sin_cos();
             [cs, sn]
         }));
@@ -559,7 +560,7 @@ impl SensedMap {
             if r.is_nan() || r >= s.max_range_m || r > max_m {
                 continue;
             }
-            if let Some(m) = self.index_of([pose[0] + r * d[0], pose[1] + r * d[1]])
+            if let Some(m) = self.index_of([pose.x_m + r * d[0], pose.y_m + r * d[1]])
                 && self.stamp[m] != stamp
             {
                 self.stamp[m] = stamp;
@@ -579,7 +580,7 @@ impl SensedMap {
             let len = r.min(max_m);
             self.trace(
                 grid,
-                [pose[0], pose[1]],
+                pose.position(),
                 d,
                 len,
                 is_return,
@@ -667,11 +668,11 @@ impl SensedMap {
     }
 
     /// The robot stands where it starts: its footprint is free.
-    fn free_footprint(&mut self, grid: &mut PlanningGrid, pose: [f64; 3], change: &mut MapChange) {
+    fn free_footprint(&mut self, grid: &mut PlanningGrid, pose: Pose2, change: &mut MapChange) {
         let r = self.config.robot_radius_m;
         let res = self.resolution_m;
         let reach = (r / res).ceil() as i64 + 1;
-        let Some(c) = self.index_of([pose[0], pose[1]]) else {
+        let Some(c) = self.index_of(pose.position()) else {
             return;
         };
         let (ci, cj) = ((c % self.width) as i64, (c / self.width) as i64);
@@ -683,7 +684,7 @@ impl SensedMap {
                 }
                 let x = self.origin_m[0] + (i as f64 + 0.5) * res;
                 let y = self.origin_m[1] + (j as f64 + 0.5) * res;
-                if (x - pose[0]).hypot(y - pose[1]) <= r {
+                if (x - pose.x_m).hypot(y - pose.y_m) <= r {
                     let k = j as usize * self.width + i as usize;
                     self.update(k, self.config.log_odds_miss, grid, change);
                 }
@@ -697,11 +698,11 @@ impl SensedMap {
         &mut self,
         grid: &mut PlanningGrid,
         anchor: u64,
-        t_world_anchor: [f64; 3],
+        t_world_anchor: Pose2,
         point: [f64; 2],
     ) -> MapChange {
         let built_with = *self.anchors.entry(anchor).or_insert(t_world_anchor);
-        let local = inverse_transform(built_with, point);
+        let local = built_with.inverse_transform_point(point);
         self.bumps.push((anchor, local));
         let mut change = MapChange::default();
         if let Some(k) = self.index_of(point) {
@@ -717,15 +718,15 @@ impl SensedMap {
     pub fn relocalise(
         &mut self,
         grid: &mut PlanningGrid,
-        anchor_pose: impl Fn(u64) -> Option<[f64; 3]>,
+        anchor_pose: impl Fn(u64) -> Option<Pose2>,
     ) -> Option<MapChange> {
         let turn = self.config.rebuild_turn_deg.to_radians();
         let mut moved = false;
         let mut updated = self.anchors.clone();
         for (id, used) in updated.iter_mut() {
             if let Some(now) = anchor_pose(*id) {
-                let shift = (now[0] - used[0]).hypot(now[1] - used[1]);
-                let dth = nlslam_geometry::wrap_angle(now[2] - used[2]).abs();
+                let shift = (now.x_m - used.x_m).hypot(now.y_m - used.y_m);
+                let dth = nlslam_geometry::wrap_angle(now.theta_rad - used.theta_rad).abs();
                 if shift > self.config.rebuild_shift_m || dth > turn {
                     moved = true;
                 }
@@ -762,13 +763,17 @@ impl SensedMap {
                 continue;
             }
             self.stats.replayed += 1;
-            let at = self.anchors.get(&s.anchor).copied().unwrap_or([0.0; 3]);
-            self.apply(grid, s, compose(at, s.t_anchor_robot), &mut scratch);
+            let at = self
+                .anchors
+                .get(&s.anchor)
+                .copied()
+                .unwrap_or(Pose2::IDENTITY);
+            self.apply(grid, s, at.compose(&s.t_anchor_robot), &mut scratch);
         }
         self.scans = scans;
         for &(a, local) in &self.bumps.clone() {
-            let at = self.anchors.get(&a).copied().unwrap_or([0.0; 3]);
-            let p = transform(at, local);
+            let at = self.anchors.get(&a).copied().unwrap_or(Pose2::IDENTITY);
+            let p = at.transform_point(local);
             if let Some(k) = self.index_of(p) {
                 let l = self.config.log_odds_max;
                 self.set_log_odds(k, l, grid, &mut scratch);
@@ -853,35 +858,4 @@ fn max_range_runs(s: &StoredScan, min_run: usize, out: &mut Vec<bool>) {
             out[start..k].iter_mut().for_each(|m| *m = false);
         }
     }
-}
-
-/// `a ⊕ b` for SE(2) poses `[x, y, θ]`.
-pub fn compose(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    let (s, c) = a[2].sin_cos();
-    [
-        a[0] + c * b[0] - s * b[1],
-        a[1] + s * b[0] + c * b[1],
-        nlslam_geometry::wrap_angle(a[2] + b[2]),
-    ]
-}
-
-/// `a ⊖ b` = `b⁻¹ ⊕ a`: pose `a` in the frame of `b`.
-pub fn between(b: [f64; 3], a: [f64; 3]) -> [f64; 3] {
-    let (s, c) = b[2].sin_cos();
-    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-    [
-        c * dx + s * dy,
-        -s * dx + c * dy,
-        nlslam_geometry::wrap_angle(a[2] - b[2]),
-    ]
-}
-
-fn transform(a: [f64; 3], p: [f64; 2]) -> [f64; 2] {
-    let q = compose(a, [p[0], p[1], 0.0]);
-    [q[0], q[1]]
-}
-
-fn inverse_transform(a: [f64; 3], p: [f64; 2]) -> [f64; 2] {
-    let q = between(a, [p[0], p[1], 0.0]);
-    [q[0], q[1]]
 }

@@ -37,10 +37,10 @@ fn exact_sensor() -> RangeSensor {
     })
 }
 
-fn scan(pose: [f64; 3]) -> RangeScan {
+fn scan(pose: Pose2) -> RangeScan {
     exact_sensor().scan(
         &scene(),
-        &Pose2::new(pose[0], pose[1], pose[2]),
+        &pose,
         &mut Stream::new(0, "t", Purpose::RangeSensor),
     )
 }
@@ -56,7 +56,11 @@ fn known() -> NavigatorConfig {
 fn a_scan_marks_the_wall_it_sees_and_frees_the_space_before_it() {
     let (mut map, mut grid) = SensedMap::new(&extent(), SensedMapConfig::default());
     // At (1.5, 1.5) facing +x: the partition wall's face at x = 3.0 is 1.5 m ahead.
-    map.integrate_at(&mut grid, [1.5, 1.5, 0.0], &scan([1.5, 1.5, 0.0]));
+    map.integrate_at(
+        &mut grid,
+        Pose2::new(1.5, 1.5, 0.0),
+        &scan(Pose2::new(1.5, 1.5, 0.0)),
+    );
     let cell = |x: f64, y: f64| grid.cell_of([x, y]).unwrap();
     assert_eq!(map.state(cell(3.05, 1.5)), CellState::Occupied);
     assert_eq!(map.state(cell(2.5, 1.5)), CellState::Free);
@@ -75,7 +79,11 @@ fn a_scan_marks_the_wall_it_sees_and_frees_the_space_before_it() {
         ..SensedMapConfig::default()
     };
     let (mut m2, mut g2) = SensedMap::new(&extent(), strict);
-    m2.integrate_at(&mut g2, [1.5, 1.5, 0.0], &scan([1.5, 1.5, 0.0]));
+    m2.integrate_at(
+        &mut g2,
+        Pose2::new(1.5, 1.5, 0.0),
+        &scan(Pose2::new(1.5, 1.5, 0.0)),
+    );
     assert!(!g2.is_navigable(cell(1.0, 1.5)));
     assert!(g2.is_navigable(cell(2.5, 1.5)));
     assert!(
@@ -88,7 +96,7 @@ fn a_scan_marks_the_wall_it_sees_and_frees_the_space_before_it() {
 fn a_wall_never_seen_is_absent_and_the_planner_walks_into_the_unknown_toward_it() {
     let mut nav = Navigator::sensed(&extent(), NavigatorConfig::default());
     // Facing away from the partition wall (−x): the scan sees only the left wall.
-    let pose = [2.0, 1.0, std::f64::consts::PI];
+    let pose = Pose2::new(2.0, 1.0, std::f64::consts::PI);
     nav.observe_at(pose, &scan(pose));
     let map = nav.sensed_map().unwrap();
     let g = nav.grid();
@@ -117,7 +125,7 @@ fn a_wall_never_seen_is_absent_and_the_planner_walks_into_the_unknown_toward_it(
         "known map goes around: {known_aim:?}"
     );
     // Turned toward it, the robot sees the wall and replans around it.
-    let facing = [2.0, 1.0, 0.0];
+    let facing = Pose2::new(2.0, 1.0, 0.0);
     nav.observe_at(facing, &scan(facing));
     assert_eq!(
         nav.sensed_map()
@@ -140,7 +148,8 @@ fn incremental_inflation_equals_a_fresh_map_of_the_same_evidence() {
         [4.5, 1.0, 2.8],
         [4.5, 3.5, -2.0],
         [2.0, 2.0, 0.7],
-    ];
+    ]
+    .map(Pose2::from);
     // Noisy scans so that cells flip both ways.
     let sensor = RangeSensor::new(&RangeSensorConfig {
         range_sigma_m: 0.08,
@@ -151,7 +160,7 @@ fn incremental_inflation_equals_a_fresh_map_of_the_same_evidence() {
         for p in poses {
             let s = sensor.scan(
                 &scene(),
-                &Pose2::new(p[0], p[1], p[2] + 0.1 * round as f64),
+                &Pose2::new(p.x_m, p.y_m, p.theta_rad + 0.1 * round as f64),
                 &mut rng,
             );
             map.integrate_at(&mut grid, p, &s);
@@ -187,16 +196,16 @@ fn after_a_loop_closure_the_map_is_rebuilt_at_the_corrected_poses() {
     let mut nav = Navigator::sensed(&extent(), NavigatorConfig::default());
     // Truth: the robot stands at (1.5, 1.5) facing the partition. Its estimate of the keyframe
     // it scans from is 0.4 m too low in y … and 0.5 m short in x.
-    let truth = [1.5, 1.5, 0.0];
-    let wrong = [1.0, 1.1, 0.0];
-    nav.observe(7, wrong, [0.0; 3], &scan(truth));
+    let truth = Pose2::new(1.5, 1.5, 0.0);
+    let wrong = Pose2::new(1.0, 1.1, 0.0);
+    nav.observe(7, wrong, Pose2::IDENTITY, &scan(truth));
     let cell = |n: &Navigator, x: f64, y: f64| n.grid().cell_of([x, y]).unwrap();
     let state = |n: &Navigator, x: f64, y: f64| n.sensed_map().unwrap().state(cell(n, x, y));
     // The wall is mapped 0.5 m too near, at x ≈ 2.5.
     assert_eq!(state(&nav, 2.55, 1.0), CellState::Occupied);
     assert_ne!(state(&nav, 3.05, 1.5), CellState::Occupied);
     // A correction below the threshold leaves the map alone.
-    assert!(!nav.relocalise(|_| Some([1.1, 1.1, 0.0])));
+    assert!(!nav.relocalise(|_| Some(Pose2::new(1.1, 1.1, 0.0))));
     assert_eq!(state(&nav, 2.55, 1.0), CellState::Occupied);
     // The loop closure moves keyframe 7 to the truth: the map is rebuilt there.
     assert!(nav.relocalise(|k| (k == 7).then_some(truth)));
@@ -236,7 +245,7 @@ fn closed_loop_reaches_a_goal_behind_a_wall_it_discovers() {
         steps += 1;
         assert!(steps < 300, "did not arrive: {:?}", sim.truth().pose);
     }
-    let end = sim.true_pose2();
+    let end = sim.true_pose();
     assert!((end.x_m - goal[0]).hypot(end.y_m - goal[1]) <= 0.3);
     // It went over the top of the partition (y > 3 somewhere).
     assert!(sim.trajectory().iter().any(|q| q.y_m > 3.0));
@@ -261,10 +270,10 @@ fn spurious_max_range_reading_does_not_free_the_inside_of_furniture() {
         min: [3.0, 1.0],
         max: [4.0, 2.0],
     });
-    let pose = [1.5, 1.55, 0.0];
+    let pose = Pose2::new(1.5, 1.55, 0.0);
     let mut s = exact_sensor().scan(
         &table,
-        &Pose2::new(pose[0], pose[1], pose[2]),
+        &pose,
         &mut Stream::new(0, "t", Purpose::RangeSensor),
     );
     let ahead = s.ranges_m.len() / 2;
@@ -333,7 +342,7 @@ fn max_range_runs_wrap_around_a_full_circle_scan() {
     let probe = [0.7, 1.55];
     let state = |max_rays: &[usize]| {
         let (mut map, mut grid) = SensedMap::new(&extent(), SensedMapConfig::default());
-        map.integrate_at(&mut grid, [1.5, 1.55, 0.0], &scan(max_rays));
+        map.integrate_at(&mut grid, Pose2::new(1.5, 1.55, 0.0), &scan(max_rays));
         map.state(grid.cell_of(probe).unwrap())
     };
     assert_eq!(state(&[0]), CellState::Unknown);

@@ -16,11 +16,11 @@ use nlslam_eval::NlSlam;
 use nlslam_eval::RunConfig;
 use nlslam_language::TextEmbeddings;
 use nlslam_rollout::{
-    EpisodeMetrics, EpisodeOutcome, EpisodeRunner, EpisodeSettings, FileWorld, GraphSource,
-    Method, Rollout, run_episode,
+    EpisodeMetrics, EpisodeOutcome, EpisodeRunner, EpisodeSettings, FileWorld, GraphSource, Method,
+    Rollout, run_episode,
 };
 use nlslam_sim::RangeScan;
-use nlslam_sim::{Action, Agent, Detection, Observation, Odometry};
+use nlslam_sim::{Action, Agent, Detection, Observation, Odometry, Pose2};
 use pyo3::exceptions::{PyKeyError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -141,7 +141,7 @@ fn obs_dict<'py>(
     }
     d.set_item("detections", dets)?;
     if let Some(p) = obs.pose_sensor {
-        d.set_item("pose_sensor", p.to_vec())?;
+        d.set_item("pose_sensor", p.to_array().to_vec())?;
     }
     d.set_item("instruction", instruction)?;
     Ok(d)
@@ -224,7 +224,7 @@ fn observation_of(d: &Bound<'_, PyDict>, scan: ScanGeometry) -> PyResult<Observa
                 ));
             };
             finite("pose_sensor", &p)?;
-            Some([x, y, t])
+            Some(Pose2::from([x, y, t]))
         }
         _ => None,
     };
@@ -340,7 +340,7 @@ struct Slot {
     seed: u64,
     /// The deciding policy's pose estimate `[x_m, y_m, theta_rad]` (world frame) for the next
     /// action, recorded with it by the next `step` (then cleared).
-    estimate: Option<[f64; 3]>,
+    estimate: Option<Pose2>,
     /// Episodes started so far: a policy built for one episode knows when a new one began.
     epoch: u64,
 }
@@ -410,7 +410,7 @@ impl Slot {
                 (None, Some(f)) => *f.rollout.poses.last().expect("the start pose"),
                 (None, None) => unreachable!("observation() checked"),
             };
-            d.set_item("true_pose", pose.to_vec())?;
+            d.set_item("true_pose", pose.to_array().to_vec())?;
         }
         Ok(d)
     }
@@ -428,7 +428,7 @@ impl Slot {
                 "record_estimate: no episode in progress; call reset()",
             ));
         }
-        self.estimate = pose;
+        self.estimate = pose.map(Pose2::from);
         Ok(())
     }
 }
@@ -441,7 +441,16 @@ fn finished_of(slot: &Slot) -> PyResult<&Finished> {
 
 /// The policy's estimates of a rollout, one per action: `None` where it had none.
 fn estimates_of(f: &Finished) -> Vec<Option<[f64; 3]>> {
-    f.rollout.estimated.clone()
+    f.rollout
+        .estimated
+        .iter()
+        .map(|e| e.map(Pose2::to_array))
+        .collect()
+}
+
+/// The true poses of a rollout as Python receives them, `[x_m, y_m, theta_rad]` each.
+fn poses_of(poses: &[Pose2]) -> Vec<[f64; 3]> {
+    poses.iter().map(|p| p.to_array()).collect()
 }
 
 /// Writes `<id>.true.tum` and `<id>.est.tum` of `f` into `dir`, as `nlslam run --tum DIR`.
@@ -598,7 +607,10 @@ impl NativeEnv {
     /// The true poses `[x_m, y_m, theta_rad]` of the finished episode (the start, then one per
     /// motion), `None` before its end: for evaluation, never part of an observation.
     fn true_poses(&self) -> Option<Vec<[f64; 3]>> {
-        self.slot.finished.as_ref().map(|f| f.rollout.poses.clone())
+        self.slot
+            .finished
+            .as_ref()
+            .map(|f| poses_of(&f.rollout.poses))
     }
 
     /// The policy's recorded estimates of the finished episode, one per action (entry `k`
@@ -780,7 +792,10 @@ impl NativeVecEnv {
         let acts = actions
             .iter()
             .enumerate()
-            .map(|(i, &a)| action_of(a).map_err(|e| PyValueError::new_err(format!("actions[{i}]: {}", e.value(py)))))
+            .map(|(i, &a)| {
+                action_of(a)
+                    .map_err(|e| PyValueError::new_err(format!("actions[{i}]: {}", e.value(py))))
+            })
             .collect::<PyResult<Vec<_>>>()?;
         if self
             .slots
@@ -865,7 +880,7 @@ impl NativeVecEnv {
 
     /// Sub-environment `i`'s finished episode: its true poses (see `NativeEnv.true_poses`).
     fn true_poses(&self, i: usize) -> PyResult<Vec<[f64; 3]>> {
-        Ok(finished_of(self.slot(i)?)?.rollout.poses.clone())
+        Ok(poses_of(&finished_of(self.slot(i)?)?.rollout.poses))
     }
 
     /// Sub-environment `i`'s finished episode: the recorded estimates, one per action.
@@ -877,7 +892,11 @@ impl NativeVecEnv {
     /// `NativeEnv.write_tum`).
     fn write_tum(&self, i: usize, dir: PathBuf) -> PyResult<(String, String)> {
         let slot = self.slot(i)?;
-        write_tum_of(&dir, &slot.episode(&self.src).id, &finished_of(slot)?.rollout)
+        write_tum_of(
+            &dir,
+            &slot.episode(&self.src).id,
+            &finished_of(slot)?.rollout,
+        )
     }
 
     /// Rays per scan.
@@ -1007,14 +1026,18 @@ impl NativeAgent {
         let action = agent.act(&o);
         let mut e = env.borrow_mut();
         if e.slot.runner.is_some() {
-            e.slot.record_estimate(agent.estimated_pose())?;
+            e.slot
+                .record_estimate(agent.estimated_pose().map(Pose2::to_array))?;
         }
         Ok(index_of(action))
     }
 
     /// The agent's SLAM estimate of its current pose `[x_m, y_m, theta_rad]`.
     fn estimated_pose(&self) -> Option<[f64; 3]> {
-        self.agent.as_ref().and_then(|a| a.estimated_pose())
+        self.agent
+            .as_ref()
+            .and_then(|a| a.estimated_pose())
+            .map(Pose2::to_array)
     }
 }
 
@@ -1111,7 +1134,10 @@ impl NativeVecAgent {
                                 agent.observe_truth(t);
                             }
                             let action = agent.act(o);
-                            (index_of(action), agent.estimated_pose())
+                            (
+                                index_of(action),
+                                agent.estimated_pose().map(Pose2::to_array),
+                            )
                         }
                         _ => (0, None),
                     })
@@ -1203,8 +1229,8 @@ fn rollout_nlslam<'py>(
             (
                 id,
                 r.actions.iter().map(|&a| index_of(a)).collect(),
-                r.poses.clone(),
-                r.estimated.clone(),
+                poses_of(&r.poses),
+                r.estimated.iter().map(|e| e.map(Pose2::to_array)).collect(),
                 r.called_stop,
                 o.setup_failure.as_ref().map(|e| e.to_string()),
             ),

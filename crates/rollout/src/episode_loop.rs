@@ -17,7 +17,7 @@ use crate::metrics::{EpisodeMetrics, MetricsConfig, Point, Trajectory, episode_m
 use crate::world::{EnvWorld, GeodesicFn};
 use nalgebra::{Isometry2, Vector2};
 use nlslam_episodes::Episode;
-use nlslam_sim::{Action, Agent, Geometry, Observation, SimConfig, Simulator};
+use nlslam_sim::{Action, Agent, Geometry, Observation, Pose2, SimConfig, Simulator};
 use std::time::Instant;
 
 /// What one pass of the loop produced.
@@ -27,13 +27,13 @@ pub struct Rollout {
     pub actions: Vec<Action>,
     /// True positions `[x_m, y_m]` (world frame): the start, then one per executed motion.
     pub path: Vec<Point>,
-    /// True poses `T_world_robot` `[x_m, y_m, theta_rad]`, one per entry of `path`.
-    pub poses: Vec<[f64; 3]>,
+    /// True poses `T_world_robot`, one per entry of `path`.
+    pub poses: Vec<Pose2>,
     /// The agent's own estimate of its pose after each `act` ([`Agent::estimated_pose`]): entry
     /// `k` estimates `poses[k]` (the pose of the `k`-th observation); `None` where the agent
     /// keeps no estimate. One per action, so a run that hit the step limit has no estimate
     /// of its last pose (the agent never observed it).
-    pub estimated: Vec<Option<[f64; 3]>>,
+    pub estimated: Vec<Option<Pose2>>,
     /// Whether the agent said `Stop` (false: the step limit ended the episode).
     pub called_stop: bool,
     /// Wall-clock time of each `act` call, nanoseconds (not deterministic).
@@ -56,7 +56,7 @@ impl Rollout {
     }
 
     /// The steps with an estimate: `(step index, estimated pose, true pose)`, in order.
-    pub fn estimate_pairs(&self) -> Vec<(usize, [f64; 3], [f64; 3])> {
+    pub fn estimate_pairs(&self) -> Vec<(usize, Pose2, Pose2)> {
         self.estimated
             .iter()
             .zip(&self.poses)
@@ -76,10 +76,10 @@ impl Rollout {
 /// `‖p_est − p_true‖` over `(estimate, truth)` pose pairs, with no alignment (both are in the
 /// world frame from the same start), as `evo_ape tum true est` computes it (translation part,
 /// no `--align`). `None` for no pairs.
-pub fn ate_rmse_m(pairs: impl IntoIterator<Item = ([f64; 3], [f64; 3])>) -> Option<f64> {
+pub fn ate_rmse_m(pairs: impl IntoIterator<Item = (Pose2, Pose2)>) -> Option<f64> {
     let (mut sum, mut n) = (0.0, 0usize);
     for (e, t) in pairs {
-        sum += (e[0] - t[0]).powi(2) + (e[1] - t[1]).powi(2);
+        sum += (e.x_m - t.x_m).powi(2) + (e.y_m - t.y_m).powi(2);
         n += 1;
     }
     (n > 0).then(|| (sum / n as f64).sqrt())
@@ -93,7 +93,7 @@ pub struct LoopState {
     obs: Observation,
     max_steps: usize,
     actions: Vec<Action>,
-    estimated: Vec<Option<[f64; 3]>>,
+    estimated: Vec<Option<Pose2>>,
     step_ns: Vec<u64>,
     simulator_ns: u64,
     called_stop: bool,
@@ -146,7 +146,7 @@ impl LoopState {
         sim: &mut Simulator<'_, G>,
         action: Action,
         act_ns: u64,
-        estimate: Option<[f64; 3]>,
+        estimate: Option<Pose2>,
     ) {
         if self.is_done() {
             return;
@@ -169,7 +169,7 @@ impl LoopState {
         Rollout {
             actions: self.actions,
             path: traj.iter().map(|p| p.position()).collect(),
-            poses: traj.iter().map(|p| [p.x_m, p.y_m, p.theta_rad]).collect(),
+            poses: traj.to_vec(),
             estimated: self.estimated,
             called_stop: self.called_stop,
             step_ns: self.step_ns,
@@ -320,8 +320,12 @@ impl<'a> EpisodeRunner<'a> {
             episode: episode.id.clone(),
             reason,
         };
-        let [x, y, theta] = episode.start;
-        let start = Isometry2::new(Vector2::new(x, y), theta);
+        let Pose2 {
+            x_m,
+            y_m,
+            theta_rad,
+        } = episode.start;
+        let start = Isometry2::new(Vector2::new(x_m, y_m), theta_rad);
         let mut sim = Simulator::from_parts(
             world.geometry(),
             world.landmarks().to_vec(),
@@ -379,18 +383,14 @@ impl<'a> EpisodeRunner<'a> {
         &self.state
     }
 
-    /// The true poses so far `[x_m, y_m, theta_rad]`: the start, then one per motion.
-    pub fn true_poses(&self) -> Vec<[f64; 3]> {
-        self.sim
-            .trajectory()
-            .iter()
-            .map(|p| [p.x_m, p.y_m, p.theta_rad])
-            .collect()
+    /// The true poses `T_world_robot` so far: the start, then one per motion.
+    pub fn true_poses(&self) -> Vec<Pose2> {
+        self.sim.trajectory().to_vec()
     }
 
     /// Executes `action` (see [`LoopState::apply`]); `estimate` is the deciding agent's pose
     /// estimate, when it has one.
-    pub fn step(&mut self, action: Action, act_ns: u64, estimate: Option<[f64; 3]>) {
+    pub fn step(&mut self, action: Action, act_ns: u64, estimate: Option<Pose2>) {
         self.state.apply(&mut self.sim, action, act_ns, estimate);
     }
 

@@ -7,6 +7,7 @@ use crate::world::MARGIN_M;
 use nlslam_episodes::Episode;
 use nlslam_language::{ActionKind, InferredGraph, Transition};
 use nlslam_seed::{Purpose, Stream};
+use nlslam_sim::Pose2;
 use rand::RngExt;
 
 /// Reference path spacing, metres (the episode format's).
@@ -41,7 +42,7 @@ pub fn room_episodes(width_m: f64, height_m: f64, n: usize, seed: u64) -> Vec<Ep
             Episode {
                 id,
                 world: world.clone(),
-                start: [start[0], start[1], theta],
+                start: Pose2::from([start[0], start[1], theta]),
                 goal_object: 0,
                 goal,
                 reference_path,

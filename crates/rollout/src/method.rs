@@ -10,7 +10,7 @@ use crate::world::EnvWorld;
 use nlslam_episodes::Episode;
 use nlslam_language::InferredGraph;
 use nlslam_nav::{MapSetting, PlanningGrid};
-use nlslam_sim::Agent;
+use nlslam_sim::{Agent, Pose2};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -24,8 +24,8 @@ pub struct EpisodeContext<'a> {
     pub id: &'a str,
     /// The instruction text.
     pub instruction: &'a str,
-    /// The start pose `T_world_robot` `[x_m, y_m, theta_rad]`, as VLN-CE gives it.
-    pub start: [f64; 3],
+    /// The start pose `T_world_robot`, as VLN-CE gives it.
+    pub start: Pose2,
     /// The frame the robot lays its occupancy map on: origin, resolution and size of the
     /// world's grid, every cell blocked (no occupancy is given). It bounds the map buffer to the
     /// world's bounding box: the one piece of the world a non-privileged method receives.

@@ -4,6 +4,7 @@
 //! agent answers with an [`Action`], the simulator applies it, until the agent says
 //! [`Action::Stop`] or the step limit is reached.
 
+use crate::kinematics::Pose2;
 use crate::range::RangeScan;
 use serde::{Deserialize, Serialize};
 
@@ -69,8 +70,8 @@ impl std::ops::Deref for Sighting {
 /// `Simulator::truth`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Truth {
-    /// The true pose `T_world_robot` `[x_m, y_m, theta_rad]` after the last action.
-    pub pose: [f64; 3],
+    /// The true pose `T_world_robot` after the last action.
+    pub pose: Pose2,
     /// The true object id of each of the observation's detections, in the same order
     /// (`None`: a false positive).
     pub detections: Vec<Option<u32>>,
@@ -90,10 +91,10 @@ pub struct Observation {
     /// The range sensor's scan at the current pose (robot frame; empty when the sensor is off).
     #[serde(default)]
     pub scan: RangeScan,
-    /// The pose sensor's reading `[x_m, y_m, theta_rad]` (world frame, noisy), when the robot
-    /// carries one (`sim.pose_sensor.mode = gps_compass`); `None` otherwise.
+    /// The pose sensor's reading `T_world_robot` (noisy), when the robot carries one
+    /// (`sim.pose_sensor.mode = gps_compass`); `None` otherwise.
     #[serde(default)]
-    pub pose_sensor: Option<[f64; 3]>,
+    pub pose_sensor: Option<Pose2>,
 }
 
 /// An agent that follows an instruction: one decision per observation.
@@ -115,11 +116,11 @@ pub trait Agent {
         Vec::new()
     }
 
-    /// The agent's own estimate of its pose `T_world_robot` `[x_m, y_m, theta_rad]` after the
+    /// The agent's own estimate of its pose `T_world_robot` after the
     /// latest [`Agent::act`] (the pose of the observation it was given): a SLAM estimate, dead
     /// reckoning, or the truth for an oracle. The episode loop records it after every `act`
     /// for trajectory files (TUM) and the absolute trajectory error. Default: none.
-    fn estimated_pose(&self) -> Option<[f64; 3]> {
+    fn estimated_pose(&self) -> Option<Pose2> {
         None
     }
 }

@@ -1,75 +1,11 @@
-//! SE(2) poses and closed-form unicycle kinematics.
+//! Closed-form unicycle kinematics.
 //!
-//! Frames: a [`Pose2`] is `T_world_robot`: the robot's position in the world frame (metres) and
-//! its heading (radians, counter-clockwise from the world x axis, wrapped to `(-π, π]`). The
-//! robot frame has x forward and y to the left.
+//! Frames: the robot's pose is a [`Pose2`] `T_world_robot` (the shared pose type of
+//! `nlslam-geometry`): its position in the world frame (metres) and its heading (radians,
+//! counter-clockwise from the world x axis, wrapped to `(-π, π]`). The robot frame has x forward
+//! and y to the left.
 
-use nalgebra::{Isometry2, Vector2};
-pub use nlslam_geometry::wrap_angle;
-use serde::{Deserialize, Serialize};
-
-/// A planar pose `T_world_robot`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Pose2 {
-    /// Position x in the world frame, metres.
-    pub x_m: f64,
-    /// Position y in the world frame, metres.
-    pub y_m: f64,
-    /// Heading, radians, counter-clockwise from the world x axis, in `(-π, π]`.
-    pub theta_rad: f64,
-}
-
-impl Pose2 {
-    /// A pose from its parts; the heading is wrapped to `(-π, π]`.
-    pub fn new(x_m: f64, y_m: f64, theta_rad: f64) -> Self {
-        Pose2 {
-            x_m,
-            y_m,
-            theta_rad: wrap_angle(theta_rad),
-        }
-    }
-
-    /// The position `[x, y]`, metres.
-    pub fn position(&self) -> [f64; 2] {
-        [self.x_m, self.y_m]
-    }
-
-    /// As an nalgebra isometry.
-    pub fn to_isometry(&self) -> Isometry2<f64> {
-        Isometry2::new(Vector2::new(self.x_m, self.y_m), self.theta_rad)
-    }
-
-    /// From an nalgebra isometry.
-    pub fn from_isometry(iso: &Isometry2<f64>) -> Self {
-        Pose2::new(
-            iso.translation.vector.x,
-            iso.translation.vector.y,
-            iso.rotation.angle(),
-        )
-    }
-
-    /// `T_self_other`: the pose of `other` expressed in the frame of `self`.
-    pub fn between(&self, other: &Pose2) -> Pose2 {
-        let (s, c) = self.theta_rad.sin_cos();
-        let dx = other.x_m - self.x_m;
-        let dy = other.y_m - self.y_m;
-        Pose2::new(
-            c * dx + s * dy,
-            -s * dx + c * dy,
-            other.theta_rad - self.theta_rad,
-        )
-    }
-
-    /// `self ⊕ delta`: compose a motion `delta` given in the frame of `self`.
-    pub fn compose(&self, delta: &Pose2) -> Pose2 {
-        let (s, c) = self.theta_rad.sin_cos();
-        Pose2::new(
-            self.x_m + c * delta.x_m - s * delta.y_m,
-            self.y_m + s * delta.x_m + c * delta.y_m,
-            self.theta_rad + delta.theta_rad,
-        )
-    }
-}
+pub use nlslam_geometry::{Pose2, wrap_angle};
 
 /// Closed-form unicycle motion in the robot frame: drive an arc of length `arc_m` while the
 /// heading changes uniformly by `dtheta_rad`. Returns `T_before_after`.

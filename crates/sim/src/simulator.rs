@@ -111,7 +111,7 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
         let scan = self.scan();
         let pose_sensor = self.read_pose();
         self.truth = Truth {
-            pose: [self.pose.x_m, self.pose.y_m, self.pose.theta_rad],
+            pose: self.pose,
             detections: sightings.iter().map(|s| s.truth).collect(),
         };
         Observation {
@@ -131,19 +131,17 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
     }
 
     /// One pose-sensor reading at the current pose (`None` when the robot carries none).
-    fn read_pose(&mut self) -> Option<[f64; 3]> {
+    fn read_pose(&mut self) -> Option<Pose2> {
         if self.pose_sensor.mode == PoseSensorMode::None {
             return None;
         }
         let c = &self.pose_sensor;
         let n: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(&mut self.pose_rng));
-        Some([
+        Some(Pose2::new(
             self.pose.x_m + c.sigma_xy_m * n[0],
             self.pose.y_m + c.sigma_xy_m * n[1],
-            crate::kinematics::wrap_angle(
-                self.pose.theta_rad + c.sigma_theta_deg.to_radians() * n[2],
-            ),
-        ])
+            self.pose.theta_rad + c.sigma_theta_deg.to_radians() * n[2],
+        ))
     }
 
     /// Apply `action` (with actuation noise and collision handling), then observe. `stop`
@@ -179,13 +177,8 @@ impl<'g, G: Geometry + ?Sized> Simulator<'g, G> {
         &self.range
     }
 
-    /// The true pose `T_world_robot`.
-    pub fn true_pose(&self) -> Isometry2<f64> {
-        self.pose.to_isometry()
-    }
-
-    /// The true pose as `(x_m, y_m, theta_rad)`.
-    pub fn true_pose2(&self) -> Pose2 {
+    /// The true pose `T_world_robot` (for oracles, diagnostics and tests, as [`Simulator::truth`]).
+    pub fn true_pose(&self) -> Pose2 {
         self.pose
     }
 

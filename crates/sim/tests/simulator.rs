@@ -63,11 +63,11 @@ fn run(cfg: &SimConfig, seed: u64, ep: &str) -> (Vec<Observation>, Vec<[f64; 3]>
     )
     .unwrap();
     let mut obs = vec![sim.observe()];
-    let mut truth = vec![sim.truth().pose];
+    let mut truth = vec![sim.truth().pose.to_array()];
     for a in plan() {
         obs.push(sim.step(a));
-        truth.push(sim.truth().pose);
-        assert!(!scene.disc_collides(sim.true_pose2().position(), cfg.robot.radius_m));
+        truth.push(sim.truth().pose.to_array());
+        assert!(!scene.disc_collides(sim.true_pose().position(), cfg.robot.radius_m));
         // The truth names one object (or a false positive) per detection.
         assert_eq!(
             sim.truth().detections.len(),
@@ -303,7 +303,7 @@ fn pose_sensor_reads_the_true_pose_with_the_configured_noise() {
     let (obs_exact, traj_exact) = run(&exact, 5, "ep");
     assert_eq!(traj_off, traj_exact, "the pose sensor moved the robot");
     for (o, t) in obs_exact.iter().zip(&traj_exact) {
-        assert_eq!(o.pose_sensor, Some(*t));
+        assert_eq!(o.pose_sensor.map(|p| p.to_array()), Some(*t));
     }
     let mut noisy = exact.clone();
     noisy.pose_sensor.sigma_xy_m = 0.2;
@@ -319,7 +319,7 @@ fn pose_sensor_reads_the_true_pose_with_the_configured_noise() {
         .iter()
         .zip(&traj_noisy)
         .map(|(o, t)| {
-            let r = o.pose_sensor.unwrap();
+            let r = o.pose_sensor.unwrap().to_array();
             [
                 r[0] - t[0],
                 r[1] - t[1],

@@ -220,7 +220,7 @@ fn random_walk_never_penetrates() {
         collisions += usize::from(o.collided);
         assert!(!Geometry::disc_collides(
             &scene,
-            sim.true_pose2().position(),
+            sim.true_pose().position(),
             0.18
         ));
     }

@@ -219,3 +219,22 @@ impl Pose2 {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
     }
 }
+
+/// The workspace's boundary pose (`T_a_b` of `nlslam-geometry`) as a solver variable; the heading
+/// is wrapped, as by [`Pose2::new`].
+impl From<nlslam_geometry::Pose2> for Pose2 {
+    fn from(p: nlslam_geometry::Pose2) -> Self {
+        Pose2::new(p.x_m, p.y_m, p.theta_rad)
+    }
+}
+
+/// A solver pose as the workspace's boundary pose, bit for bit.
+impl From<Pose2> for nlslam_geometry::Pose2 {
+    fn from(p: Pose2) -> Self {
+        nlslam_geometry::Pose2 {
+            x_m: p.x,
+            y_m: p.y,
+            theta_rad: p.theta,
+        }
+    }
+}

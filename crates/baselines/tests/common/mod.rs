@@ -46,7 +46,7 @@ fn episode(id: &str, start: [f64; 3], goal: [f64; 2], gold: InferredGraph) -> Ep
     Episode {
         id: id.into(),
         world: "fixture".into(),
-        start,
+        start: start.into(),
         goal_object: 2,
         goal,
         reference_path: vec![[start[0], start[1]], goal],
@@ -175,7 +175,7 @@ pub type Outcome = nlslam_rollout::Rollout;
 /// Run one episode of `agent` in the fixture with `seed`, at most `max_steps` actions, through
 /// the episode loop every method runs in.
 pub fn run(f: &Fixture, agent: &mut dyn Agent, seed: u64, max_steps: usize) -> Outcome {
-    let s = f.episode.start;
+    let s = f.episode.start.to_array();
     let start = nalgebra::Isometry2::new(nalgebra::Vector2::new(s[0], s[1]), s[2]);
     let mut sim = Simulator::from_parts(
         &f.scene,

@@ -61,8 +61,8 @@ struct SimOutput<'a> {
     config: &'a SimConfig,
     /// `"given"` or `"default"`.
     start_source: &'static str,
-    /// True poses `[x_m, y_m, theta_rad]`: the start, then after each action.
-    trajectory: Vec<[f64; 3]>,
+    /// True poses `T_world_robot` (`[x_m, y_m, theta_rad]`): the start, then after each action.
+    trajectory: Vec<Pose2>,
     /// One record per observation: step 0 (before any action), then one per action.
     steps: Vec<StepRecord>,
 }
@@ -75,7 +75,7 @@ struct StepRecord {
     observation: Observation,
     /// The ground truth behind the observation (the true pose; the object id of each
     /// detection, `null` for a false positive): the simulator's, never the agent's.
-    true_pose: [f64; 3],
+    true_pose: Pose2,
     truth_ids: Vec<Option<u32>>,
 }
 
@@ -91,10 +91,6 @@ fn parse_start(text: &str) -> anyhow::Result<Isometry2<f64>> {
             .map_err(|_| anyhow::anyhow!("--start: `{name}` = {p:?} is not a number"))?;
     }
     Ok(Isometry2::new(Vector2::new(v[0], v[1]), v[2]))
-}
-
-fn pose3(p: &Pose2) -> [f64; 3] {
-    [p.x_m, p.y_m, p.theta_rad]
 }
 
 /// The output as JSON text: one top-level key per line in declaration order, and one line
@@ -183,7 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config_fingerprint: nlslam_config::fingerprint(&config),
         config: &config,
         start_source,
-        trajectory: sim.trajectory().iter().map(pose3).collect(),
+        trajectory: sim.trajectory().to_vec(),
         steps,
     };
     let text = layout(&output)?;
