@@ -8,8 +8,9 @@
 //! the navigation target from its posterior → one navigator decision.
 
 use crate::association::{
-    DetectionCandidate, Gaussian2, InferredCandidate, InstanceMemory, JointParams, Match,
-    SlamLandmarks, associate_joint, associate_pairwise, text_similarity,
+    DetectionCandidate, Gaussian2, InferredCandidate, InstanceCandidate, InstanceMemory,
+    InstanceParams, JointParams, LandmarkPredictive, Match, SlamLandmarks, associate_instances,
+    associate_joint, associate_pairwise, text_similarity,
 };
 use crate::config::{AgentConfig, AssociationMode, Estimation, NavigatorKind};
 use crate::estimator::{
@@ -51,6 +52,25 @@ struct TargetState {
     mean_at_draw: [f64; 2],
     trace_at_draw: f64,
     step_at_draw: usize,
+}
+
+/// Where the search for an unmatched goal stands (see [`crate::config::SearchConfig`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum SearchPhase {
+    /// Not searching.
+    #[default]
+    Idle,
+    /// Turning in place; turns left in this scan.
+    Scanning(usize),
+    /// Walking to the next place to scan from.
+    Moving([f64; 2]),
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct SearchState {
+    phase: SearchPhase,
+    /// Scans started so far.
+    rounds: usize,
 }
 
 /// Counters over an episode.
@@ -110,6 +130,16 @@ pub struct NlSlamAgent {
     target: Option<TargetState>,
     slam: SlamLandmarks,
     instances: InstanceMemory,
+    /// Instance-level association: per SLAM landmark, the text similarities of its sightings
+    /// to each inferred landmark summed, and the number of sightings.
+    instance_text: BTreeMap<usize, (Vec<f64>, usize)>,
+    /// The first waypoint each inferred landmark is related to (`usize::MAX`: none).
+    landmark_waypoint: Vec<usize>,
+    /// Whether each inferred landmark has a match now (instances: an assigned instance).
+    matched: Vec<bool>,
+    /// The last waypoint's main landmark (its first relation's), if it has one.
+    goal_landmark: Option<usize>,
+    search: SearchState,
     sim_memo: BTreeMap<String, Vec<f64>>,
     step: usize,
     stopped: bool,
@@ -143,6 +173,19 @@ impl NlSlamAgent {
             .map_err(|e| EstimatorError::Graph(e.to_string()))?;
         let estimator = Estimator::new(&spec, &config.factor_table, start, &config)?;
         let setup_solve = estimator.solve_times();
+        let last = spec.waypoints.len().saturating_sub(1);
+        let goal_landmark = spec
+            .indexed_relations()
+            .iter()
+            .find(|r| r.waypoint == last)
+            .map(|r| r.landmark);
+        let matched = vec![false; spec.landmarks.len()];
+        let mut landmark_waypoint = vec![usize::MAX; spec.landmarks.len()];
+        for r in spec.indexed_relations() {
+            for l in std::iter::once(r.landmark).chain(r.other) {
+                landmark_waypoint[l] = landmark_waypoint[l].min(r.waypoint);
+            }
+        }
         // The oracle navigator (true pose) plans on the true map with `map = known`, on the
         // sensed map with `map = sensed` (true pose + sensed map).
         let navigator = match (config.navigator, config.navigation.map) {
@@ -163,6 +206,11 @@ impl NlSlamAgent {
             target: None,
             slam: SlamLandmarks::default(),
             instances: InstanceMemory::default(),
+            instance_text: BTreeMap::new(),
+            landmark_waypoint,
+            matched,
+            goal_landmark,
+            search: SearchState::default(),
             sim_memo: BTreeMap::new(),
             step: 0,
             stopped: false,
@@ -328,6 +376,8 @@ impl NlSlamAgent {
             .collect();
         self.clock.sensing_ns += ns_since(t_sense).saturating_sub(text_ns);
         let matches: Vec<Match> = match self.config.association {
+            // Decided per instance after the solve (below).
+            AssociationMode::Instances => Vec::new(),
             AssociationMode::Pairwise => {
                 associate_pairwise(&sim_usable, self.config.similarity_threshold)
             }
@@ -404,6 +454,8 @@ impl NlSlamAgent {
             RobustKernel::None
         };
         let factored = self.config.estimation == Estimation::Factored;
+        // Instance-level association: (detection, instance) of this keyframe.
+        let mut sighted: Vec<(usize, usize)> = Vec::new();
         for (i, d) in dets.iter().enumerate() {
             let (s_b, s_r) = self.meas_sigmas(d.range_m);
             // The inferred landmark it matches, if any.
@@ -419,15 +471,18 @@ impl NlSlamAgent {
                     robust,
                     world[i].mean,
                 ) {
-                    Ok(()) => records.push(AssociationRecord {
-                        detection: i,
-                        label: d.label.clone(),
-                        target: AssociationTarget::Inferred {
-                            landmark: m.landmark,
-                            similarity: m.similarity,
-                            mahalanobis2: m.mahalanobis2,
-                        },
-                    }),
+                    Ok(()) => {
+                        self.matched[m.landmark] = true;
+                        records.push(AssociationRecord {
+                            detection: i,
+                            label: d.label.clone(),
+                            target: AssociationTarget::Inferred {
+                                landmark: m.landmark,
+                                similarity: m.similarity,
+                                mahalanobis2: m.mahalanobis2,
+                            },
+                        })
+                    }
                     Err(e) => {
                         self.stats.solver_failures += 1;
                         self.last_error = Some(e.to_string());
@@ -465,10 +520,41 @@ impl NlSlamAgent {
                     new: is_new,
                 },
             });
+            if self.config.association == AssociationMode::Instances {
+                let row = &sim_usable[i];
+                let e = self
+                    .instance_text
+                    .entry(s)
+                    .or_insert_with(|| (vec![0.0; row.len()], 0));
+                for (acc, v) in e.0.iter_mut().zip(row) {
+                    *acc += v;
+                }
+                e.1 += 1;
+                let text_match = row
+                    .iter()
+                    .any(|v| v.is_finite() && *v >= self.config.similarity_threshold);
+                if text_match
+                    && let Err(e) = self.estimator.add_instance_observation(
+                        kf,
+                        s,
+                        d.bearing_rad,
+                        d.range_m,
+                        s_b,
+                        s_r,
+                    )
+                {
+                    self.stats.solver_failures += 1;
+                    self.last_error = Some(e.to_string());
+                }
+                sighted.push((i, s));
+            }
         }
         if let Err(e) = self.estimator.solve() {
             self.stats.solver_failures += 1;
             self.last_error = Some(e.to_string());
+        }
+        if self.config.association == AssociationMode::Instances {
+            self.associate_instances(&sighted, &dets, &mut records);
         }
         for l in 0..self.slam.landmarks.len() {
             if let Some(p) = self.estimator.point(slam_key(l)) {
@@ -476,6 +562,81 @@ impl NlSlamAgent {
             }
         }
         records
+    }
+
+    /// Instance-level association after a solve: assigns each inferred landmark one instance
+    /// (or none) against its predictive, re-solves the language graph when the assignment
+    /// changed, and records this keyframe's detections whose instance is assigned.
+    fn associate_instances(
+        &mut self,
+        sighted: &[(usize, usize)],
+        dets: &[&Detection],
+        records: &mut Vec<AssociationRecord>,
+    ) {
+        let horizon = self
+            .next
+            .saturating_add(self.config.instances.lookahead_waypoints);
+        let landmarks: Vec<LandmarkPredictive> = (0..self.spec.landmarks.len())
+            .map(|j| LandmarkPredictive {
+                // Not yet in reach of the instruction's order: no candidate.
+                predictive: (self.landmark_waypoint[j] <= horizon)
+                    .then(|| self.estimator.landmark_predictive(j))
+                    .flatten()
+                    .map(|(m, c)| Gaussian2::from_parts(m, c)),
+                ordinal: self.spec.landmarks[j].ordinal,
+            })
+            .collect();
+        let candidates: Vec<InstanceCandidate> = self
+            .instance_text
+            .iter()
+            .filter_map(|(&s, (sum, n))| {
+                let (mean, cov) = self.estimator.instance_sighting(s)?;
+                Some(InstanceCandidate {
+                    instance: s,
+                    label: self.slam.landmarks.get(s)?.label.clone(),
+                    sighting: Gaussian2::from_parts(mean, cov),
+                    similarity: sum.iter().map(|v| v / *n as f64).collect(),
+                })
+            })
+            .collect();
+        let params = InstanceParams {
+            min_similarity: self.config.similarity_threshold,
+            gate_chi2: self.config.instances.gate_chi2,
+            text_weight: self.config.instances.text_weight,
+        };
+        let assignment = associate_instances(&landmarks, &candidates, &params);
+        match self.estimator.assign(&assignment) {
+            Ok(_) => {
+                for (m, a) in self.matched.iter_mut().zip(&assignment) {
+                    *m = a.is_some();
+                }
+            }
+            Err(e) => {
+                self.stats.solver_failures += 1;
+                self.last_error = Some(e.to_string());
+            }
+        }
+        for &(i, s) in sighted {
+            let Some(j) = assignment.iter().position(|a| *a == Some(s)) else {
+                continue;
+            };
+            let Some(c) = candidates.iter().find(|c| c.instance == s) else {
+                continue;
+            };
+            self.stats.inferred_matches += 1;
+            let m2 = landmarks[j]
+                .predictive
+                .map(|p| crate::association::mahalanobis2(&c.sighting, &p));
+            records.push(AssociationRecord {
+                detection: i,
+                label: dets[i].label.clone(),
+                target: AssociationTarget::Inferred {
+                    landmark: j,
+                    similarity: c.similarity[j],
+                    mahalanobis2: m2,
+                },
+            });
+        }
     }
 
     /// Integrates the range scan into the sensed map at the pose the navigator uses (the
@@ -586,13 +747,21 @@ impl NlSlamAgent {
         }
         let pose = self.nav_pose(obs);
         let xy = pose.position();
+        if self.search.phase != SearchPhase::Idle {
+            if self.goal_unmatched() {
+                return self.search_step(pose, obs.collided, n - 1);
+            }
+            // Found: back to the ordinary rules, which now lead to the match.
+            self.search.phase = SearchPhase::Idle;
+            self.target = None;
+        }
         // Reached the chosen waypoint?
         if let Some(j) = self.chosen
             && let Some(w) = self.estimator.waypoint(j)
             && self.is_reached([w.x, w.y], xy)
         {
             if j + 1 >= n {
-                return (Action::Stop, Some(j));
+                return self.stop_or_search(pose, obs.collided, j);
             }
             self.next = self.next.max(j + 1);
             self.target = None;
@@ -629,7 +798,7 @@ impl NlSlamAgent {
                     // The drawn target stands for the waypoint: reached. The stop waypoint
                     // only once its posterior is tight (its landmark has been observed).
                     if j + 1 >= n {
-                        return (Action::Stop, Some(j));
+                        return self.stop_or_search(pose, obs.collided, j);
                     }
                     self.next = self.next.max(j + 1);
                     self.target = None;
@@ -671,6 +840,73 @@ impl NlSlamAgent {
         match self.nav_step(pose, [w.mean[0], w.mean[1]], obs.collided) {
             NavDecision::Act(a) => (a, Some(j)),
             _ => (Action::TurnLeft, Some(j)),
+        }
+    }
+
+    /// Whether the last waypoint's main landmark has no match (false without one).
+    fn goal_unmatched(&self) -> bool {
+        self.goal_landmark
+            .is_some_and(|g| !self.matched.get(g).copied().unwrap_or(true))
+    }
+
+    /// At the last waypoint `j`: stop, or search first while its landmark has no match and
+    /// scans are left (see [`crate::config::SearchConfig`]).
+    fn stop_or_search(&mut self, pose: Pose2, collided: bool, j: usize) -> (Action, Option<usize>) {
+        if self.goal_unmatched() && self.search.rounds < self.config.search.rounds {
+            self.search.rounds += 1;
+            self.search.phase = SearchPhase::Scanning(self.config.search.scan_turns);
+            return self.search_step(pose, collided, j);
+        }
+        (Action::Stop, Some(j))
+    }
+
+    /// One step of the search for the last waypoint `j`'s landmark.
+    fn search_step(&mut self, pose: Pose2, collided: bool, j: usize) -> (Action, Option<usize>) {
+        loop {
+            match self.search.phase {
+                SearchPhase::Idle => return (Action::Stop, Some(j)),
+                SearchPhase::Scanning(left) if left > 0 => {
+                    self.search.phase = SearchPhase::Scanning(left - 1);
+                    return (Action::TurnLeft, Some(j));
+                }
+                SearchPhase::Scanning(_) => {
+                    if self.search.rounds >= self.config.search.rounds {
+                        self.search.phase = SearchPhase::Idle;
+                        return (Action::Stop, Some(j));
+                    }
+                    let Some(w) = self.waypoint_belief(j) else {
+                        self.search.phase = SearchPhase::Idle;
+                        return (Action::Stop, Some(j));
+                    };
+                    let xy = pose.position();
+                    let mut point = [w.mean[0], w.mean[1]];
+                    for _ in 0..self.config.target.max_draws.max(1) {
+                        point = sample_target(
+                            &mut self.rng,
+                            &w,
+                            self.navigator.grid(),
+                            &self.config.target,
+                            self.config.navigation.snap_radius_m,
+                        )
+                        .0;
+                        if (point[0] - xy[0]).hypot(point[1] - xy[1])
+                            >= self.config.search.min_move_m
+                        {
+                            break;
+                        }
+                    }
+                    self.stats.targets_drawn += 1;
+                    self.search.phase = SearchPhase::Moving(point);
+                }
+                SearchPhase::Moving(t) => match self.nav_step(pose, t, collided) {
+                    NavDecision::Act(a) => return (a, Some(j)),
+                    // There (or no way there): scan from here.
+                    _ => {
+                        self.search.rounds += 1;
+                        self.search.phase = SearchPhase::Scanning(self.config.search.scan_turns);
+                    }
+                },
+            }
         }
     }
 

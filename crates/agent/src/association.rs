@@ -17,6 +17,10 @@
 //!   `D² + text_weight·(1 − sim)/(1 − min_similarity)` (greedy; ties by detection then landmark
 //!   index). As an inferred landmark is observed its marginal shrinks and the gate rejects other
 //!   instances of the same category: the spatial prior disambiguates.
+//! * [`associate_instances`] — ours, instance level: every detection goes to an object
+//!   instance (a SLAM landmark, below); each inferred landmark is then *one* instance or none,
+//!   chosen after every solve against the landmark's predictive (where the instruction and the
+//!   other landmarks' matches put it, its own match left out), one-to-one, ordinals as ranks.
 //! * [`SlamLandmarks`] — detections left over go to the nearest existing SLAM landmark of the
 //!   same label within a Mahalanobis gate, or start a new one.
 
@@ -229,6 +233,99 @@ pub fn associate_joint(
         });
     }
     out.sort_by_key(|m| m.detection);
+    out
+}
+
+/// One object instance (a SLAM landmark) as instance-level association sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceCandidate {
+    /// Its SLAM landmark index (instances are listed in order of first sighting).
+    pub instance: usize,
+    /// Its detector label.
+    pub label: String,
+    /// Its sightings fused in the world frame (m, m²).
+    pub sighting: Gaussian2,
+    /// Mean text similarity of its sightings to each inferred landmark (`NEG_INFINITY` for a
+    /// landmark that cannot take observations).
+    pub similarity: Vec<f64>,
+}
+
+/// One inferred landmark as instance-level association sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandmarkPredictive {
+    /// Where the instruction and the other landmarks' matches put it: its marginal without
+    /// its own match ([`crate::estimator::Estimator::landmark_predictive`]); `None` for a
+    /// landmark without a variable.
+    pub predictive: Option<Gaussian2>,
+    /// The instruction's ordinal ("the second door" → `Some(2)`), if any.
+    pub ordinal: Option<u32>,
+}
+
+/// Parameters of [`associate_instances`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InstanceParams {
+    /// Lowest mean text similarity of an instance to be a candidate of a landmark (the
+    /// pairwise rule's threshold).
+    pub min_similarity: f64,
+    /// Chi-square gate (2 dof) on `D²` between an instance and a landmark's predictive.
+    pub gate_chi2: f64,
+    /// Weight of the text term in the cost `D² + text_weight·(1 − sim)/(1 − min_similarity)`.
+    pub text_weight: f64,
+}
+
+/// Instance-level association (`association = instances`), re-decided after every solve: each
+/// inferred landmark `j` is one object instance or none, each instance at most one landmark.
+///
+/// A pair `(j, s)` is a candidate when `s`'s mean text similarity to `j` reaches
+/// `min_similarity`, `j`'s ordinal (if any) is `s`'s rank among `j`'s text candidates in order of
+/// first sighting, and `D² = (z_s − μ_j)ᵀ (Σ_j + R_s)⁻¹ (z_s − μ_j)` between the instance's fused
+/// sightings and the landmark's *predictive* passes the gate. Pairs are taken one-to-one by
+/// increasing `D² + text_weight·(1 − sim)/(1 − min_similarity)` (ties: landmark, then instance
+/// index). Returns `assignment[j]`, an instance index or `None`.
+///
+/// Unlike [`associate_pairwise`], the sightings of several doors are never averaged into "the
+/// door": one of them is. Unlike [`associate_joint`], the choice is made against the
+/// predictive, which leaves out the landmark's own match, so a wrong early match does not
+/// shrink the gate around itself, and the choice is revisited as new instances are seen.
+pub fn associate_instances(
+    landmarks: &[LandmarkPredictive],
+    instances: &[InstanceCandidate],
+    params: &InstanceParams,
+) -> Vec<Option<usize>> {
+    let text_scale = (1.0 - params.min_similarity).max(1e-9);
+    let mut cands: Vec<(f64, usize, usize)> = Vec::new();
+    for (j, lm) in landmarks.iter().enumerate() {
+        let Some(pred) = lm.predictive else {
+            continue;
+        };
+        let mut rank = 0u32;
+        for (k, inst) in instances.iter().enumerate() {
+            let s = inst.similarity.get(j).copied().unwrap_or(f64::NEG_INFINITY);
+            if !(s.is_finite() && s >= params.min_similarity) {
+                continue;
+            }
+            rank += 1;
+            if lm.ordinal.is_some_and(|o| o != rank) {
+                continue;
+            }
+            let m2 = mahalanobis2(&inst.sighting, &pred);
+            if m2.is_nan() || m2 > params.gate_chi2 {
+                continue;
+            }
+            let cost = m2 + params.text_weight * (1.0 - s).max(0.0) / text_scale;
+            cands.push((cost, j, k));
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut out = vec![None; landmarks.len()];
+    let mut used = vec![false; instances.len()];
+    for (_, j, k) in cands {
+        if out[j].is_some() || used[k] {
+            continue;
+        }
+        used[k] = true;
+        out[j] = Some(instances[k].instance);
+    }
     out
 }
 
@@ -457,6 +554,98 @@ mod tests {
         let m = associate_joint(&sim, &dets, &lms, &p);
         assert_eq!(m.len(), 1);
         assert_eq!(m[0].detection, 1);
+    }
+
+    fn instance(s: usize, x: f64, y: f64, sim: f64) -> InstanceCandidate {
+        InstanceCandidate {
+            instance: s,
+            label: "door".into(),
+            sighting: g(x, y, 0.04),
+            similarity: vec![sim],
+        }
+    }
+
+    #[test]
+    fn instances_take_the_one_door_the_instruction_places_not_the_average() {
+        // Three doors seen; the instruction (with its other matches) expects "the door" near
+        // (4, 1) with 1 m σ. Pairwise would match all three; instances takes the one there.
+        let doors = [
+            instance(0, 0.0, 3.0, 1.0),
+            instance(1, 4.2, 0.8, 1.0),
+            instance(2, 8.0, -2.0, 1.0),
+        ];
+        let lm = [LandmarkPredictive {
+            predictive: Some(g(4.0, 1.0, 1.0)),
+            ordinal: None,
+        }];
+        let p = InstanceParams {
+            min_similarity: 0.75,
+            gate_chi2: 9.21,
+            text_weight: 2.0,
+        };
+        assert_eq!(associate_instances(&lm, &doors, &p), vec![Some(1)]);
+        // None of them where it is expected: no match (the robot searches on).
+        assert_eq!(
+            associate_instances(&lm, &[doors[0].clone(), doors[2].clone()], &p),
+            vec![None]
+        );
+        // Below the text threshold: not a candidate, however well placed.
+        assert_eq!(
+            associate_instances(&lm, &[instance(1, 4.0, 1.0, 0.7)], &p),
+            vec![None]
+        );
+    }
+
+    #[test]
+    fn instances_are_one_to_one_and_ordinals_are_ranks_among_text_candidates() {
+        let p = InstanceParams {
+            min_similarity: 0.75,
+            gate_chi2: 9.21,
+            text_weight: 2.0,
+        };
+        // Two landmarks, both "door", both predicted near the same door: the closer pair wins,
+        // the other landmark takes the remaining door if it passes its gate.
+        let mut a = instance(0, 1.0, 0.0, 1.0);
+        a.similarity = vec![1.0, 1.0];
+        let mut b = instance(1, 2.5, 0.0, 1.0);
+        b.similarity = vec![1.0, 1.0];
+        let lms = [
+            LandmarkPredictive {
+                predictive: Some(g(1.1, 0.0, 1.0)),
+                ordinal: None,
+            },
+            LandmarkPredictive {
+                predictive: Some(g(1.0, 0.0, 1.0)),
+                ordinal: None,
+            },
+        ];
+        assert_eq!(
+            associate_instances(&lms, &[a.clone(), b.clone()], &p),
+            vec![Some(1), Some(0)]
+        );
+        // "The second door": the second text candidate in order of first sighting, even
+        // though the first sits nearer the prediction.
+        let lm = [LandmarkPredictive {
+            predictive: Some(g(1.0, 0.0, 4.0)),
+            ordinal: Some(2),
+        }];
+        let mut a1 = a.clone();
+        a1.similarity = vec![1.0];
+        let mut b1 = b.clone();
+        b1.similarity = vec![1.0];
+        let sofa = InstanceCandidate {
+            instance: 5,
+            label: "sofa".into(),
+            sighting: g(1.0, 0.0, 0.04),
+            similarity: vec![0.2],
+        };
+        assert_eq!(associate_instances(&lm, &[a1, sofa, b1], &p), vec![Some(1)]);
+        // A landmark without a variable takes nothing.
+        let none = [LandmarkPredictive {
+            predictive: None,
+            ordinal: None,
+        }];
+        assert_eq!(associate_instances(&none, &[a], &p), vec![None]);
     }
 
     #[test]

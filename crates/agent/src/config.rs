@@ -30,6 +30,13 @@ pub enum AssociationMode {
     /// Mahalanobis distance to the inferred landmark's current marginal, assigned one-to-one per
     /// step by least joint cost, ordinals respected, robust (Huber) observation factors.
     Joint,
+    /// Ours, instance level (`factored` estimation only): every detection goes to an object
+    /// instance (its SLAM landmark); after every solve each inferred landmark is assigned *one*
+    /// instance or none, the one whose fused sightings best fit the landmark's predictive (the
+    /// instruction's geometry and the other landmarks' matches, its own left out) among those
+    /// whose mean text similarity reaches [`AgentConfig::similarity_threshold`]; one-to-one,
+    /// ordinals as ranks, revisited as instances are seen ([`InstanceAssociationConfig`]).
+    Instances,
 }
 
 /// How the language-inferred graph and the SLAM graph are combined.
@@ -141,6 +148,66 @@ impl Default for JointAssociationConfig {
             text_weight: 6.0,
             huber_k: 2.0,
             same_object_m: 1.0,
+        }
+    }
+}
+
+/// Parameters of instance-level association (`association = instances`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InstanceAssociationConfig {
+    /// Chi-square gate (2 dof) on the squared Mahalanobis distance between an instance's fused
+    /// sightings and the inferred landmark's predictive. Default 9.21 (99 %).
+    pub gate_chi2: f64,
+    /// Weight of the text term in the assignment cost
+    /// `D² + text_weight·(1 − sim)/(1 − similarity_threshold)` (dimensionless, like D²).
+    /// Default 2.
+    pub text_weight: f64,
+    /// Landmarks are met in the order the instruction names them: a landmark related to
+    /// waypoint `w_i` may be matched only once `i ≤ next + lookahead_waypoints`, where `next` is
+    /// the first waypoint not yet reached (so a "table" seen at the start is not taken for the
+    /// goal's table eight waypoints on; it is considered again, from the SLAM map, once the
+    /// robot has progressed). A large value (e.g. 1000) turns the rule off. Default 2.
+    pub lookahead_waypoints: usize,
+}
+
+impl Default for InstanceAssociationConfig {
+    fn default() -> Self {
+        InstanceAssociationConfig {
+            gate_chi2: 9.21,
+            text_weight: 2.0,
+            lookahead_waypoints: 2,
+        }
+    }
+}
+
+/// Searching for the goal before stopping (`search.rounds > 0`): ours, not the paper's.
+///
+/// The paper stops at the last waypoint's estimate whether or not its landmark was ever seen;
+/// when it was not, that estimate is the instruction's prior alone, metres off. With search, on
+/// reaching the last waypoint while its (main) landmark has no match, the robot first turns a
+/// full circle in place (`scan_turns` turns), then, if the landmark is still unmatched, walks
+/// to a point drawn from the waypoint's posterior at least `min_move_m` away and scans again,
+/// up to `rounds` scans; then it stops. A match at any time ends the search: the waypoint's
+/// estimate moves to the landmark and the ordinary reach rule stops there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SearchConfig {
+    /// Scans before stopping unmatched (0: stop at once, the paper's rule). Default 0.
+    pub rounds: usize,
+    /// Turns of one scan (24 × 15° = a full circle with VLN-CE's turn). Default 24.
+    pub scan_turns: usize,
+    /// Smallest distance (m) from the robot of the point walked to between scans (drawn from
+    /// the waypoint's posterior, at most `target.max_draws` tries). Default 1.5 m.
+    pub min_move_m: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        SearchConfig {
+            rounds: 0,
+            scan_turns: 24,
+            min_move_m: 1.5,
         }
     }
 }
@@ -287,6 +354,10 @@ pub struct AgentConfig {
     pub max_detection_range_m: f64,
     /// Joint association parameters.
     pub joint: JointAssociationConfig,
+    /// Instance-level association parameters.
+    pub instances: InstanceAssociationConfig,
+    /// Searching for the goal before stopping.
+    pub search: SearchConfig,
     /// Navigation-target sampling.
     pub target: TargetConfig,
     /// The navigator's parameters. Not part of the agent's config section: a run's navigator is
@@ -325,6 +396,8 @@ impl Default for AgentConfig {
             min_steps_between_keyframes: 2,
             max_detection_range_m: 8.0,
             joint: JointAssociationConfig::default(),
+            instances: InstanceAssociationConfig::default(),
+            search: SearchConfig::default(),
             target: TargetConfig::default(),
             navigation: NavigatorConfig::default(),
             factor_table: FactorTable::default(),
@@ -370,6 +443,7 @@ impl AgentConfig {
             ("max_detection_range_m", self.max_detection_range_m),
             ("joint.gate_chi2", self.joint.gate_chi2),
             ("joint.same_object_m", self.joint.same_object_m),
+            ("instances.gate_chi2", self.instances.gate_chi2),
             ("target.resample_shift_m", self.target.resample_shift_m),
             ("target.sigma_scale", self.target.sigma_scale),
         ];
@@ -395,6 +469,8 @@ impl AgentConfig {
             ),
             ("joint.text_weight", self.joint.text_weight),
             ("joint.huber_k", self.joint.huber_k),
+            ("instances.text_weight", self.instances.text_weight),
+            ("search.min_move_m", self.search.min_move_m),
             ("target.reachable_radius_m", self.target.reachable_radius_m),
         ];
         for (key, v) in non_negative {
@@ -428,6 +504,15 @@ impl AgentConfig {
                 key: e.key,
                 value: e.value,
                 problem: e.problem,
+            });
+        }
+        if self.association == AssociationMode::Instances && self.estimation != Estimation::Factored
+        {
+            return Err(ConfigRangeError {
+                key: "association".into(),
+                value: "instances".into(),
+                problem: "needs estimation = factored (instances observe the language graph)"
+                    .into(),
             });
         }
         if self.solver_iterations == 0 {

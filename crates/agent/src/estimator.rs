@@ -116,6 +116,16 @@ struct LanguageGraph {
     /// Covariance of the tie of `w_0` to the solved start pose (start prior + tie).
     start_tie: Gaussian,
     observations: Vec<InferredObservation>,
+    /// Sightings of object instances (SLAM landmarks) for instance-level association
+    /// (`association = instances`): `(instance, sighting)`, the sighting's `landmark` unused. An
+    /// instance's sightings observe the inferred landmark the current [`Self::assignment`]
+    /// gives it, and no other.
+    instance_observations: Vec<(usize, InferredObservation)>,
+    /// `assignment[j] = Some(s)`: inferred landmark `j` is instance `s`.
+    assignment: Vec<Option<usize>>,
+    /// After each solve, per instance with sightings: the information form `(Λ, η)` of its
+    /// sightings' world-frame points fused (`Λ = Σ R_k⁻¹`, `η = Σ R_k⁻¹ z_k`), at the current poses.
+    instance_info: BTreeMap<usize, (Matrix2<f64>, Vector2<f64>)>,
     /// Current estimate of every `w_j` and `l_j` (warm start of the next solve).
     estimate: Values,
     marginals: BTreeMap<Key, DMatrix<f64>>,
@@ -294,6 +304,9 @@ impl Estimator {
                     prior: graph.factors().to_vec(),
                     start_tie: gaussian(&tie)?,
                     observations: Vec::new(),
+                    instance_observations: Vec::new(),
+                    assignment: vec![None; spec.landmarks.len()],
+                    instance_info: BTreeMap::new(),
                     estimate: values,
                     marginals: BTreeMap::new(),
                     iterations: 0,
@@ -515,6 +528,131 @@ impl Estimator {
         Ok(())
     }
 
+    /// Keeps a sighting of object instance `instance` (a SLAM landmark) from keyframe `pose`
+    /// for instance-level association (`factored` mode only): at every language solve it is
+    /// one point observation of the inferred landmark the instance is assigned to (none while
+    /// it is assigned to none), derived from the keyframe's latest estimate like the sightings
+    /// of [`Estimator::add_inferred_observation`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_instance_observation(
+        &mut self,
+        pose: Key,
+        instance: usize,
+        bearing_rad: f64,
+        range_m: f64,
+        sigma_bearing_rad: f64,
+        sigma_range_m: f64,
+    ) -> Result<(), EstimatorError> {
+        let pose_cov = if self.inferred_pose_cov {
+            self.current_pose_cov()
+        } else {
+            Matrix3::zeros()
+        };
+        let Some(lang) = self.language.as_mut() else {
+            return Err(EstimatorError::Graph(
+                "instance-level association needs factored estimation".into(),
+            ));
+        };
+        let landmark = slam_key(instance);
+        Factor::range_bearing(
+            pose,
+            landmark,
+            bearing_rad,
+            range_m,
+            gaussian(&[sigma_bearing_rad, sigma_range_m])?,
+        )
+        .validate(lang.instance_observations.len())?;
+        lang.instance_observations.push((
+            instance,
+            InferredObservation {
+                pose,
+                landmark,
+                bearing_rad,
+                range_m,
+                sigma_bearing_rad,
+                sigma_range_m,
+                robust: RobustKernel::None,
+                pose_cov,
+            },
+        ));
+        Ok(())
+    }
+
+    /// The inferred landmark ↔ instance assignment the language graph was last solved with
+    /// (`assignment[j] = Some(s)`; empty outside `factored` mode).
+    pub fn assignment(&self) -> &[Option<usize>] {
+        self.language.as_ref().map_or(&[], |l| &l.assignment)
+    }
+
+    /// Sets the assignment; when it differs from the current one, re-solves the language graph
+    /// with it (timed as `language`). Returns whether it changed. An entry for a landmark without
+    /// a variable, or past the landmark list, is an error.
+    pub fn assign(&mut self, assignment: &[Option<usize>]) -> Result<bool, EstimatorError> {
+        let Some(lang) = self.language.as_mut() else {
+            return Err(EstimatorError::Graph(
+                "instance-level association needs factored estimation".into(),
+            ));
+        };
+        if assignment.len() != lang.assignment.len() {
+            return Err(EstimatorError::Graph(format!(
+                "assignment of {} landmarks for {}",
+                assignment.len(),
+                lang.assignment.len()
+            )));
+        }
+        if let Some(j) = (0..assignment.len()).find(|&j| {
+            assignment[j].is_some() && !self.landmark_vars.get(j).copied().unwrap_or(false)
+        }) {
+            return Err(EstimatorError::Graph(format!(
+                "inferred landmark {j} has no variable"
+            )));
+        }
+        if lang.assignment == assignment {
+            return Ok(false);
+        }
+        lang.assignment = assignment.to_vec();
+        let t = Instant::now();
+        let solved = self.solve_language();
+        self.times.language_ns += ns_since(t);
+        solved.map(|()| true)
+    }
+
+    /// Instance `s`'s sightings fused in the world frame at the current poses (mean m,
+    /// covariance m²), from the last language solve; `None` without sightings.
+    pub fn instance_sighting(&self, s: usize) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let (info, eta) = self.language.as_ref()?.instance_info.get(&s)?;
+        let cov = info.try_inverse()?;
+        Some((cov * eta, cov))
+    }
+
+    /// The predictive of inferred landmark `j`: its marginal from the last language solve with
+    /// the sightings of its own assigned instance taken out (exact in the linearised system:
+    /// they are unary factors on `l_j`, so their information subtracts from `l_j`'s marginal
+    /// information), i.e. where the instruction and the *other* landmarks' matches put it.
+    /// Without an assigned instance it is the marginal itself. `None` when `j` has no variable
+    /// or the downdated information is not positive definite.
+    pub fn landmark_predictive(&self, j: usize) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let mean = self.point(Key::landmark(j as u64))?;
+        let cov = self.landmark_cov(j)?;
+        let lang = self.language.as_ref()?;
+        let Some(s) = lang.assignment.get(j).copied().flatten() else {
+            return Some((mean, cov));
+        };
+        let Some((info_s, eta_s)) = lang.instance_info.get(&s) else {
+            return Some((mean, cov));
+        };
+        let info = cov.try_inverse()?;
+        let info_p = info - info_s;
+        let h_p = info * mean - eta_s;
+        // Positive definite: both leading minors positive.
+        if !(info_p[(0, 0)] > 0.0 && info_p.determinant() > 0.0) {
+            return None;
+        }
+        let cov_p = info_p.try_inverse()?;
+        let cov_p = (cov_p + cov_p.transpose()) * 0.5;
+        Some((cov_p * h_p, cov_p))
+    }
+
     /// Hands the pending factors and values to the incremental solver (warm-started
     /// Gauss-Newton, at most `solver_iterations` steps; new leaf variables are placed without a
     /// solve), then refreshes the marginals of the last keyframe and (`joint`) of every waypoint
@@ -591,6 +729,45 @@ impl Estimator {
             let noise = Gaussian::from_covariance(&DMatrix::from_fn(2, 2, |i, j| cov[(i, j)]))?;
             graph.add(Factor::prior_point2(o.landmark, p, noise).with_robust(o.robust))?;
         }
+        let mut instance_info: BTreeMap<usize, (Matrix2<f64>, Vector2<f64>)> = BTreeMap::new();
+        for (s, o) in &lang.instance_observations {
+            let Some(pose) = self.solver.estimate().pose(o.pose) else {
+                continue;
+            };
+            let (p, cov) = detection_in_world(
+                &pose,
+                &o.pose_cov,
+                o.bearing_rad,
+                o.range_m,
+                o.sigma_bearing_rad,
+                o.sigma_range_m,
+            );
+            let Some(ri) = cov.try_inverse() else {
+                continue;
+            };
+            let e = instance_info
+                .entry(*s)
+                .or_insert((Matrix2::zeros(), Vector2::zeros()));
+            e.0 += ri;
+            e.1 += ri * p;
+        }
+        // An assigned instance's sightings are unary point factors on its landmark: one fused
+        // factor (information summed) is the same quadratic, at one factor's cost.
+        for (j, s) in lang.assignment.iter().enumerate() {
+            let Some((info, eta)) = s.and_then(|s| instance_info.get(&s)) else {
+                continue;
+            };
+            let Some(cov) = info.try_inverse() else {
+                continue;
+            };
+            let cov = (cov + cov.transpose()) * 0.5;
+            let noise = Gaussian::from_covariance(&DMatrix::from_fn(2, 2, |i, k| cov[(i, k)]))?;
+            graph.add(Factor::prior_point2(
+                Key::landmark(j as u64),
+                cov * eta,
+                noise,
+            ))?;
+        }
         let (res, covs) = GaussNewton::new(self.language_params).optimize_with_marginals(
             &graph,
             &lang.estimate,
@@ -600,6 +777,7 @@ impl Estimator {
         lang.iterations += res.iterations;
         lang.estimate = res.values;
         lang.marginals = self.marginal_keys.iter().copied().zip(covs).collect();
+        lang.instance_info = instance_info;
         Ok(())
     }
 
@@ -788,6 +966,62 @@ mod tests {
             moved > 0.01,
             "joint MAP left the pose at dead reckoning ({moved})"
         );
+    }
+
+    #[test]
+    fn landmark_predictive_is_the_marginal_without_its_own_instance() {
+        let spec = nlslam_language::parse("go forward to the chair and stop.")
+            .unwrap()
+            .graph
+            .into_valid()
+            .unwrap();
+        let config = AgentConfig::default();
+        let mut e = Estimator::new(
+            &spec,
+            &config.factor_table,
+            nlslam_sim::Pose2::IDENTITY,
+            &config,
+        )
+        .unwrap();
+        let chair = (0..spec.landmarks.len())
+            .find(|&j| e.has_landmark(j))
+            .unwrap();
+        let prior_mean = e.point(Key::landmark(chair as u64)).unwrap();
+        let prior_cov = e.landmark_cov(chair).unwrap();
+        // Without an assignment the predictive is the marginal.
+        let (m0, c0) = e.landmark_predictive(chair).unwrap();
+        assert!((m0 - prior_mean).norm() < 1e-12 && (c0 - prior_cov).norm() < 1e-12);
+        // Two sightings of instance 7 near where the chair is expected, 0.3 m to the left.
+        let target = prior_mean + Vector2::new(0.0, 0.3);
+        let bearing = target.y.atan2(target.x);
+        for _ in 0..2 {
+            let kf = e.add_keyframe(None).unwrap();
+            e.add_instance_observation(kf, 7, bearing, target.norm(), 0.05, 0.1)
+                .unwrap();
+            e.solve().unwrap();
+        }
+        // Unassigned: the sightings are fused but observe nothing.
+        assert!((e.point(Key::landmark(chair as u64)).unwrap() - prior_mean).norm() < 1e-9);
+        let (z, r) = e.instance_sighting(7).unwrap();
+        assert!((z - target).norm() < 1e-9, "{z:?}");
+        let mut a = vec![None; spec.landmarks.len()];
+        a[chair] = Some(7);
+        assert!(e.assign(&a).unwrap());
+        assert!(!e.assign(&a).unwrap(), "same assignment: no re-solve");
+        let post = e.point(Key::landmark(chair as u64)).unwrap();
+        let post_cov = e.landmark_cov(chair).unwrap();
+        assert!((post - z).norm() < 0.1 && post_cov[(0, 0)] < r[(0, 0)] + 1e-12);
+        // The predictive takes the instance's own information out again: back to the prior
+        // (to the linearisation's accuracy: ~1 mm for this 0.3 m pull).
+        let (mp, cp) = e.landmark_predictive(chair).unwrap();
+        assert!((mp - prior_mean).norm() < 1e-2, "{mp:?} vs {prior_mean:?}");
+        assert!(
+            (cp - prior_cov).norm() < 1e-2 * prior_cov.norm(),
+            "{cp} vs {prior_cov}"
+        );
+        // An assignment to a landmark without a variable, or of the wrong length, is refused.
+        assert!(e.assign(&[Some(7)]).is_err() || spec.landmarks.len() == 1);
+        assert!(e.assign(&vec![None; spec.landmarks.len() + 1]).is_err());
     }
 
     #[test]
