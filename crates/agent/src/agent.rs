@@ -137,6 +137,8 @@ pub struct NlSlamAgent {
     landmark_waypoint: Vec<usize>,
     /// Whether each inferred landmark has a match now (instances: an assigned instance).
     matched: Vec<bool>,
+    /// Instances: the furthest waypoint whose matched landmark the robot came near.
+    progress: usize,
     /// The last waypoint's main landmark (its first relation's), if it has one.
     goal_landmark: Option<usize>,
     search: SearchState,
@@ -209,6 +211,7 @@ impl NlSlamAgent {
             instance_text: BTreeMap::new(),
             landmark_waypoint,
             matched,
+            progress: 0,
             goal_landmark,
             search: SearchState::default(),
             sim_memo: BTreeMap::new(),
@@ -573,8 +576,21 @@ impl NlSlamAgent {
         dets: &[&Detection],
         records: &mut Vec<AssociationRecord>,
     ) {
+        // Progress along the instruction: the first waypoint not reached, or the furthest one
+        // whose matched landmark the robot has come within `progress_radius_m` of.
+        let here = self.estimator.current_pose().translation();
+        for j in 0..self.matched.len() {
+            if self.matched[j]
+                && self.landmark_waypoint[j] != usize::MAX
+                && let Some(p) = self.estimator.point(Key::landmark(j as u64))
+                && (p - here).norm() <= self.config.instances.progress_radius_m
+            {
+                self.progress = self.progress.max(self.landmark_waypoint[j]);
+            }
+        }
         let horizon = self
-            .next
+            .progress
+            .max(self.next)
             .saturating_add(self.config.instances.lookahead_waypoints);
         let landmarks: Vec<LandmarkPredictive> = (0..self.spec.landmarks.len())
             .map(|j| LandmarkPredictive {
@@ -715,6 +731,10 @@ impl NlSlamAgent {
         if self.step < t.step_at_draw + self.config.target.min_steps_between_draws {
             return false;
         }
+        let stale = self.config.target.redraw_after_steps;
+        if stale > 0 && self.step >= t.step_at_draw + stale {
+            return true;
+        }
         let shift = (w.mean[0] - t.mean_at_draw[0]).hypot(w.mean[1] - t.mean_at_draw[1]);
         let tr = w.cov_xy[0][0] + w.cov_xy[1][1];
         shift > self.config.target.resample_shift_m
@@ -766,7 +786,18 @@ impl NlSlamAgent {
             self.next = self.next.max(j + 1);
             self.target = None;
         }
-        let remaining: Vec<WaypointBelief> = (self.next..n)
+        let last = if self.config.skip_matched_waypoints {
+            n
+        } else {
+            // Up to (and including) the first remaining waypoint with a matched landmark.
+            (self.next..n)
+                .find(|&i| {
+                    (0..self.matched.len())
+                        .any(|j| self.matched[j] && self.landmark_waypoint[j] == i)
+                })
+                .map_or(n, |i| i + 1)
+        };
+        let remaining: Vec<WaypointBelief> = (self.next..last)
             .filter_map(|j| self.waypoint_belief(j))
             .collect();
         let Some((j, _)) =

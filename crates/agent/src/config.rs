@@ -164,11 +164,15 @@ pub struct InstanceAssociationConfig {
     /// Default 2.
     pub text_weight: f64,
     /// Landmarks are met in the order the instruction names them: a landmark related to
-    /// waypoint `w_i` may be matched only once `i ≤ next + lookahead_waypoints`, where `next` is
-    /// the first waypoint not yet reached (so a "table" seen at the start is not taken for the
-    /// goal's table eight waypoints on; it is considered again, from the SLAM map, once the
-    /// robot has progressed). A large value (e.g. 1000) turns the rule off. Default 2.
+    /// waypoint `w_i` may be matched only once `i ≤ progress + lookahead_waypoints`, where
+    /// `progress` is the first waypoint not yet reached or the furthest waypoint whose matched
+    /// landmark the robot has come within `progress_radius_m` of, whichever is further (so a
+    /// "table" seen at the start is not taken for the goal's table eight waypoints on; it is
+    /// considered again, from the SLAM map, once the robot has progressed). A large value
+    /// (e.g. 1000) turns the rule off. Default 2.
     pub lookahead_waypoints: usize,
+    /// See `lookahead_waypoints` (m, estimated positions). Default 3 m.
+    pub progress_radius_m: f64,
 }
 
 impl Default for InstanceAssociationConfig {
@@ -177,6 +181,7 @@ impl Default for InstanceAssociationConfig {
             gate_chi2: 9.21,
             text_weight: 2.0,
             lookahead_waypoints: 2,
+            progress_radius_m: 3.0,
         }
     }
 }
@@ -237,6 +242,11 @@ pub struct TargetConfig {
     /// (the baselines' approach radius) changed the outcome of 2 of 325 episodes, SR 0.683 →
     /// 0.677 (train 0.638 → 0.640), so it did not earn the default (`results/tuning.md`).
     pub reachable_radius_m: f64,
+    /// A target not reached this many steps after it was drawn is drawn again (from the same
+    /// waypoint's posterior): on the sensed map, unknown space is planned through as free, so a
+    /// target drawn beyond an outer wall can keep the robot looking for a way round until the
+    /// step limit. 0 disables (the target stays until reached, unreachable or moved). Default 0.
+    pub redraw_after_steps: usize,
 }
 
 impl Default for TargetConfig {
@@ -248,6 +258,7 @@ impl Default for TargetConfig {
             min_steps_between_draws: 10,
             sigma_scale: 1.0,
             reachable_radius_m: 0.0,
+            redraw_after_steps: 0,
         }
     }
 }
@@ -358,6 +369,13 @@ pub struct AgentConfig {
     pub instances: InstanceAssociationConfig,
     /// Searching for the goal before stopping.
     pub search: SearchConfig,
+    /// Whether waypoint selection may skip a waypoint whose landmark is matched. `true` is the
+    /// paper's rule (`argmin` over every remaining waypoint). With `false`, the selection only
+    /// considers the remaining waypoints up to the first one with a matched landmark: uncertain
+    /// waypoints may still be skipped, but the instruction's order is kept through the ones the
+    /// robot has found (so a wrong match further on cannot draw the robot past them). Default
+    /// `true`.
+    pub skip_matched_waypoints: bool,
     /// Navigation-target sampling.
     pub target: TargetConfig,
     /// The navigator's parameters. Not part of the agent's config section: a run's navigator is
@@ -398,6 +416,7 @@ impl Default for AgentConfig {
             joint: JointAssociationConfig::default(),
             instances: InstanceAssociationConfig::default(),
             search: SearchConfig::default(),
+            skip_matched_waypoints: true,
             target: TargetConfig::default(),
             navigation: NavigatorConfig::default(),
             factor_table: FactorTable::default(),
@@ -471,6 +490,10 @@ impl AgentConfig {
             ("joint.huber_k", self.joint.huber_k),
             ("instances.text_weight", self.instances.text_weight),
             ("search.min_move_m", self.search.min_move_m),
+            (
+                "instances.progress_radius_m",
+                self.instances.progress_radius_m,
+            ),
             ("target.reachable_radius_m", self.target.reachable_radius_m),
         ];
         for (key, v) in non_negative {

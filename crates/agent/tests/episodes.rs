@@ -284,3 +284,54 @@ fn a_waypoint_inside_a_large_table_is_reached_beside_it() {
         );
     }
 }
+
+/// Regression (val_unseen `val-00042`): a "table" in view at the start was matched to the
+/// instruction's final "table" four waypoints on; the last waypoint then lay beside the robot,
+/// was the nearest and best-known one, and the robot stopped after a few steps. Instance-level
+/// association considers a landmark only once the robot has progressed to within
+/// `instances.lookahead_waypoints` of its waypoint, re-decides as instances are seen, and
+/// (`skip_matched_waypoints = false`) keeps the instruction's order through the waypoints whose
+/// landmarks it has found, so the table beside the sofa is the one taken.
+#[test]
+fn instances_do_not_take_a_table_at_the_start_for_the_goal_four_waypoints_on() {
+    let mut scene = BoxScene::room(10.0, 8.0, 0.2);
+    let mut lms = Vec::new();
+    object(&mut scene, &mut lms, 1, "chair", &["red"], [6.0, 1.5], true);
+    object(&mut scene, &mut lms, 2, "sofa", &["blue"], [6.0, 5.0], true);
+    let goal = [4.5, 6.5];
+    object(&mut scene, &mut lms, 3, "table", &[], goal, true);
+    // The other table: 1.7 m from the start, 28° left of the heading, in view at once.
+    object(&mut scene, &mut lms, 4, "table", &[], [2.5, 2.3], true);
+    let w = World {
+        scene,
+        landmarks: lms,
+    };
+    let text =
+        "go forward to the red chair. turn left. go forward to the blue sofa. stop at the table.";
+    let start = [1.0, 1.5, 0.0];
+    for seed in 0..3 {
+        let mut results = Vec::new();
+        for mode in [AssociationMode::Pairwise, AssociationMode::Instances] {
+            let cfg = AgentConfig {
+                association: mode,
+                skip_matched_waypoints: mode == AssociationMode::Pairwise,
+                ..Default::default()
+            };
+            let (end, stopped, steps, _) =
+                run(&w, text, start, cfg.clone(), DetectorMode::Oracle, seed);
+            eprintln!("seed {seed} {mode:?}: end {end:?} stopped {stopped} steps {steps}");
+            results.push((end, stopped, steps));
+        }
+        let (end, stopped, _) = results[1];
+        assert!(stopped, "seed {seed}: instances did not stop");
+        // The paper's rule takes the first table (the failure this test is named after).
+        assert!(
+            dist(results[0].0, goal) > dist(end, goal) + 1.0,
+            "seed {seed}: {results:?}"
+        );
+        assert!(
+            dist(end, goal) < 1.5,
+            "seed {seed}: instances stopped at {end:?}, the goal table is at {goal:?}"
+        );
+    }
+}
