@@ -941,6 +941,19 @@ fn check_privileges(method: &NlSlam, config: &RunConfig, privileged: bool) -> Py
     Ok(())
 }
 
+/// The NL-SLAM method of the run configuration of `overrides` (`KEY=VALUE`, as `nlslam run`)
+/// and the range-scan geometry its observations are read with; a configuration that reads the
+/// ground truth is refused unless `privileged`. Shared by [`NativeAgent`] and
+/// [`NativeVecAgent`].
+fn nlslam_policy(overrides: Vec<String>, privileged: bool) -> PyResult<(NlSlam, ScanGeometry)> {
+    let config = resolve_config(overrides)?;
+    let text = load_text(&config)?;
+    let method = NlSlam::new(&config, text);
+    check_privileges(&method, &config, privileged)?;
+    let (a, inc, _) = config.sim.range.ray_layout();
+    Ok((method, (a, inc, config.sim.range.max_range_m)))
+}
+
 /// The NL-SLAM agent (our estimator, policy and navigator) as a policy over the environment's
 /// observation dicts.
 #[pyclass(unsendable)]
@@ -961,17 +974,13 @@ impl NativeAgent {
     #[new]
     #[pyo3(signature = (overrides, privileged=false))]
     fn new(overrides: Vec<String>, privileged: bool) -> PyResult<Self> {
-        let config = resolve_config(overrides)?;
-        let text = load_text(&config)?;
-        let method = NlSlam::new(&config, text);
-        check_privileges(&method, &config, privileged)?;
-        let (a, inc, _) = config.sim.range.ray_layout();
+        let (method, scan) = nlslam_policy(overrides, privileged)?;
         Ok(NativeAgent {
             privileged: method.privileges(),
             method,
             agent: None,
             env: None,
-            scan: (a, inc, config.sim.range.max_range_m),
+            scan,
         })
     }
 
@@ -1059,15 +1068,11 @@ impl NativeVecAgent {
     #[new]
     #[pyo3(signature = (overrides, privileged=false))]
     fn new(overrides: Vec<String>, privileged: bool) -> PyResult<Self> {
-        let config = resolve_config(overrides)?;
-        let text = load_text(&config)?;
-        let method = NlSlam::new(&config, text);
-        check_privileges(&method, &config, privileged)?;
-        let (a, inc, _) = config.sim.range.ray_layout();
+        let (method, scan) = nlslam_policy(overrides, privileged)?;
         Ok(NativeVecAgent {
             privileged: method.privileges(),
             method,
-            scan: (a, inc, config.sim.range.max_range_m),
+            scan,
             agents: Vec::new(),
         })
     }
