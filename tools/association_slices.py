@@ -2,7 +2,7 @@
 """Slices, paired differences and stage costs of nlslam runs for the association study.
 
 Usage: association_slices.py EPISODES.jsonl NAME=DIR[,DIR...] [NAME=DIR[,DIR...] ...]
-                             [--base NAME] [--markdown]
+                             [--base NAME ...]
 
 Each NAME is one configuration; several DIRs are the same configuration at different run seeds
 (pooled, and paired with other configurations by (seed position, episode id)). Every DIR is a
@@ -11,7 +11,7 @@ Each NAME is one configuration; several DIRs are the same configuration at diffe
 Prints, per configuration: SR/SPL/OSR and failure kinds on all episodes and on the goal slices
 (`goal_multi_instance`, `goal_lookalike`, `ambiguous_door`, each against the rest), with the 95 %
 world-cluster interval of SR (worlds resampled, then episodes within each drawn world); with
---base, the paired SR and SPL difference of every other configuration against it, per slice,
+each --base (repeatable), the paired SR and SPL difference of every other configuration against it, per slice,
 world-cluster intervals; and the agent's stage profile (µs per step and share of the episode
 time of text, association and language, from metrics.json). Standard library only; resampling
 is seeded, so the output is reproducible.
@@ -73,10 +73,10 @@ def stage_profile(dirs, names=("text", "association", "language", "solve")):
 
 def main():
     args = sys.argv[1:]
-    base = None
-    if "--base" in args:
+    bases = []
+    while "--base" in args:
         i = args.index("--base")
-        base = args[i + 1]
+        bases.append(args[i + 1])
         del args[i : i + 2]
     episodes = {e["id"]: e for e in map(json.loads, open(args[0]))}
     runs, dirs = {}, {}
@@ -102,7 +102,7 @@ def main():
             fails = Counter(str(r[i].get("failure")) for i in ids if not r[i]["success"])
             fs = ", ".join(f"{k} {v}" for k, v in sorted(fails.items()))
             print(f"| {name} | {sname} | {len(ids)} | {m:.3f} [{lo:.3f}, {hi:.3f}] | {spl:.3f} | {osr:.3f} | {fs} |")
-    if base is not None:
+    for base in bases:
         print()
         print(f"Paired differences against `{base}` (same episodes and seeds), world-cluster 95 %:")
         print()

@@ -32,14 +32,17 @@ esac
 mkdir -p "$RUNS"
 T0=$(date +%s)
 say() { echo "[association $(date -u +%H:%M:%S)] $*" >&2; }
-# The configurations, declared before the runs (name, then --set pairs):
+# The configurations, declared before the runs (name, then --set pairs; every key the study
+# varies is set explicitly, so the cells mean the same whatever the defaults are):
+P0="agent.search.rounds=0 agent.target.redraw_after_steps=0"
+P1="agent.search.rounds=4 agent.target.redraw_after_steps=50"
 CONFIGS=(
-    "pairwise|"
-    "pairwise+policy|agent.search.rounds=4 agent.target.redraw_after_steps=50"
-    "joint|association=joint"
-    "instances|association=instances"
-    "instances+policy|association=instances agent.search.rounds=4 agent.target.redraw_after_steps=50"
-    "instances+policy+ordered|association=instances agent.search.rounds=4 agent.target.redraw_after_steps=50 agent.skip_matched_waypoints=false"
+    "pairwise|association=pairwise $P0"
+    "pairwise+policy|association=pairwise $P1"
+    "joint|association=joint $P0"
+    "instances|association=instances $P0"
+    "instances+policy|association=instances $P1"
+    "instances+policy+ordered|association=instances $P1 agent.skip_matched_waypoints=false"
 )
 declare -A SETS=([oracle]="detector=oracle navigator=oracle map=known" [default]="")
 cell() { echo "$RUNS/$1/$2/seed=$3"; }
@@ -74,8 +77,9 @@ fp() { jq -r .config_fingerprint "$1/run.json"; }
     echo "Settings: **oracle** = \`detector=oracle navigator=oracle map=known\` (every visible object with its exact"
     echo "label, true pose, true map: association is the only thing left to get wrong); **default** = the defaults"
     echo "(noisy detector with look-alike confusions, SLAM pose estimate, map sensed from the robot's own scans)."
-    echo "Configurations (each key not named is at its default; \`policy\` = \`agent.search.rounds=4\`"
-    echo "\`agent.target.redraw_after_steps=50\`; \`ordered\` = \`agent.skip_matched_waypoints=false\`):"
+    echo "Configurations (every key not named at the binary's default; \`policy\` = \`agent.search.rounds=4\`"
+    echo "\`agent.target.redraw_after_steps=50\`, without it both are 0; \`ordered\` = \`agent.skip_matched_waypoints=false\`;"
+    echo "the defaults fingerprint of the binary is \`$(grep -v '^#' "$ROOT/results/defaults.fingerprint" | head -1)\`):"
     echo
     echo "| configuration | \`--set\` | fingerprint, oracle | fingerprint, default |"
     echo "|---|---|---|---|"
@@ -84,9 +88,10 @@ fp() { jq -r .config_fingerprint "$1/run.json"; }
         echo "| $name | \`${c#*|}\` | \`$(fp "$(cell oracle "$name" 0)")\` | \`$(fp "$(cell default "$name" 0)")\` |"
     done
     echo
-    echo "Declared before the runs: \`instances+policy\` becomes the default only if, in the **default** setting,"
-    echo "its paired SR difference against \`pairwise\` has a world-cluster 95 % interval above 0 and no slice's"
-    echo "interval lies below 0 (issue 15). Every other comparison here is descriptive."
+    echo "Declared before the first run (at \`c2bdc7a\`, when \`pairwise\` without search or redraw was the default):"
+    echo "\`instances+policy\` becomes the default only if, in the **default** setting, its paired SR difference"
+    echo "against \`pairwise\` has a world-cluster 95 % interval above 0 and no slice's interval lies below 0"
+    echo "(issue 15). Every other comparison here is descriptive."
     echo
     echo "Intervals: 95 %, world-cluster bootstrap (worlds resampled, then episodes within them), seeds pooled;"
     echo "differences are paired by (seed, episode). Slices by the goal's tags in the episode file:"
@@ -99,7 +104,7 @@ fp() { jq -r .config_fingerprint "$1/run.json"; }
         args=()
         for c in "${CONFIGS[@]}"; do name=${c%%|*}; args+=("$name=$(cells "$setting" "$name")"); done
         python3 "$ROOT/tools/association_slices.py" "$EPISODES" "${args[@]}" \
-            --base pairwise
+            --base pairwise --base pairwise+policy
     done
 } >"$OUT.tmp"
 mv "$OUT.tmp" "$OUT"

@@ -198,7 +198,9 @@ impl Default for InstanceAssociationConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SearchConfig {
-    /// Scans before stopping unmatched (0: stop at once, the paper's rule). Default 0.
+    /// Scans before stopping unmatched (0: stop at once, the paper's rule). Default 4
+    /// (results/association.md, val_unseen: chosen with `association = instances` and
+    /// `target.redraw_after_steps = 50` by the rule declared there).
     pub rounds: usize,
     /// Turns of one scan (24 × 15° = a full circle with VLN-CE's turn). Default 24.
     pub scan_turns: usize,
@@ -210,7 +212,7 @@ pub struct SearchConfig {
 impl Default for SearchConfig {
     fn default() -> Self {
         SearchConfig {
-            rounds: 0,
+            rounds: 4,
             scan_turns: 24,
             min_move_m: 1.5,
         }
@@ -245,7 +247,8 @@ pub struct TargetConfig {
     /// A target not reached this many steps after it was drawn is drawn again (from the same
     /// waypoint's posterior): on the sensed map, unknown space is planned through as free, so a
     /// target drawn beyond an outer wall can keep the robot looking for a way round until the
-    /// step limit. 0 disables (the target stays until reached, unreachable or moved). Default 0.
+    /// step limit. 0 disables (the target stays until reached, unreachable or moved). Default 50
+    /// (results/association.md).
     pub redraw_after_steps: usize,
 }
 
@@ -258,7 +261,7 @@ impl Default for TargetConfig {
             min_steps_between_draws: 10,
             sigma_scale: 1.0,
             reachable_radius_m: 0.0,
-            redraw_after_steps: 0,
+            redraw_after_steps: 50,
         }
     }
 }
@@ -277,11 +280,15 @@ pub struct AgentConfig {
     /// The measure `u`. Default `covariance` (see the crate README for the study).
     pub uncertainty: Uncertainty,
     /// Cosine similarity of text embeddings above which a detection matches an inferred
-    /// landmark (pairwise mode). Default 0.75, chosen with `waypoint_reached_m` by the tuning
+    /// landmark (pairwise and instances modes). Default 0.75, chosen with `waypoint_reached_m` by the tuning
     /// protocol every method gets (`tools/tune.sh`, `results/tuning.md`: 3 × 3 grid on
     /// val_unseen, SR then SPL; 0.8 before).
     pub similarity_threshold: f64,
-    /// Association mode. Default `pairwise` (the paper).
+    /// Association mode. Default `instances` (since issue 15: on val_unseen, with the search
+    /// before stopping and the stale-target redraw, SR +0.09 [+0.05, +0.14] over `pairwise`,
+    /// world-cluster interval, 3 seeds, results/association.md; `pairwise` is the paper's rule,
+    /// `--set association=pairwise agent.search.rounds=0 agent.target.redraw_after_steps=0`
+    /// restores the former defaults).
     pub association: AssociationMode,
     /// Attribute containment in the text similarity: when a detection carries every attribute
     /// the instruction's landmark names, its similarity is the larger of the plain cosine and
@@ -393,7 +400,7 @@ impl Default for AgentConfig {
             alpha: 10.0,
             uncertainty: Uncertainty::Covariance,
             similarity_threshold: 0.75,
-            association: AssociationMode::Pairwise,
+            association: AssociationMode::Instances,
             attribute_containment: true,
             estimation: Estimation::Factored,
             inferred_observation_pose_cov: true,
