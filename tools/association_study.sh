@@ -106,6 +106,11 @@ fp() { jq -r .config_fingerprint "$1/run.json"; }
         python3 "$ROOT/tools/association_slices.py" "$EPISODES" "${args[@]}" \
             --base pairwise --base pairwise+policy
     done
+    # A hand-written reading in the previous file is kept (everything from its heading on).
+    if [ -f "$OUT" ] && grep -q '^## Reading (hand-written)' "$OUT"; then
+        echo
+        sed -n '/^## Reading (hand-written)/,$p' "$OUT"
+    fi
 } >"$OUT.tmp"
 mv "$OUT.tmp" "$OUT"
 say "wrote $OUT"
