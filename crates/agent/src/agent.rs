@@ -609,7 +609,6 @@ impl NlSlamAgent {
                 let (mean, cov) = self.estimator.instance_sighting(s)?;
                 Some(InstanceCandidate {
                     instance: s,
-                    label: self.slam.landmarks.get(s)?.label.clone(),
                     sighting: Gaussian2::from_parts(mean, cov),
                     similarity: sum.iter().map(|v| v / *n as f64).collect(),
                 })

@@ -241,8 +241,6 @@ pub fn associate_joint(
 pub struct InstanceCandidate {
     /// Its SLAM landmark index (instances are listed in order of first sighting).
     pub instance: usize,
-    /// Its detector label.
-    pub label: String,
     /// Its sightings fused in the world frame (m, m²).
     pub sighting: Gaussian2,
     /// Mean text similarity of its sightings to each inferred landmark (`NEG_INFINITY` for a
@@ -559,7 +557,6 @@ mod tests {
     fn instance(s: usize, x: f64, y: f64, sim: f64) -> InstanceCandidate {
         InstanceCandidate {
             instance: s,
-            label: "door".into(),
             sighting: g(x, y, 0.04),
             similarity: vec![sim],
         }
@@ -635,7 +632,6 @@ mod tests {
         b1.similarity = vec![1.0];
         let sofa = InstanceCandidate {
             instance: 5,
-            label: "sofa".into(),
             sighting: g(1.0, 0.0, 0.04),
             similarity: vec![0.2],
         };

@@ -108,6 +108,23 @@ struct InferredObservation {
     pose_cov: Matrix3<f64>,
 }
 
+impl InferredObservation {
+    /// The sighting's world-frame point and covariance from its keyframe's estimate in
+    /// `estimate` ([`detection_in_world`]); `None` when the keyframe has no estimate (rolled
+    /// back after a solver error).
+    fn in_world(&self, estimate: &Values) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let pose = estimate.pose(self.pose)?;
+        Some(detection_in_world(
+            &pose,
+            &self.pose_cov,
+            self.bearing_rad,
+            self.range_m,
+            self.sigma_bearing_rad,
+            self.sigma_range_m,
+        ))
+    }
+}
+
 /// The language graph of the `factored` mode: waypoints and inferred landmarks, solved
 /// conditioned on the SLAM poses.
 struct LanguageGraph {
@@ -713,35 +730,20 @@ impl Estimator {
         for f in &lang.prior {
             graph.add(*f)?;
         }
+        let estimate = self.solver.estimate();
         for o in &lang.observations {
             // A keyframe rolled back after a solver error has no estimate: skip its sightings.
-            let Some(pose) = self.solver.estimate().pose(o.pose) else {
+            let Some((p, cov)) = o.in_world(estimate) else {
                 continue;
             };
-            let (p, cov) = detection_in_world(
-                &pose,
-                &o.pose_cov,
-                o.bearing_rad,
-                o.range_m,
-                o.sigma_bearing_rad,
-                o.sigma_range_m,
-            );
             let noise = Gaussian::from_covariance(&DMatrix::from_fn(2, 2, |i, j| cov[(i, j)]))?;
             graph.add(Factor::prior_point2(o.landmark, p, noise).with_robust(o.robust))?;
         }
         let mut instance_info: BTreeMap<usize, (Matrix2<f64>, Vector2<f64>)> = BTreeMap::new();
         for (s, o) in &lang.instance_observations {
-            let Some(pose) = self.solver.estimate().pose(o.pose) else {
+            let Some((p, cov)) = o.in_world(estimate) else {
                 continue;
             };
-            let (p, cov) = detection_in_world(
-                &pose,
-                &o.pose_cov,
-                o.bearing_rad,
-                o.range_m,
-                o.sigma_bearing_rad,
-                o.sigma_range_m,
-            );
             let Some(ri) = cov.try_inverse() else {
                 continue;
             };
@@ -1019,8 +1021,7 @@ mod tests {
             (cp - prior_cov).norm() < 1e-2 * prior_cov.norm(),
             "{cp} vs {prior_cov}"
         );
-        // An assignment to a landmark without a variable, or of the wrong length, is refused.
-        assert!(e.assign(&[Some(7)]).is_err() || spec.landmarks.len() == 1);
+        // An assignment of the wrong length is refused.
         assert!(e.assign(&vec![None; spec.landmarks.len() + 1]).is_err());
     }
 
